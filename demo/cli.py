@@ -1,0 +1,51 @@
+"""The command line: `dcm-stepping` (also `python -m demo`).
+
+The contract (DESIGN.md): `serve` (the default), `robots`, `scenario`, `bench`, `push-sweep`,
+`soak`. Each subcommand is registered by the module that implements it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from robots.spec import ROBOTS
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from demo.robot_table import format_robot_table
+
+    print(format_robot_table(), end="")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="dcm-stepping",
+        description=(
+            "Stepping stabilization by DCM tracking and step adjustment (Khadiv et al. 2016): "
+            "two simulated bipeds, a hierarchical inverse dynamics controller, headless "
+            "scenarios of the paper's experiments."
+        ),
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    robots = sub.add_parser("robots", help=f"list the robots ({', '.join(sorted(ROBOTS))})")
+    robots.set_defaults(func=_cmd_robots)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command is None:
+        parser.print_help()
+        return 0
+    try:
+        return args.func(args)
+    except ValueError as error:
+        print(f"dcm-stepping: error: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,55 @@
+"""`dcm-stepping robots`: the two bipeds and their numbers, as a student would want them."""
+
+from __future__ import annotations
+
+import pinocchio as pin
+
+from robots.model import load_robot
+from robots.spec import ROBOTS
+
+
+def robot_summary(name: str) -> dict:
+    """The numbers of robot `name`, measured on its Pinocchio model where they can be."""
+    models = load_robot(name)
+    spec = models.spec
+    pd = models.pin_model.createData()
+    com = pin.centerOfMass(models.pin_model, pd, models.nominal_q_pin())
+    foot = spec.feet[0]
+    return {
+        "name": name,
+        "title": spec.title,
+        "mass_kg": float(sum(i.mass for i in models.pin_model.inertias)),
+        "leg_length_m": spec.leg_length_m,
+        "com_height_m": float(com[2]),
+        "foot_size_m": (2 * foot.half_length_m, 2 * foot.half_width_m),
+        "actuated_joints": dict(zip(spec.actuated_joints, spec.torque_limits_nm, strict=True)),
+        "passive_joints": dict(
+            zip(spec.passive_joints, spec.passive_joint_damping_nms, strict=True)
+        ),
+        "default_hierarchy": spec.default_hierarchy,
+        "model_file": str(spec.robot_xml),
+    }
+
+
+def format_robot_table() -> str:
+    lines = []
+    for name in sorted(ROBOTS):
+        s = robot_summary(name)
+        length_m, width_m = s["foot_size_m"]
+        lines += [
+            f"{name}: {s['title']}",
+            f"  mass {s['mass_kg']:.1f} kg, leg length {s['leg_length_m']:.2f} m (hip to sole), "
+            f"CoM height {s['com_height_m']:.3f} m, foot {length_m:.2f} m x {width_m:.2f} m",
+            f"  default hierarchy: {s['default_hierarchy']}; model: {s['model_file']}",
+            f"  actuated joints ({len(s['actuated_joints'])}), torque limit in N m:",
+        ]
+        lines += [f"    {j:<18} {lim:6.0f}" for j, lim in s["actuated_joints"].items()]
+        if s["passive_joints"]:
+            lines.append(
+                f"  passive joints ({len(s['passive_joints'])}), viscous damping in N m s/rad:"
+            )
+            lines += [f"    {j:<18} {d:6.2f}" for j, d in s["passive_joints"].items()]
+        else:
+            lines.append("  passive joints: none")
+        lines.append("")
+    return "\n".join(lines).rstrip() + "\n"
