@@ -31,6 +31,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     robots = sub.add_parser("robots", help=f"list the robots ({', '.join(sorted(ROBOTS))})")
     robots.set_defaults(func=_cmd_robots)
+    from demo import scenario_cli
+
+    scenario_cli.add_parser(sub)
     return parser
 
 

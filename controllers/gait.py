@@ -1,0 +1,277 @@
+"""The contact schedule and the references of walking (Sec. II-III), one tick at a time.
+
+Phases:
+- ``stand``: double support; the desired DCM moves smoothly to (or rests at) the middle of the
+  feet.
+- ``transfer``: double support before the first lift-off. The paper does not say how the DCM
+  gets onto the first stance foot; here the desired DCM follows a quintic from where it is to the
+  first step's planned initial DCM xi_{0,0}, arriving with the plan's own velocity and
+  acceleration (w0 (xi_{0,0} - u_0) and w0^2 (xi_{0,0} - u_0)), so the reference is smooth
+  through lift-off. The CoP is free in the hull of both feet during it.
+- ``single_support``: step i. At its start the DCM boundary values are replanned (Eq. 4-5) from
+  the stance foot's measured position and the next nominal footprints; the swing trajectory is
+  planned from the swing foot's measured position. Every tick the measured DCM gives the
+  adjusted landing point (Eq. 6-8), which the swing trajectory reaches smoothly. When the step
+  time T is up the support switches, wherever the swing foot is (as in the paper).
+
+Parameter changes (`GaitParameters`): timing and geometry at the next step start, the DCM gain
+and step adjustment at once (the next tick).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.dcm_control import PointSupport, PolygonSupport, RectangleSupport, SupportRegion
+from controllers.dcm_planner import DcmPlan, plan_dcm
+from controllers.footsteps import other_side
+from controllers.gait_parameters import GaitParameters
+from controllers.step_adjustment import (
+    ReachabilityLimits,
+    StepAdjustmentParameters,
+    StepAdjustmentResult,
+    adjust_step,
+)
+from controllers.swing import SwingParameters, SwingState, SwingTrajectory, quintic_coefficients
+
+RETARGET_THRESHOLD_M = 5e-4
+FIRST_STANCE_SIDE = "left"
+
+
+@dataclass(frozen=True, eq=False)
+class GaitReference:
+    """What the gait asks of the whole-body controller at one tick, and why (world frame)."""
+
+    phase: str
+    step_index: int  # steps completed so far
+    time_in_phase_s: float
+    stance_sides: tuple[str, ...]
+    dcm_desired_world: np.ndarray  # (2,)
+    dcm_desired_velocity_world: np.ndarray  # (2,)
+    support: SupportRegion
+    swing_side: str | None = None
+    swing: SwingState | None = None
+    footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
+    adjustment: StepAdjustmentResult | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class _DcmMove:
+    """A quintic of the desired DCM in double support (stand and transfer phases)."""
+
+    start_s: float
+    duration_s: float
+    coefficients: np.ndarray  # (6, 2) in normalised time
+    goal_world: np.ndarray
+
+    @classmethod
+    def between(cls, start_s, duration_s, p0, v0, p1, v1, a1):
+        zero = np.zeros(2)
+        coefficients = quintic_coefficients(p0, v0, zero, p1, v1, a1, duration_s)
+        return cls(start_s, duration_s, coefficients, np.asarray(p1, dtype=float))
+
+    def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        s = min(max((t_s - self.start_s) / self.duration_s, 0.0), 1.0)
+        powers = s ** np.arange(6)
+        d_powers = np.arange(6) * np.concatenate([[0.0], powers[:5]])
+        velocity = d_powers @ self.coefficients / self.duration_s if s < 1.0 else np.zeros(2)
+        return powers @ self.coefficients, velocity
+
+    def done(self, t_s: float) -> bool:
+        return t_s >= self.start_s + self.duration_s
+
+
+class GaitScheduler:
+    """Owns the contact schedule, the DCM plan, the swing trajectory and step adjustment."""
+
+    def __init__(
+        self,
+        omega_per_s: float,
+        foot_half_length_m: float,
+        foot_half_width_m: float,
+        cop_in_foot: bool,
+        parameters: GaitParameters | None = None,
+        n_preview_steps: int = 5,
+        limits: ReachabilityLimits | None = None,
+    ) -> None:
+        if n_preview_steps < 2:
+            raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
+        self.omega = omega_per_s
+        self.foot_half_sizes = (foot_half_length_m, foot_half_width_m)
+        self.cop_in_foot = cop_in_foot
+        self.parameters = parameters if parameters is not None else GaitParameters()
+        self.n_preview_steps = n_preview_steps
+        self.limits = limits if limits is not None else ReachabilityLimits()
+
+    # -- phases ---------------------------------------------------------------------------
+    def reset(self, t_s: float, p_feet_world: dict[str, np.ndarray]) -> None:
+        """Standing on both feet at `t_s`, DCM at rest between them."""
+        middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
+        self.phase = "stand"
+        self.phase_start_s = t_s
+        self.steps_completed = 0
+        self.line_y = float(middle[1])
+        self._move = _DcmMove.between(
+            t_s, 1e-3, middle, np.zeros(2), middle, np.zeros(2), np.zeros(2)
+        )
+        self._plan: DcmPlan | None = None
+        self._swing: SwingTrajectory | None = None
+        self._stance_side = FIRST_STANCE_SIDE
+        self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
+        self._stopping = False
+        self._last_adjustment: StepAdjustmentResult | None = None
+
+    def update(
+        self, t_s: float, dcm_world: np.ndarray, p_feet_world: dict[str, np.ndarray]
+    ) -> GaitReference:
+        """Advance the schedule to `t_s` and return this tick's references."""
+        if self.phase == "stand" and self.parameters.walking:
+            if t_s - self.phase_start_s >= self.parameters.stand_before_walk_s and self._move.done(
+                t_s
+            ):
+                self._start_transfer(t_s, p_feet_world)
+        if self.phase == "transfer" and self._move.done(t_s):
+            self._start_step(self.phase_start_s + self.parameters.transfer_duration_s, p_feet_world)
+        if self.phase == "single_support":
+            if t_s - self.phase_start_s >= self._plan.step_duration_s - 1e-9:
+                self._finish_step(self.phase_start_s + self._plan.step_duration_s, p_feet_world)
+        if self.phase == "single_support":
+            return self._single_support_reference(t_s, dcm_world)
+        return self._double_support_reference(t_s, p_feet_world)
+
+    def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
+        """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""
+        p = self.parameters
+        footprints = [np.asarray(stance_xy, dtype=float)]
+        side = stance_side
+        for k in range(1, self.n_preview_steps + 1):
+            side = other_side(side)
+            lateral = 0.5 * p.step_width_m * (1.0 if side == "left" else -1.0)
+            if self._stopping:
+                if k == 1:
+                    footprints.append(np.array([self._anchor_x, self.line_y + lateral]))
+                else:
+                    footprints.append(0.5 * (footprints[0] + footprints[1]))
+                continue
+            footprints.append(
+                np.array([self._anchor_x + k * p.step_length_m, self.line_y + lateral])
+            )
+        return np.array(footprints)
+
+    def _start_transfer(self, t_s: float, p_feet_world) -> None:
+        self._stopping = False
+        self._stance_side = FIRST_STANCE_SIDE
+        stance_xy = p_feet_world[self._stance_side][:2]
+        self._anchor_x = float(stance_xy[0])
+        plan = plan_dcm(
+            self._nominal_footprints(stance_xy, self._stance_side),
+            self.parameters.step_duration_s,
+            self.omega,
+        )
+        start = plan.desired(0.0)
+        xi_now, v_now = self._move.at(t_s)
+        accel = self.omega * start.dcm_velocity_world
+        self._move = _DcmMove.between(
+            t_s,
+            self.parameters.transfer_duration_s,
+            xi_now,
+            v_now,
+            start.dcm_world,
+            start.dcm_velocity_world,
+            accel,
+        )
+        self.phase, self.phase_start_s = "transfer", t_s
+
+    def _start_step(self, t_s: float, p_feet_world) -> None:
+        p = self.parameters
+        stance_xy = p_feet_world[self._stance_side][:2]
+        footprints = self._nominal_footprints(stance_xy, self._stance_side)
+        self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
+        swing_side = other_side(self._stance_side)
+        start = np.asarray(p_feet_world[swing_side], dtype=float)
+        target = np.array([footprints[1][0], footprints[1][1], 0.0])
+        self._swing = SwingTrajectory.plan(
+            start, target, p.step_duration_s, SwingParameters(p.swing_apex_m)
+        )
+        self._last_adjustment = None
+        self.phase, self.phase_start_s = "single_support", t_s
+
+    def _finish_step(self, t_s: float, p_feet_world) -> None:
+        """The support switch at the end of a step (time is up, as in the paper)."""
+        self.steps_completed += 1
+        self._stance_side = other_side(self._stance_side)
+        if self._stopping:  # that was the closing step: stand on both feet
+            self._stopping = False
+            self._enter_stand(t_s, p_feet_world)
+            return
+        self._anchor_x += self.parameters.step_length_m
+        self._stopping = not self.parameters.walking  # asked to stop: one closing step
+        self._start_step(t_s, p_feet_world)
+
+    def _enter_stand(self, t_s: float, p_feet_world) -> None:
+        middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
+        xi_now = self._plan.desired(self._plan.step_duration_s)
+        self._move = _DcmMove.between(
+            t_s,
+            self.parameters.transfer_duration_s,
+            xi_now.dcm_world,
+            xi_now.dcm_velocity_world,
+            middle,
+            np.zeros(2),
+            np.zeros(2),
+        )
+        self._plan, self._swing = None, None
+        self.phase, self.phase_start_s = "stand", t_s
+
+    # -- references -----------------------------------------------------------------------
+    def _double_support_reference(self, t_s: float, p_feet_world) -> GaitReference:
+        xi_d, xi_d_dot = self._move.at(t_s)
+        regions = [self._foot_support(p_feet_world[s][:2]) for s in ("left", "right")]
+        return GaitReference(
+            phase=self.phase,
+            step_index=self.steps_completed,
+            time_in_phase_s=t_s - self.phase_start_s,
+            stance_sides=("left", "right"),
+            dcm_desired_world=xi_d,
+            dcm_desired_velocity_world=xi_d_dot,
+            support=PolygonSupport.hull_of(*regions),
+        )
+
+    def _single_support_reference(self, t_s: float, dcm_world: np.ndarray) -> GaitReference:
+        t_step = t_s - self.phase_start_s
+        plan = self._plan
+        swing_side = other_side(self._stance_side)
+        adjustment = adjust_step(
+            plan,
+            dcm_world,
+            t_step,
+            StepAdjustmentParameters(self.parameters.step_adjustment, self.limits),
+            landing_side=swing_side,
+        )
+        if (
+            np.linalg.norm(adjustment.landing_world - self._swing.target_world[:2])
+            > RETARGET_THRESHOLD_M
+        ):
+            self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
+        self._last_adjustment = adjustment
+        desired = plan.desired(t_step)
+        return GaitReference(
+            phase=self.phase,
+            step_index=self.steps_completed,
+            time_in_phase_s=t_step,
+            stance_sides=(self._stance_side,),
+            dcm_desired_world=desired.dcm_world,
+            dcm_desired_velocity_world=desired.dcm_velocity_world,
+            support=self._foot_support(plan.footprints_world[0]),
+            swing_side=swing_side,
+            swing=self._swing.evaluate(t_step),
+            footprints_world=plan.footprints_world,
+            adjustment=adjustment,
+        )
+
+    def _foot_support(self, center_xy: np.ndarray) -> SupportRegion:
+        if self.cop_in_foot:
+            return RectangleSupport(np.asarray(center_xy, dtype=float), *self.foot_half_sizes)
+        return PointSupport(np.asarray(center_xy, dtype=float))

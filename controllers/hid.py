@@ -1,0 +1,139 @@
+"""Hierarchical inverse dynamics (Sec. IV): tasks by rank -> QP cascade -> joint torques.
+
+Each tick: rank 0 (physics) from `controllers.physics_constraints`, then one level per rank of
+the `Hierarchy`, then a small regularisation level (smallest accelerations and contact forces,
+so the solution is unique and the forces spread over the corners). The torques come from the
+actuated rows of Eq. 9, tau = M_a q'' + N_a - Jc_a^T lambda. A failed or inaccurate solve is
+never used: the previous tick's torques are applied instead and `failures` counts it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from controllers.hierarchy import Hierarchy
+from controllers.physics_constraints import dynamics_rows, physics_levels
+from controllers.qp_cascade import CascadeResult, CascadeSettings, EqualityTask, Level, QPCascade
+from controllers.references import TaskGains, TaskReferences
+from controllers.tasks import (
+    TaskMap,
+    base_orientation_task,
+    com_task,
+    posture_task,
+    swing_foot_task,
+)
+from controllers.whole_body import WholeBodyModel, WholeBodyTerms
+
+REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
+REGULARIZATION_WEIGHT_FORCE = 1e-4
+
+
+@dataclass(frozen=True)
+class HidResult:
+    """One tick of the HID. `tau` is what to apply (the fallback's torques when not solved)."""
+
+    tau: np.ndarray  # (n_actuated,) N m, in the spec's actuated-joint order
+    qdd: np.ndarray  # (nv,) the cascade's accelerations (zeros when it failed)
+    contact_forces: np.ndarray  # (8, 3) N, corner forces, left foot first
+    solved: bool
+    used_fallback: bool
+    status: str
+    cascade: CascadeResult | None
+    assembly_time_s: float
+    solve_time_s: float
+
+
+class HierarchicalInverseDynamics:
+    """Turns task references into torques through the strict-priority cascade."""
+
+    def __init__(
+        self,
+        model: WholeBodyModel,
+        hierarchy: Hierarchy,
+        gains: TaskGains | None = None,
+        cascade_settings: CascadeSettings | None = None,
+    ) -> None:
+        self.model = model
+        self.hierarchy = hierarchy
+        self.gains = gains if gains is not None else TaskGains()
+        if cascade_settings is None:
+            # rank-0 rows are torques (N m) and scaled forces: 1e-4 of either is no violation
+            cascade_settings = CascadeSettings(physical_levels=2, infeasible_slack_tol=1e-4)
+        self.cascade = QPCascade(model.n_variables, cascade_settings)
+        self.failures = 0
+        self._last_tau = np.zeros(len(model.v_index_actuated))
+        n = model.n_variables
+        weights = np.full(n, REGULARIZATION_WEIGHT_ACCELERATION)
+        weights[model.nv :] = REGULARIZATION_WEIGHT_FORCE
+        self._regularization = Level(
+            equalities=(EqualityTask("regularization", np.eye(n), np.zeros(n), weights),)
+        )
+
+    def reset(self) -> None:
+        """Forget the fallback torques (e.g. after the simulation was reset)."""
+        self._last_tau[:] = 0.0
+
+    def task_maps(self, terms: WholeBodyTerms, refs: TaskReferences) -> dict[str, TaskMap]:
+        """The affine map of every task at this tick (only those the hierarchy uses)."""
+        builders = {
+            "com": lambda: com_task(self.model, terms, refs, self.gains),
+            "swing_foot": lambda: swing_foot_task(
+                self.model, terms, refs, self.gains, self.model.spec.has_ankle_torque
+            ),
+            "posture": lambda: posture_task(self.model, terms, refs, self.gains),
+            "base_orientation": lambda: base_orientation_task(self.model, terms, refs, self.gains),
+        }
+        used = [e.name for level in self.hierarchy.levels for e in level]
+        return {name: builders[name]() for name in used}
+
+    def levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
+        """Rank 0, the hierarchy's ranks, and the closing regularisation, as cascade levels."""
+        maps = self.task_maps(terms, refs)
+        levels = list(physics_levels(self.model, terms, refs, self.gains))
+        for level in self.hierarchy.levels:
+            tasks = tuple(
+                EqualityTask(e.name, maps[e.name].A, maps[e.name].b, e.weight) for e in level
+            )
+            levels.append(Level(equalities=tasks))
+        levels.append(self._regularization)
+        return levels
+
+    def solve(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidResult:
+        """Torques for this tick (Eq. 9-16)."""
+        t0 = time.perf_counter()
+        levels = self.levels(terms, refs)
+        t1 = time.perf_counter()
+        result = self.cascade.solve(levels)
+        t2 = time.perf_counter()
+        nv = self.model.nv
+        if result.solved and np.all(np.isfinite(result.x)):
+            qdd, forces = result.x[:nv], result.x[nv:]
+            a, b = dynamics_rows(self.model, terms, self.model.v_index_actuated)
+            tau = np.clip(a @ result.x - b, -self.model.torque_limits, self.model.torque_limits)
+            self._last_tau = tau
+            return HidResult(
+                tau,
+                qdd,
+                self.model.force_scale_n * forces.reshape(-1, 3),
+                True,
+                False,
+                result.status,
+                result,
+                t1 - t0,
+                t2 - t1,
+            )
+        self.failures += 1
+        return HidResult(
+            self._last_tau.copy(),
+            np.zeros(nv),
+            np.zeros((self.model.n_forces // 3, 3)),
+            False,
+            True,
+            result.status,
+            result,
+            t1 - t0,
+            t2 - t1,
+        )

@@ -1,0 +1,158 @@
+"""The walking controller: (time, robot state, parameters) -> joint torques.
+
+Per tick: rigid-body terms (Pinocchio), measured DCM (Eq. 2), the gait's references (contact
+schedule, DCM plan of Eq. 3-5, swing trajectory and step adjustment of Eq. 6-8), the desired CoP
+of Eq. 13 projected onto the support, and the HID of Eq. 9-16 for the torques.
+
+Hierarchies: the robot's preset (or one set live, applied from the next tick). A hierarchy
+without the DCM (CoM) task, like the paper's posture-first one for passive ankles, cannot move
+the DCM onto the first stance foot before lift-off; during double support (stand, transfer)
+the controller therefore adds the CoM task at rank 1. In single support the hierarchy is used
+exactly as given.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from controllers.dcm_control import CopCommand, dcm_control
+from controllers.gait import GaitReference, GaitScheduler
+from controllers.gait_parameters import GaitParameters
+from controllers.hid import HidResult, HierarchicalInverseDynamics
+from controllers.hierarchy import Hierarchy, get_preset
+from controllers.lipm import natural_frequency
+from controllers.references import TaskGains, TaskReferences
+from controllers.step_adjustment import ReachabilityLimits
+from controllers.whole_body import WholeBodyModel
+from robots.spec import SIDES, RobotSpec
+
+
+@dataclass(frozen=True)
+class TickTiming:
+    """Wall time of the parts of one controller tick (s)."""
+
+    dynamics_s: float
+    gait_s: float
+    assembly_s: float
+    qp_s: float
+    total_s: float
+
+
+@dataclass(frozen=True, eq=False)
+class ControlOutput:
+    """One tick of the walking controller: the torques and everything a plot or test needs."""
+
+    tau: np.ndarray
+    t_s: float
+    gait: GaitReference
+    dcm_world: np.ndarray  # measured DCM (2,)
+    p_com_world: np.ndarray  # (3,)
+    cop: CopCommand  # Eq. 13 before and after projection
+    p_feet_world: dict[str, np.ndarray]
+    hid: HidResult
+    timing: TickTiming
+
+    @property
+    def dcm_error_m(self) -> float:
+        return float(np.linalg.norm(self.dcm_world - self.gait.dcm_desired_world))
+
+
+class WalkingController:
+    """The method of the paper for one robot."""
+
+    def __init__(
+        self,
+        pin_model: pin.Model,
+        spec: RobotSpec,
+        parameters: GaitParameters | None = None,
+        hierarchy: Hierarchy | None = None,
+        gains: TaskGains | None = None,
+        limits: ReachabilityLimits | None = None,
+    ) -> None:
+        self.spec = spec
+        self.model = WholeBodyModel(pin_model, spec)
+        self.omega = natural_frequency(spec.com_height_m)
+        foot = spec.feet[0]
+        self.gait = GaitScheduler(
+            self.omega,
+            foot.half_length_m,
+            foot.half_width_m,
+            cop_in_foot=spec.has_ankle_torque,
+            parameters=parameters,
+            limits=limits,
+        )
+        self.hid = HierarchicalInverseDynamics(
+            self.model, hierarchy or get_preset(spec.default_hierarchy), gains
+        )
+        self.set_hierarchy(self.hid.hierarchy)
+        self.posture = np.asarray(spec.nominal_joint_positions_rad, dtype=float)
+
+    @property
+    def parameters(self) -> GaitParameters:
+        return self.gait.parameters
+
+    def set_parameters(self, **changes) -> GaitParameters:
+        """Change gait parameters (validated; see `GaitParameters` for when each applies)."""
+        self.gait.parameters = self.gait.parameters.replaced(**changes)
+        return self.gait.parameters
+
+    @property
+    def hierarchy(self) -> Hierarchy:
+        return self._hierarchy
+
+    def set_hierarchy(self, hierarchy: Hierarchy) -> None:
+        """Use `hierarchy` from the next tick on."""
+        self._hierarchy = hierarchy
+        if hierarchy.rank_of("com") is None:
+            self._double_support_hierarchy = hierarchy.with_task_at("com", 1)
+        else:
+            self._double_support_hierarchy = hierarchy
+
+    @property
+    def qp_failures(self) -> int:
+        return self.hid.failures
+
+    def reset(self, q: np.ndarray, v: np.ndarray, t_s: float = 0.0) -> None:
+        terms = self.model.compute(q, v)
+        self.gait.reset(t_s, {s: terms.feet[s].p_sole_world for s in SIDES})
+        self.hid.reset()
+
+    def compute(self, t_s: float, q: np.ndarray, v: np.ndarray) -> ControlOutput:
+        t0 = time.perf_counter()
+        terms = self.model.compute(q, v)
+        t1 = time.perf_counter()
+        p_com, v_com = terms.p_com_world, terms.v_com_world
+        dcm = p_com[:2] + v_com[:2] / self.omega  # Eq. 2: xi = x + x' / w0
+        p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
+        gait = self.gait.update(t_s, dcm, p_feet)
+        cop = dcm_control(
+            dcm,
+            gait.dcm_desired_world,
+            gait.dcm_desired_velocity_world,
+            self.omega,
+            self.parameters.dcm_gain_per_s,
+            gait.support,
+        )
+        swing = gait.swing
+        refs = TaskReferences(
+            stance_sides=gait.stance_sides,
+            cop_desired_world=cop.cop_world,
+            com_height_m=self.spec.com_height_m,
+            omega_rad_s=self.omega,
+            posture_joint_positions_rad=self.posture,
+            p_swing_world=None if swing is None else swing.position_world,
+            v_swing_world=None if swing is None else swing.velocity_world,
+            a_swing_world=None if swing is None else swing.acceleration_world,
+        )
+        self.hid.hierarchy = (
+            self._hierarchy if swing is not None else self._double_support_hierarchy
+        )
+        t2 = time.perf_counter()
+        result = self.hid.solve(terms, refs)
+        t3 = time.perf_counter()
+        timing = TickTiming(t1 - t0, t2 - t1, result.assembly_time_s, result.solve_time_s, t3 - t0)
+        return ControlOutput(result.tau, t_s, gait, dcm, p_com, cop, p_feet, result, timing)

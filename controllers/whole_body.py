@@ -1,0 +1,138 @@
+"""Rigid-body terms of one control tick, computed once with Pinocchio and shared by all tasks.
+
+The decision vector of the hierarchical inverse dynamics (Sec. IV) is
+x = [q'' (nv: base twist rate in Pinocchio's local convention, then joints), lambda (3 per
+contact corner: 4 corners per foot, left foot first)]; torques are recovered from the actuated
+rows of Eq. 9, so they are not variables. The forces are scaled: x holds lambda / force_scale_n
+(force_scale_n = one eighth of the robot's weight, the load of one corner in double support), so
+that accelerations and forces have the same order of magnitude for OSQP.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from robots.spec import SIDES, RobotSpec
+
+CORNERS_PER_FOOT = 4
+
+
+@dataclass(frozen=True)
+class FootTerms:
+    """One sole frame at this tick (world-aligned, at the sole origin)."""
+
+    p_sole_world: np.ndarray  # (3,) m
+    rotation_world_sole: np.ndarray  # (3, 3)
+    twist_sole_world: np.ndarray  # (6,) linear m/s then angular rad/s, world-aligned
+    jacobian: np.ndarray  # (6, nv) world-aligned 6D Jacobian of the sole frame
+    drift: np.ndarray  # (6,) J' q': classical acceleration of the sole at q'' = 0
+    corner_jacobian: np.ndarray  # (3 * 4, nv): linear Jacobians of the four corners
+    p_corners_world: np.ndarray  # (4, 3) m
+
+
+@dataclass(frozen=True)
+class WholeBodyTerms:
+    """Everything the tasks need from the rigid-body model at one tick (Eq. 9 and the tasks)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    mass_matrix: np.ndarray  # M(q), (nv, nv), symmetric
+    nonlinear_effects: np.ndarray  # N(q, q') of Eq. 9: Coriolis, centrifugal, gravity
+    feet: dict[str, FootTerms]
+    p_com_world: np.ndarray  # (3,)
+    v_com_world: np.ndarray  # (3,)
+    com_jacobian: np.ndarray  # (3, nv)
+    com_drift: np.ndarray  # (3,) J_com' q'
+    rotation_world_base: np.ndarray  # (3, 3)
+    omega_base_local: np.ndarray  # (3,) base angular velocity, base frame
+    contact_jacobian: np.ndarray  # Jc (3 * 8, nv): all corners of both feet, left first
+
+
+class WholeBodyModel:
+    """Pinocchio model and data of the controller, plus the frames the tasks use."""
+
+    def __init__(self, pin_model: pin.Model, spec: RobotSpec) -> None:
+        self.model = pin_model
+        self.data = pin_model.createData()
+        self.spec = spec
+        self.nv = pin_model.nv
+        self.n_forces = 3 * CORNERS_PER_FOOT * len(SIDES)
+        self.n_variables = self.nv + self.n_forces
+        self.sole_frame_ids = {s: pin_model.getFrameId(spec.foot(s).sole_frame) for s in SIDES}
+        for side, frame_id in self.sole_frame_ids.items():
+            if frame_id >= pin_model.nframes:
+                raise ValueError(f"{spec.name}: sole frame of the {side} foot is not in the model")
+        self.corners_sole = {s: np.array(spec.foot(s).corners_sole) for s in SIDES}
+        joint_v_index = {name: 6 + k for k, name in enumerate(spec.joints)}
+        self.v_index_actuated = np.array([joint_v_index[j] for j in spec.actuated_joints])
+        self.v_index_passive = np.array([joint_v_index[j] for j in spec.passive_joints], dtype=int)
+        self.passive_damping = np.asarray(spec.passive_joint_damping_nms, dtype=float)
+        self.torque_limits = spec.torque_limit_vector()
+        self.force_scale_n = spec.mass_kg * 9.81 / (CORNERS_PER_FOOT * len(SIDES))
+        self._zero_v = np.zeros(self.nv)
+
+    def force_slice(self, side: str) -> slice:
+        """Columns of x holding the corner forces of the foot on `side`."""
+        k = SIDES.index(side)
+        start = self.nv + 3 * CORNERS_PER_FOOT * k
+        return slice(start, start + 3 * CORNERS_PER_FOOT)
+
+    def nominal_q(self) -> np.ndarray:
+        q = pin.neutral(self.model)
+        q[2] = self.spec.nominal_base_height_m
+        q[7:] = self.spec.nominal_joint_positions_rad
+        return q
+
+    def compute(self, q: np.ndarray, v: np.ndarray) -> WholeBodyTerms:
+        """All rigid-body terms at (q, v), Pinocchio's convention."""
+        model, data = self.model, self.data
+        pin.computeAllTerms(model, data, q, v)
+        mass = np.triu(data.M) + np.triu(data.M, 1).T
+        nle = data.nle.copy()
+        p_com = data.com[0].copy()
+        v_com = data.vcom[0].copy()
+        com_jac = data.Jcom.copy()
+        # drift terms: accelerations at q'' = 0
+        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        pin.updateFramePlacements(model, data)
+        pin.centerOfMass(model, data, q, v, self._zero_v)
+        com_drift = data.acom[0].copy()
+        feet = {}
+        frame = pin.LOCAL_WORLD_ALIGNED
+        for side, frame_id in self.sole_frame_ids.items():
+            placement = data.oMf[frame_id]
+            jac = pin.getFrameJacobian(model, data, frame_id, frame)
+            twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
+            drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector
+            r_corners = self.corners_sole[side] @ placement.rotation.T  # (4, 3) world offsets
+            corner_jac = np.empty((3 * CORNERS_PER_FOOT, self.nv))
+            for k, r in enumerate(r_corners):
+                # v_corner = v_sole + omega x r = J_lin q' - [r]x J_ang q'
+                corner_jac[3 * k : 3 * k + 3] = jac[:3] - pin.skew(r) @ jac[3:]
+            feet[side] = FootTerms(
+                p_sole_world=placement.translation.copy(),
+                rotation_world_sole=placement.rotation.copy(),
+                twist_sole_world=twist.copy(),
+                jacobian=jac,
+                drift=drift.copy(),
+                corner_jacobian=corner_jac,
+                p_corners_world=placement.translation + r_corners,
+            )
+        base = data.oMi[1]
+        return WholeBodyTerms(
+            q=q,
+            v=v,
+            mass_matrix=mass,
+            nonlinear_effects=nle,
+            feet=feet,
+            p_com_world=p_com,
+            v_com_world=v_com,
+            com_jacobian=com_jac,
+            com_drift=com_drift,
+            rotation_world_base=base.rotation.copy(),
+            omega_base_local=v[3:6].copy(),
+            contact_jacobian=np.vstack([feet[s].corner_jacobian for s in SIDES]),
+        )

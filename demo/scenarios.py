@@ -1,0 +1,185 @@
+"""The paper's experiments as headless scenarios (DESIGN.md's command-line contract).
+
+- ``stand``: double support for the whole run (optionally pushed): the HID alone (Sec. IV).
+- ``walk``: active ankles walking forward (Sec. V-A, Fig. 4a).
+- ``walk-push``: the same, pushed laterally by 10 % of body weight for 0.3 s (Fig. 4b).
+- ``step-in-place``: passive ankles stepping in place at the step time tuned to the robot's
+  natural lateral rocking, posture-first hierarchy, no step adjustment (Sec. V-B, Fig. 5a).
+- ``step-in-place-slow``: the same with the step time 50 % longer (Fig. 5b; with
+  ``step_adjustment=True`` Fig. 5c).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from controllers.gait_parameters import GaitParameters
+from controllers.hierarchy import get_preset
+from controllers.walking import WalkingController
+from demo.recorder import Recorder, Series
+from demo.simulation import Push, Simulation
+from robots.model import load_robot
+
+BODY_WEIGHT_N = 55.0 * 9.81  # both robots weigh 55 kg (checked against the spec at run time)
+TUNED_STEP_DURATION_S = 0.5  # passive stepping in place: see the README's timing sweep
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """One headless run. Push direction in degrees (90: towards the robot's left)."""
+
+    name: str
+    robot: str = "active"
+    hierarchy: str | None = None  # None: the robot's default preset
+    step_adjustment: bool = True
+    walking: bool = True
+    step_duration_s: float = 0.5
+    step_duration_scale: float = 1.0
+    step_length_m: float = 0.0
+    dcm_gain_per_s: float = 3.0
+    push_force_fraction: float = 0.0
+    push_direction_deg: float = 90.0
+    push_duration_s: float = 0.3
+    push_step: int = 6  # the push starts in this step (counted from the first lift-off) ...
+    push_phase: float = 0.2  # ... at this fraction of the step
+    push_start_s: float | None = None  # or at this absolute time (stand)
+    duration_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 3600):
+            raise ValueError(f"duration must be in (0, 3600] s, got {self.duration_s}")
+        if not (np.isfinite(self.step_duration_scale) and 0.2 <= self.step_duration_scale <= 3):
+            raise ValueError(
+                f"step duration scale must be in [0.2, 3], got {self.step_duration_scale}"
+            )
+        if not (np.isfinite(self.push_force_fraction) and 0 <= self.push_force_fraction <= 5):
+            raise ValueError(
+                f"push force fraction must be in [0, 5], got {self.push_force_fraction}"
+            )
+        if not 0 <= self.push_phase < 1:
+            raise ValueError(f"push phase must be in [0, 1), got {self.push_phase}")
+
+    @property
+    def gait_parameters(self) -> GaitParameters:
+        return GaitParameters(
+            step_duration_s=self.step_duration_s * self.step_duration_scale,
+            step_length_m=self.step_length_m,
+            dcm_gain_per_s=self.dcm_gain_per_s,
+            step_adjustment=self.step_adjustment,
+            walking=self.walking,
+        )
+
+    def push(self) -> Push | None:
+        if self.push_force_fraction <= 0:
+            return None
+        if self.push_start_s is not None:
+            start = self.push_start_s
+        else:
+            p = self.gait_parameters
+            first_lift_off = p.stand_before_walk_s + p.transfer_duration_s
+            start = first_lift_off + (self.push_step + self.push_phase) * p.step_duration_s
+        return Push(
+            self.push_force_fraction * BODY_WEIGHT_N,
+            self.push_direction_deg,
+            start,
+            self.push_duration_s,
+        )
+
+
+SCENARIOS: dict[str, ScenarioConfig] = {
+    "stand": ScenarioConfig("stand", walking=False, duration_s=10.0, push_start_s=2.0),
+    "walk": ScenarioConfig("walk", step_length_m=0.15, step_duration_s=0.5),
+    "walk-push": ScenarioConfig(
+        "walk-push", step_length_m=0.15, step_duration_s=0.5, push_force_fraction=0.1
+    ),
+    "step-in-place": ScenarioConfig(
+        "step-in-place",
+        robot="passive",
+        step_adjustment=False,
+        step_duration_s=TUNED_STEP_DURATION_S,
+        duration_s=30.0,
+    ),
+    "step-in-place-slow": ScenarioConfig(
+        "step-in-place-slow",
+        robot="passive",
+        step_adjustment=False,
+        step_duration_s=TUNED_STEP_DURATION_S,
+        step_duration_scale=1.5,
+        duration_s=30.0,
+    ),
+}
+
+
+def scenario_config(name: str, **overrides) -> ScenarioConfig:
+    """The named scenario with `overrides` (None values are ignored)."""
+    try:
+        base = SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}") from None
+    return replace(base, **{k: v for k, v in overrides.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    config: ScenarioConfig
+    series: Series
+    fell: bool
+    fall_reason: str
+    time_to_fall_s: float | None
+    steps_taken: int
+    qp_failures: int
+    wall_time_s: float
+    push: Push | None
+
+    @property
+    def real_time_factor(self) -> float:
+        simulated = float(self.series["t_s"][-1]) if len(self.series) else 0.0
+        return simulated / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+def build_simulation(config: ScenarioConfig) -> Simulation:
+    models = load_robot(config.robot)
+    if abs(models.spec.mass_kg * 9.81 - BODY_WEIGHT_N) > 1e-6:
+        raise ValueError(f"robot {config.robot} does not weigh 55 kg; push fractions assume it")
+    hierarchy = get_preset(config.hierarchy) if config.hierarchy else None
+    controller = WalkingController(models.pin_model, models.spec, config.gait_parameters, hierarchy)
+    return Simulation(models, controller)
+
+
+def run_scenario(
+    config: ScenarioConfig, progress: Callable[[float, float], None] | None = None
+) -> ScenarioResult:
+    """Run `config` headless until its duration or a fall; `progress(t_s, duration_s)` is
+    called about once per simulated second."""
+    sim = build_simulation(config)
+    push = config.push()
+    if push is not None:
+        sim.push(push)
+    recorder = Recorder(capacity=int(config.duration_s / sim.dt_s) + 16)
+    n_ticks = int(round(config.duration_s / sim.dt_s))
+    fell, reason, t_fall = False, "", None
+    wall_start = time.perf_counter()
+    for k in range(n_ticks):
+        report = sim.step()
+        recorder.record(report)
+        if report.fall.fell:
+            fell, reason, t_fall = True, report.fall.reason, sim.t_s
+            break
+        if progress is not None and k % 1000 == 999:
+            progress(sim.t_s, config.duration_s)
+    wall = time.perf_counter() - wall_start
+    return ScenarioResult(
+        config=config,
+        series=recorder.series(),
+        fell=fell,
+        fall_reason=reason,
+        time_to_fall_s=t_fall,
+        steps_taken=sim.controller.gait.steps_completed,
+        qp_failures=sim.controller.qp_failures,
+        wall_time_s=wall,
+        push=push,
+    )

@@ -1,0 +1,144 @@
+"""The simulation loop: MuJoCo at 1 ms, the controller every tick, pushes, fall detection.
+
+Data flows one way (DESIGN.md): read MuJoCo's state, convert it once to Pinocchio's convention,
+ask the controller for torques, write them to the motors, apply any push, step. Nothing here
+draws or serves; the web app runs this loop in a thread and reads snapshots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import mujoco
+import numpy as np
+
+from robots.model import RobotModels
+from robots.state import mujoco_to_pinocchio
+
+FALL_HEIGHT_FRACTION = 0.6
+FALL_TILT_RAD = np.deg2rad(45.0)
+
+
+class Controller(Protocol):
+    """What the loop needs of a controller: torques from (time, Pinocchio state)."""
+
+    def compute(self, t_s: float, q: np.ndarray, v: np.ndarray): ...
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None: ...
+
+
+@dataclass(frozen=True)
+class Push:
+    """A horizontal force on the pelvis: `force_n` newtons towards `direction_deg` (0 = +x,
+    90 = +y, to the robot's left), from `start_s` for `duration_s` seconds of simulated time."""
+
+    force_n: float
+    direction_deg: float
+    start_s: float
+    duration_s: float
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.force_n) and self.force_n >= 0):
+            raise ValueError(f"push force must be finite and >= 0 N, got {self.force_n}")
+        if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 5):
+            raise ValueError(f"push duration must be in (0, 5] s, got {self.duration_s}")
+        if not (np.isfinite(self.direction_deg) and np.isfinite(self.start_s)):
+            raise ValueError("push direction and start time must be finite")
+
+    def force_world(self, t_s: float) -> np.ndarray:
+        if not self.start_s <= t_s < self.start_s + self.duration_s:
+            return np.zeros(3)
+        angle = np.deg2rad(self.direction_deg)
+        return self.force_n * np.array([np.cos(angle), np.sin(angle), 0.0])
+
+
+@dataclass(frozen=True)
+class FallCheck:
+    fell: bool
+    reason: str
+
+
+def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.ndarray) -> FallCheck:
+    """Fall: pelvis below 60 % of its nominal height, torso tilt over 45 degrees, a non-finite
+    state, or any new MuJoCo warning (MuJoCo's silent auto-reset raises one)."""
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        return FallCheck(True, "non-finite state")
+    new_warnings = np.array([w.number for w in data.warning]) - warnings_before
+    if np.any(new_warnings > 0):
+        names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(new_warnings)]
+        return FallCheck(True, f"MuJoCo warning {', '.join(names)}")
+    height = data.qpos[2]
+    if height < FALL_HEIGHT_FRACTION * models.spec.nominal_base_height_m:
+        return FallCheck(True, f"pelvis at {height:.2f} m, below 60 % of its nominal height")
+    w, x, y, _ = data.qpos[3:7] / np.linalg.norm(data.qpos[3:7])
+    # z axis of the base in the world: cos(tilt) = R[2, 2] = 1 - 2 (x^2 + y^2)
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
+    if cos_tilt < np.cos(FALL_TILT_RAD):
+        return FallCheck(
+            True, f"torso tilted {np.degrees(np.arccos(np.clip(cos_tilt, -1, 1))):.0f} deg"
+        )
+    return FallCheck(False, "")
+
+
+@dataclass(frozen=True)
+class StepReport:
+    t_s: float
+    output: object  # what the controller returned this tick
+    push_force_world: np.ndarray
+    fall: FallCheck
+
+
+class Simulation:
+    """One robot in MuJoCo driven by one controller, at the model's 1 ms timestep."""
+
+    def __init__(self, models: RobotModels, controller: Controller) -> None:
+        self.models = models
+        self.model = models.mj_model
+        self.data = mujoco.MjData(self.model)
+        self.controller = controller
+        self.pelvis_id = mujoco.mj_name2id(
+            self.model, mujoco.mjtObj.mjOBJ_BODY, models.spec.base_body
+        )
+        self.pushes: list[Push] = []
+        self.reset()
+
+    @property
+    def t_s(self) -> float:
+        return float(self.data.time)
+
+    @property
+    def dt_s(self) -> float:
+        return float(self.model.opt.timestep)
+
+    def reset(self) -> None:
+        """Back to the nominal standing posture (keyframe 'home') at t = 0, no push."""
+        mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
+        mujoco.mj_forward(self.model, self.data)
+        self.pushes = []
+        self._warnings = np.array([w.number for w in self.data.warning])
+        q, v = self.state()
+        self.controller.reset(q, v)
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The robot's state in Pinocchio's convention."""
+        return mujoco_to_pinocchio(self.data.qpos, self.data.qvel)
+
+    def push(self, push: Push) -> None:
+        self.pushes = [p for p in self.pushes if p.start_s + p.duration_s > self.t_s] + [push]
+
+    def push_force_world(self, t_s: float) -> np.ndarray:
+        return sum((p.force_world(t_s) for p in self.pushes), np.zeros(3))
+
+    def step(self) -> StepReport:
+        """One control tick and one physics step."""
+        t_s = self.t_s
+        q, v = self.state()
+        output = self.controller.compute(t_s, q, v)
+        self.data.ctrl[self.models.actuator_of_joint] = output.tau
+        force = self.push_force_world(t_s)
+        self.data.xfrc_applied[self.pelvis_id, :3] = force
+        mujoco.mj_step(self.model, self.data)
+        fall = check_fall(self.models, self.data, self._warnings)
+        self._warnings = np.array([w.number for w in self.data.warning])
+        return StepReport(t_s, output, force, fall)

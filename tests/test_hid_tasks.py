@@ -1,0 +1,161 @@
+"""The HID's tasks and rank-0 rows against finite differences and Pinocchio's own algorithms."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from controllers.hid import HierarchicalInverseDynamics
+from controllers.hierarchy import get_preset
+from controllers.physics_constraints import dynamics_rows
+from controllers.references import TaskGains, TaskReferences
+from controllers.tasks import com_task, swing_foot_task
+from controllers.whole_body import WholeBodyModel
+from robots.model import load_robot
+
+EPS = 1e-6
+
+
+@pytest.fixture(scope="module", params=["active", "passive"])
+def model(request):
+    models = load_robot(request.param)
+    return WholeBodyModel(models.pin_model, models.spec)
+
+
+def _random_state(model, seed):
+    rng = np.random.default_rng(seed)
+    q = model.nominal_q()
+    q[7:] += rng.uniform(-0.2, 0.2, len(q) - 7)
+    q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(*rng.uniform(-0.2, 0.2, 3))).coeffs()
+    v = rng.uniform(-1, 1, model.nv)
+    return q, v
+
+
+def _finite_difference(model, f, q, v):
+    """d/dt f(q (+) t v) at t = 0, central differences."""
+    plus = f(pin.integrate(model.model, q, EPS * v))
+    minus = f(pin.integrate(model.model, q, -EPS * v))
+    return (plus - minus) / (2 * EPS)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_jacobians_match_finite_differences(model, seed):
+    q, v = _random_state(model, seed)
+    terms = model.compute(q, v)
+    data = model.model.createData()
+
+    def com(qq):
+        return pin.centerOfMass(model.model, data, qq)
+
+    np.testing.assert_allclose(
+        terms.com_jacobian @ v, _finite_difference(model, com, q, v), atol=1e-6
+    )
+    for side, frame_id in model.sole_frame_ids.items():
+
+        def sole(qq, frame_id=frame_id):
+            pin.framesForwardKinematics(model.model, data, qq)
+            return pd_copy(data.oMf[frame_id])
+
+        foot = terms.feet[side]
+        plus = sole(pin.integrate(model.model, q, EPS * v))
+        minus = sole(pin.integrate(model.model, q, -EPS * v))
+        lin = (plus.translation - minus.translation) / (2 * EPS)
+        ang = pin.log3(plus.rotation @ minus.rotation.T) / (2 * EPS)
+        np.testing.assert_allclose(foot.jacobian @ v, np.concatenate([lin, ang]), atol=1e-6)
+        np.testing.assert_allclose(foot.twist_sole_world, foot.jacobian @ v, atol=1e-10)
+
+        def corners(qq, frame_id=frame_id, side=side):
+            pin.framesForwardKinematics(model.model, data, qq)
+            m = data.oMf[frame_id]
+            return (model.corners_sole[side] @ m.rotation.T + m.translation).ravel()
+
+        np.testing.assert_allclose(
+            foot.corner_jacobian @ v, _finite_difference(model, corners, q, v), atol=1e-6
+        )
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_drift_terms_match_finite_differences(model, seed):
+    """J' q' is the time derivative of J(q) q' along q(t) = q (+) t q' (q' held)."""
+    q, v = _random_state(model, seed)
+    terms = model.compute(q, v)
+    plus = model.compute(pin.integrate(model.model, q, EPS * v), v)
+    minus = model.compute(pin.integrate(model.model, q, -EPS * v), v)
+    com_drift = (plus.com_jacobian @ v - minus.com_jacobian @ v) / (2 * EPS)
+    np.testing.assert_allclose(terms.com_drift, com_drift, atol=1e-5)
+    for side in ("left", "right"):
+        d = (plus.feet[side].jacobian @ v - minus.feet[side].jacobian @ v) / (2 * EPS)
+        # classical acceleration: the linear part includes omega x v of the moving frame origin
+        np.testing.assert_allclose(terms.feet[side].drift, d, atol=1e-5)
+
+
+def test_dynamics_rows_are_equation_9(model):
+    """A x - b = S^T tau for x = [q'', lambda / scale], with tau from Pinocchio's RNEA."""
+    q, v = _random_state(model, 5)
+    terms = model.compute(q, v)
+    rng = np.random.default_rng(5)
+    qdd = rng.normal(size=model.nv)
+    forces = rng.normal(size=model.n_forces) * 100.0
+    generalized = pin.rnea(model.model, model.model.createData(), q, v, qdd)
+    generalized -= terms.contact_jacobian.T @ forces
+    x = np.concatenate([qdd, forces / model.force_scale_n])
+    rows = np.arange(model.nv)
+    a, b = dynamics_rows(model, terms, rows)
+    np.testing.assert_allclose(a @ x - b, generalized, rtol=1e-9, atol=1e-8)
+
+
+def test_com_and_swing_tasks_realise_their_references(model):
+    """A q'' solving a task exactly produces the task-space acceleration it asked for."""
+    q, v = _random_state(model, 6)
+    terms = model.compute(q, v)
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    refs = TaskReferences(
+        ("left",),
+        np.array([0.02, 0.05]),
+        model.spec.com_height_m,
+        omega,
+        np.zeros(12),
+        p_swing_world=np.array([0.1, -0.1, 0.05]),
+        v_swing_world=np.zeros(3),
+        a_swing_world=np.array([0.0, 0.0, 1.0]),
+    )
+    gains = TaskGains()
+    com = com_task(model, terms, refs, gains)
+    swing = swing_foot_task(model, terms, refs, gains, with_orientation=model.spec.has_ankle_torque)
+    stacked_a = np.vstack([com.A[:, : model.nv], swing.A[:, : model.nv]])
+    stacked_b = np.concatenate([com.b, swing.b])
+    qdd = np.linalg.lstsq(stacked_a, stacked_b, rcond=None)[0]
+    data = model.model.createData()
+    pin.forwardKinematics(model.model, data, q, v, qdd)
+    pin.centerOfMass(model.model, data, q, v, qdd)
+    expected_horizontal = omega**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
+    np.testing.assert_allclose(data.acom[0][:2], expected_horizontal, atol=1e-8)
+    pin.updateFramePlacements(model.model, data)
+    a_swing = pin.getFrameClassicalAcceleration(
+        model.model, data, model.sole_frame_ids["right"], pin.LOCAL_WORLD_ALIGNED
+    ).linear
+    np.testing.assert_allclose(a_swing, swing.b[:3] + terms.feet["right"].drift[:3], atol=1e-8)
+
+
+def test_standing_solution_is_physical(model):
+    """At rest in double support the HID returns torques that hold the robot (Eq. 9) and
+    unilateral corner forces carrying its weight."""
+    q = model.nominal_q()
+    v = np.zeros(model.nv)
+    terms = model.compute(q, v)
+    hid = HierarchicalInverseDynamics(
+        model, get_preset(model.spec.default_hierarchy).with_task_at("com", 1)
+    )
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    refs = TaskReferences(
+        ("left", "right"), terms.p_com_world[:2], model.spec.com_height_m, omega, q[7:]
+    )
+    result = hid.solve(terms, refs)
+    assert result.solved, result.status
+    assert np.sum(result.contact_forces[:, 2]) == pytest.approx(model.spec.mass_kg * 9.81, rel=1e-4)
+    assert np.all(result.contact_forces[:, 2] >= -1e-6)
+    assert np.all(np.abs(result.tau) <= model.torque_limits + 1e-9)
+    assert np.max(np.abs(result.qdd)) < 1e-4
+
+
+def pd_copy(placement):
+    return pin.SE3(placement.rotation.copy(), placement.translation.copy())
