@@ -2,9 +2,14 @@
 
 Each tick: rank 0 (physics) from `controllers.physics_constraints`, then one level per rank of
 the `Hierarchy`, then a small regularisation level (smallest accelerations and contact forces,
-so the solution is unique and the forces spread over the corners). The torques come from the
-actuated rows of Eq. 9, tau = M_a q'' + N_a - Jc_a^T lambda. A failed or inaccurate solve is
-never used: the previous tick's torques are applied instead and `failures` counts it.
+so the solution is unique and the load is shared by the feet). The torques come from the
+actuated rows of Eq. 9, tau = M_a q'' + N_a - Jc_a^T lambda.
+
+A failed or inaccurate solve is never used silently; `failures` counts every one, and the
+result says which fallback acted: when a task level (rank 1 or lower) fails, the solution of
+the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
+0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
+applied.
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from controllers.tasks import (
 )
 from controllers.whole_body import WholeBodyModel, WholeBodyTerms
 
+PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
 REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
 
@@ -37,7 +43,7 @@ class HidResult:
 
     tau: np.ndarray  # (n_actuated,) N m, in the spec's actuated-joint order
     qdd: np.ndarray  # (nv,) the cascade's accelerations (zeros when it failed)
-    contact_forces: np.ndarray  # (8, 3) N, corner forces, left foot first
+    contact_wrenches: np.ndarray  # (2, 6) N and N m: sole wrenches (force, moment), left first
     solved: bool
     used_fallback: bool
     status: str
@@ -61,7 +67,9 @@ class HierarchicalInverseDynamics:
         self.gains = gains if gains is not None else TaskGains()
         if cascade_settings is None:
             # rank-0 rows are torques (N m) and scaled forces: 1e-4 of either is no violation
-            cascade_settings = CascadeSettings(physical_levels=2, infeasible_slack_tol=1e-4)
+            cascade_settings = CascadeSettings(
+                physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-4
+            )
         self.cascade = QPCascade(model.n_variables, cascade_settings)
         self.failures = 0
         self._last_tau = np.zeros(len(model.v_index_actuated))
@@ -102,24 +110,32 @@ class HierarchicalInverseDynamics:
         return levels
 
     def solve(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidResult:
-        """Torques for this tick (Eq. 9-16)."""
+        """Torques for this tick (Eq. 9-16), with the fallbacks of the module docstring."""
         t0 = time.perf_counter()
         levels = self.levels(terms, refs)
         t1 = time.perf_counter()
         result = self.cascade.solve(levels)
         t2 = time.perf_counter()
-        nv = self.model.nv
-        if result.solved and np.all(np.isfinite(result.x)):
-            qdd, forces = result.x[:nv], result.x[nv:]
+        finite = bool(np.all(np.isfinite(result.x)))
+        physics_held = result.infeasible_level is None and (
+            result.failed_level is None or result.failed_level >= PHYSICAL_LEVELS
+        )
+        if finite and physics_held:
+            # solved, or a task level failed: then x is the optimum of the levels above it,
+            # which still satisfies rank 0 and every higher priority
+            if not result.solved:
+                self.failures += 1
+            nv = self.model.nv
             a, b = dynamics_rows(self.model, terms, self.model.v_index_actuated)
             tau = np.clip(a @ result.x - b, -self.model.torque_limits, self.model.torque_limits)
             self._last_tau = tau
+            wrenches = (self.model.wrench_scale * result.x[nv:]).reshape(-1, 6)
             return HidResult(
                 tau,
-                qdd,
-                self.model.force_scale_n * forces.reshape(-1, 3),
-                True,
-                False,
+                result.x[:nv],
+                wrenches,
+                result.solved,
+                not result.solved,
                 result.status,
                 result,
                 t1 - t0,
@@ -128,11 +144,11 @@ class HierarchicalInverseDynamics:
         self.failures += 1
         return HidResult(
             self._last_tau.copy(),
-            np.zeros(nv),
-            np.zeros((self.model.n_forces // 3, 3)),
+            np.zeros(self.model.nv),
+            np.zeros((self.model.n_forces // 6, 6)),
             False,
             True,
-            result.status,
+            f"{result.status}; previous torques applied",
             result,
             t1 - t0,
             t2 - t1,

@@ -118,14 +118,21 @@ def _check_task(task: str) -> None:
 
 
 PRESETS: dict[str, Hierarchy] = {
-    # Sec. V-A, active ankles: DCM (CoM) and foot tasks at rank 1, posture and base at rank 2.
-    # The base orientation also sits at rank 1 with a small weight: a strict CoM-only rank 1
-    # takes all the angular momentum it wants and rolls the pelvis under a push.
+    # Sec. V-A, active ankles: DCM (CoM) and foot tasks at rank 1, posture (and in the paper
+    # the base) at rank 2. Here the base orientation sits at rank 1 with a small weight: a
+    # CoM-only rank 1 takes whatever angular momentum it wants, the whole-body CoP drifts to
+    # the sole's edge and the DCM error and step modifications of undisturbed walking grow
+    # about 5-fold (measured: 6.7 mm and 31 mm against 0.9 mm and 6.6 mm over 5 s of `walk`).
+    # Move it to rank 2 in the web page to see the paper's literal hierarchy.
     "dcm-first": Hierarchy(
         "dcm-first",
         (
-            (TaskEntry("com", 1.0), TaskEntry("swing_foot", 1.0)),
-            (TaskEntry("posture", 1.0), TaskEntry("base_orientation", 1.0)),
+            (
+                TaskEntry("com", 1.0),
+                TaskEntry("swing_foot", 1.0),
+                TaskEntry("base_orientation", 0.1),
+            ),
+            (TaskEntry("posture", 1.0),),
         ),
     ),
     # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all.

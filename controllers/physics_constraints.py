@@ -1,4 +1,4 @@
-"""Rank 0 of the hierarchy: physical consistency (Eq. 9 and Eq. 11, torque limits, friction).
+"""Rank 0 of the hierarchy: physical consistency (Eq. 9 and Eq. 11, torque limits, contact wrench).
 
 Every constraint yields its affine map in x = [q'', lambda] with a fixed number of rows whatever
 the contact state (rows of a swinging foot's contact become 0 = 0), so that each QP level keeps
@@ -11,16 +11,16 @@ import numpy as np
 
 from controllers.qp_cascade import EqualityTask, InequalityTask, Level
 from controllers.references import TaskGains, TaskReferences
-from controllers.whole_body import CORNERS_PER_FOOT, WholeBodyModel, WholeBodyTerms
+from controllers.whole_body import WRENCH_SIZE, WholeBodyModel, WholeBodyTerms
 from robots.spec import SIDES
 
 
 def dynamics_rows(model: WholeBodyModel, terms: WholeBodyTerms, rows: np.ndarray):
     """Rows of Eq. 9 as (A, b) with A x = M q'' - Jc^T lambda and b = -N: A x - b = S^T tau.
 
-    The force columns carry the scale of x's force entries (`WholeBodyModel.force_scale_n`).
+    The wrench columns carry the scale of x's wrench entries (`WholeBodyModel.wrench_scale`).
     """
-    jc_t = terms.contact_jacobian[:, rows].T * model.force_scale_n
+    jc_t = terms.contact_jacobian[:, rows].T * model.wrench_scale
     a = np.hstack([terms.mass_matrix[rows], -jc_t])
     return a, -terms.nonlinear_effects[rows]
 
@@ -55,14 +55,14 @@ def stance_contact(
 
 
 def swing_foot_unloaded(model: WholeBodyModel, refs: TaskReferences) -> EqualityTask:
-    """A foot that is not in contact carries no contact force (lambda of its corners = 0)."""
-    n_foot = 3 * CORNERS_PER_FOOT
-    a = np.zeros((2 * n_foot, model.n_variables))
+    """A foot that is not in contact carries no contact wrench."""
+    a = np.zeros((2 * WRENCH_SIZE, model.n_variables))
     for k, side in enumerate(SIDES):
         if side not in refs.stance_sides:
-            columns = model.force_slice(side)
-            a[n_foot * k : n_foot * (k + 1), columns] = np.eye(n_foot)
-    return EqualityTask("swing_foot_unloaded", a, np.zeros(2 * n_foot))
+            a[WRENCH_SIZE * k : WRENCH_SIZE * (k + 1), model.wrench_slice(side)] = np.eye(
+                WRENCH_SIZE
+            )
+    return EqualityTask("swing_foot_unloaded", a, np.zeros(2 * WRENCH_SIZE))
 
 
 def torque_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
@@ -71,22 +71,50 @@ def torque_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTas
     return InequalityTask("torque_limits", a, b - model.torque_limits, b + model.torque_limits)
 
 
-def friction_pyramids(model: WholeBodyModel, gains: TaskGains) -> InequalityTask:
-    """Unilateral corner forces inside linearised friction cones: fz >= 0, |fx|, |fy| <= mu fz.
-
-    With every corner force unilateral, the CoP stays inside the support polygon (Sec. IV-C).
-    """
-    mu = gains.friction_coefficient
-    n_corners = CORNERS_PER_FOOT * len(SIDES)
-    pyramid = np.array(
-        [[0, 0, 1], [1, 0, -mu], [-1, 0, -mu], [0, 1, -mu], [0, -1, -mu]], dtype=float
+def contact_wrench_rows(half_length_m: float, half_width_m: float, mu: float) -> np.ndarray:
+    """Rows G with G w_sole <= 0 for a wrench w = [f, m] in the sole frame (Sec. IV-C):
+    fz >= 0; |fx|, |fy| <= mu fz (friction pyramid); CoP inside the sole rectangle,
+    |m_x| <= half_width fz and |m_y| <= half_length fz; |m_z| <= mu * half_width fz."""
+    return np.array(
+        [
+            [0, 0, -1, 0, 0, 0],
+            [1, 0, -mu, 0, 0, 0],
+            [-1, 0, -mu, 0, 0, 0],
+            [0, 1, -mu, 0, 0, 0],
+            [0, -1, -mu, 0, 0, 0],
+            [0, 0, -half_width_m, 1, 0, 0],
+            [0, 0, -half_width_m, -1, 0, 0],
+            [0, 0, -half_length_m, 0, 1, 0],
+            [0, 0, -half_length_m, 0, -1, 0],
+            [0, 0, -mu * half_width_m, 0, 0, 1],
+            [0, 0, -mu * half_width_m, 0, 0, -1],
+        ],
+        dtype=float,
     )
-    c = np.zeros((5 * n_corners, model.n_variables))
-    for k in range(n_corners):
-        c[5 * k : 5 * k + 5, model.nv + 3 * k : model.nv + 3 * k + 3] = pyramid
-    lower = np.tile([0.0, -np.inf, -np.inf, -np.inf, -np.inf], n_corners)
-    upper = np.tile([np.inf, 0.0, 0.0, 0.0, 0.0], n_corners)
-    return InequalityTask("friction_pyramids", c, lower, upper)
+
+
+def contact_wrench_cones(
+    model: WholeBodyModel, terms: WholeBodyTerms, gains: TaskGains
+) -> InequalityTask:
+    """Unilateral contact, friction pyramid and CoP inside each sole, on the sole's wrench.
+
+    The rows act on the wrench rotated into the sole frame, so a yawed or tilted foot is
+    handled; a swinging foot's wrench is zero and meets them trivially.
+    """
+    foot = model.spec.feet[0]
+    g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, gains.friction_coefficient)
+    rows = g.shape[0]
+    c = np.zeros((rows * len(SIDES), model.n_variables))
+    for k, side in enumerate(SIDES):
+        r = terms.feet[side].rotation_world_sole
+        to_sole = np.zeros((6, 6))
+        to_sole[:3, :3] = r.T
+        to_sole[3:, 3:] = r.T
+        columns = model.wrench_slice(side)
+        scale = model.wrench_scale[WRENCH_SIZE * k : WRENCH_SIZE * (k + 1)]
+        c[rows * k : rows * (k + 1), columns] = g @ to_sole * scale
+    upper = np.zeros(rows * len(SIDES))
+    return InequalityTask("contact_wrench_cones", c, np.full_like(upper, -np.inf), upper)
 
 
 def physics_levels(
@@ -108,5 +136,7 @@ def physics_levels(
     ]
     return (
         Level(equalities=tuple(t for t in equalities if t is not None)),
-        Level(inequalities=(torque_limits(model, terms), friction_pyramids(model, gains))),
+        Level(
+            inequalities=(torque_limits(model, terms), contact_wrench_cones(model, terms, gains))
+        ),
     )

@@ -31,6 +31,10 @@ from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
 
+COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
+# the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
+
+
 @dataclass(frozen=True)
 class TickTiming:
     """Wall time of the parts of one controller tick (s)."""
@@ -79,8 +83,8 @@ class WalkingController:
         foot = spec.feet[0]
         self.gait = GaitScheduler(
             self.omega,
-            foot.half_length_m,
-            foot.half_width_m,
+            foot.half_length_m - COP_MARGIN_M,
+            foot.half_width_m - COP_MARGIN_M,
             cop_in_foot=spec.has_ankle_torque,
             parameters=parameters,
             limits=limits,

@@ -1,11 +1,14 @@
 """Rigid-body terms of one control tick, computed once with Pinocchio and shared by all tasks.
 
 The decision vector of the hierarchical inverse dynamics (Sec. IV) is
-x = [q'' (nv: base twist rate in Pinocchio's local convention, then joints), lambda (3 per
-contact corner: 4 corners per foot, left foot first)]; torques are recovered from the actuated
-rows of Eq. 9, so they are not variables. The forces are scaled: x holds lambda / force_scale_n
-(force_scale_n = one eighth of the robot's weight, the load of one corner in double support), so
-that accelerations and forces have the same order of magnitude for OSQP.
+x = [q'' (nv: base twist rate in Pinocchio's local convention, then joints), lambda (the 6D
+contact wrench of each sole, force then moment about the sole origin, world-aligned axes; left
+foot first)]; torques are recovered from the actuated rows of Eq. 9, so they are not variables.
+A flat rectangular sole is modelled by its wrench rather than by corner forces: the CoP and
+friction constraints are then linear in it (Sec. IV-C) and only bind when the CoP really
+reaches the sole's edge. The wrench is scaled: x holds lambda / wrench_scale (half the robot's
+weight for forces, that times 0.1 m for moments), so that accelerations and wrenches have the
+same order of magnitude for OSQP.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ import pinocchio as pin
 
 from robots.spec import SIDES, RobotSpec
 
-CORNERS_PER_FOOT = 4
+WRENCH_SIZE = 6
 
 
 @dataclass(frozen=True)
@@ -29,8 +32,6 @@ class FootTerms:
     twist_sole_world: np.ndarray  # (6,) linear m/s then angular rad/s, world-aligned
     jacobian: np.ndarray  # (6, nv) world-aligned 6D Jacobian of the sole frame
     drift: np.ndarray  # (6,) J' q': classical acceleration of the sole at q'' = 0
-    corner_jacobian: np.ndarray  # (3 * 4, nv): linear Jacobians of the four corners
-    p_corners_world: np.ndarray  # (4, 3) m
 
 
 @dataclass(frozen=True)
@@ -48,7 +49,7 @@ class WholeBodyTerms:
     com_drift: np.ndarray  # (3,) J_com' q'
     rotation_world_base: np.ndarray  # (3, 3)
     omega_base_local: np.ndarray  # (3,) base angular velocity, base frame
-    contact_jacobian: np.ndarray  # Jc (3 * 8, nv): all corners of both feet, left first
+    contact_jacobian: np.ndarray  # Jc (12, nv): the two sole Jacobians, left first
 
 
 class WholeBodyModel:
@@ -59,26 +60,26 @@ class WholeBodyModel:
         self.data = pin_model.createData()
         self.spec = spec
         self.nv = pin_model.nv
-        self.n_forces = 3 * CORNERS_PER_FOOT * len(SIDES)
+        self.n_forces = WRENCH_SIZE * len(SIDES)
         self.n_variables = self.nv + self.n_forces
         self.sole_frame_ids = {s: pin_model.getFrameId(spec.foot(s).sole_frame) for s in SIDES}
         for side, frame_id in self.sole_frame_ids.items():
             if frame_id >= pin_model.nframes:
                 raise ValueError(f"{spec.name}: sole frame of the {side} foot is not in the model")
-        self.corners_sole = {s: np.array(spec.foot(s).corners_sole) for s in SIDES}
         joint_v_index = {name: 6 + k for k, name in enumerate(spec.joints)}
         self.v_index_actuated = np.array([joint_v_index[j] for j in spec.actuated_joints])
         self.v_index_passive = np.array([joint_v_index[j] for j in spec.passive_joints], dtype=int)
         self.passive_damping = np.asarray(spec.passive_joint_damping_nms, dtype=float)
         self.torque_limits = spec.torque_limit_vector()
-        self.force_scale_n = spec.mass_kg * 9.81 / (CORNERS_PER_FOOT * len(SIDES))
+        half_weight_n = 0.5 * spec.mass_kg * 9.81
+        foot_scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1]) * half_weight_n
+        self.wrench_scale = np.tile(foot_scale, len(SIDES))  # N and N m per unit of x
         self._zero_v = np.zeros(self.nv)
 
-    def force_slice(self, side: str) -> slice:
-        """Columns of x holding the corner forces of the foot on `side`."""
-        k = SIDES.index(side)
-        start = self.nv + 3 * CORNERS_PER_FOOT * k
-        return slice(start, start + 3 * CORNERS_PER_FOOT)
+    def wrench_slice(self, side: str) -> slice:
+        """Columns of x holding the (scaled) contact wrench of the sole on `side`."""
+        start = self.nv + WRENCH_SIZE * SIDES.index(side)
+        return slice(start, start + WRENCH_SIZE)
 
     def nominal_q(self) -> np.ndarray:
         q = pin.neutral(self.model)
@@ -107,19 +108,12 @@ class WholeBodyModel:
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector
-            r_corners = self.corners_sole[side] @ placement.rotation.T  # (4, 3) world offsets
-            corner_jac = np.empty((3 * CORNERS_PER_FOOT, self.nv))
-            for k, r in enumerate(r_corners):
-                # v_corner = v_sole + omega x r = J_lin q' - [r]x J_ang q'
-                corner_jac[3 * k : 3 * k + 3] = jac[:3] - pin.skew(r) @ jac[3:]
             feet[side] = FootTerms(
                 p_sole_world=placement.translation.copy(),
                 rotation_world_sole=placement.rotation.copy(),
                 twist_sole_world=twist.copy(),
                 jacobian=jac,
                 drift=drift.copy(),
-                corner_jacobian=corner_jac,
-                p_corners_world=placement.translation + r_corners,
             )
         base = data.oMi[1]
         return WholeBodyTerms(
@@ -134,5 +128,5 @@ class WholeBodyModel:
             com_drift=com_drift,
             rotation_world_base=base.rotation.copy(),
             omega_base_local=v[3:6].copy(),
-            contact_jacobian=np.vstack([feet[s].corner_jacobian for s in SIDES]),
+            contact_jacobian=np.vstack([feet[s].jacobian for s in SIDES]),
         )

@@ -64,7 +64,7 @@ def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.nda
     state, or any new MuJoCo warning (MuJoCo's silent auto-reset raises one)."""
     if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
         return FallCheck(True, "non-finite state")
-    new_warnings = np.array([w.number for w in data.warning]) - warnings_before
+    new_warnings = np.array(data.warning.number) - warnings_before
     if np.any(new_warnings > 0):
         names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(new_warnings)]
         return FallCheck(True, f"MuJoCo warning {', '.join(names)}")
@@ -116,7 +116,7 @@ class Simulation:
         mujoco.mj_resetDataKeyframe(self.model, self.data, 0)
         mujoco.mj_forward(self.model, self.data)
         self.pushes = []
-        self._warnings = np.array([w.number for w in self.data.warning])
+        self._warnings = np.array(self.data.warning.number)
         q, v = self.state()
         self.controller.reset(q, v)
 
@@ -140,5 +140,5 @@ class Simulation:
         self.data.xfrc_applied[self.pelvis_id, :3] = force
         mujoco.mj_step(self.model, self.data)
         fall = check_fall(self.models, self.data, self._warnings)
-        self._warnings = np.array([w.number for w in self.data.warning])
+        self._warnings = np.array(self.data.warning.number)
         return StepReport(t_s, output, force, fall)

@@ -63,15 +63,6 @@ def test_jacobians_match_finite_differences(model, seed):
         np.testing.assert_allclose(foot.jacobian @ v, np.concatenate([lin, ang]), atol=1e-6)
         np.testing.assert_allclose(foot.twist_sole_world, foot.jacobian @ v, atol=1e-10)
 
-        def corners(qq, frame_id=frame_id, side=side):
-            pin.framesForwardKinematics(model.model, data, qq)
-            m = data.oMf[frame_id]
-            return (model.corners_sole[side] @ m.rotation.T + m.translation).ravel()
-
-        np.testing.assert_allclose(
-            foot.corner_jacobian @ v, _finite_difference(model, corners, q, v), atol=1e-6
-        )
-
 
 @pytest.mark.parametrize("seed", [3, 4])
 def test_drift_terms_match_finite_differences(model, seed):
@@ -97,7 +88,7 @@ def test_dynamics_rows_are_equation_9(model):
     forces = rng.normal(size=model.n_forces) * 100.0
     generalized = pin.rnea(model.model, model.model.createData(), q, v, qdd)
     generalized -= terms.contact_jacobian.T @ forces
-    x = np.concatenate([qdd, forces / model.force_scale_n])
+    x = np.concatenate([qdd, forces / model.wrench_scale])
     rows = np.arange(model.nv)
     a, b = dynamics_rows(model, terms, rows)
     np.testing.assert_allclose(a @ x - b, generalized, rtol=1e-9, atol=1e-8)
@@ -138,7 +129,7 @@ def test_com_and_swing_tasks_realise_their_references(model):
 
 def test_standing_solution_is_physical(model):
     """At rest in double support the HID returns torques that hold the robot (Eq. 9) and
-    unilateral corner forces carrying its weight."""
+    unilateral contact wrenches carrying its weight, with the CoP inside each sole."""
     q = model.nominal_q()
     v = np.zeros(model.nv)
     terms = model.compute(q, v)
@@ -151,8 +142,11 @@ def test_standing_solution_is_physical(model):
     )
     result = hid.solve(terms, refs)
     assert result.solved, result.status
-    assert np.sum(result.contact_forces[:, 2]) == pytest.approx(model.spec.mass_kg * 9.81, rel=1e-4)
-    assert np.all(result.contact_forces[:, 2] >= -1e-6)
+    wrenches = result.contact_wrenches
+    assert np.sum(wrenches[:, 2]) == pytest.approx(model.spec.mass_kg * 9.81, rel=1e-4)
+    assert np.all(wrenches[:, 2] > 0.3 * model.spec.mass_kg * 9.81)
+    cop_sole = np.column_stack([-wrenches[:, 4], wrenches[:, 3]]) / wrenches[:, 2:3]
+    assert np.all(np.abs(cop_sole) <= [0.1 + 1e-6, 0.05 + 1e-6])
     assert np.all(np.abs(result.tau) <= model.torque_limits + 1e-9)
     assert np.max(np.abs(result.qdd)) < 1e-4
 

@@ -9,6 +9,8 @@ def test_presets_are_the_papers():
     dcm_first = get_preset("dcm-first")
     assert dcm_first.rank_of("com") == 1 and dcm_first.rank_of("swing_foot") == 1
     assert dcm_first.rank_of("posture") == 2
+    assert dcm_first.rank_of("base_orientation") == 1  # weighted, see PRESETS
+    assert dcm_first.weight_of("base_orientation") < dcm_first.weight_of("com")
     posture_first = get_preset("posture-first")
     assert posture_first.rank_of("com") is None
     assert posture_first.rank_of("posture") == 1 and posture_first.rank_of("swing_foot") == 1
@@ -18,7 +20,7 @@ def test_edits_return_new_validated_hierarchies():
     h = get_preset("dcm-first")
     moved = h.with_task_at("posture", 1)
     assert moved.rank_of("posture") == 1 and h.rank_of("posture") == 2
-    assert moved.rank_of("base_orientation") == 2
+    assert len(moved.levels) == 1  # rank 2 held only posture: it is gone
     off = h.without("com")
     assert off.rank_of("com") is None and off.rank_of("swing_foot") == 1
     weighted = h.with_weight("com", 5.0)
