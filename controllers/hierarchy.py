@@ -93,6 +93,12 @@ class Hierarchy:
             levels[rank - 1].append(entry)
         return Hierarchy("custom", tuple(tuple(level) for level in levels if level))
 
+    def with_task_on_top(self, task: str, weight: float | None = None) -> Hierarchy:
+        """`task` alone in a new rank 1, above every other task (moved there if present)."""
+        weight = weight if weight is not None else (self.weight_of(task) or 1.0)
+        levels = [tuple(e for e in level if e.name != task) for level in self.levels]
+        return Hierarchy("custom", ((TaskEntry(task, weight),), *(lv for lv in levels if lv)))
+
     def with_weight(self, task: str, weight: float) -> Hierarchy:
         """`task` with a new weight inside its level."""
         rank = self.rank_of(task)

@@ -7,8 +7,9 @@ of Eq. 13 projected onto the support, and the HID of Eq. 9-16 for the torques.
 Hierarchies: the robot's preset (or one set live, applied from the next tick). A hierarchy
 without the DCM (CoM) task, like the paper's posture-first one for passive ankles, cannot move
 the DCM onto the first stance foot before lift-off; during double support (stand, transfer)
-the controller therefore adds the CoM task at rank 1. In single support the hierarchy is used
-exactly as given.
+the controller therefore puts the CoM task alone at a new rank 1, above the others (at the same
+rank as the posture task it would be traded against the posture and the DCM would barely
+move). In single support the hierarchy is used exactly as given.
 """
 
 from __future__ import annotations
@@ -112,7 +113,7 @@ class WalkingController:
         """Use `hierarchy` from the next tick on."""
         self._hierarchy = hierarchy
         if hierarchy.rank_of("com") is None:
-            self._double_support_hierarchy = hierarchy.with_task_at("com", 1)
+            self._double_support_hierarchy = hierarchy.with_task_on_top("com")
         else:
             self._double_support_hierarchy = hierarchy
 

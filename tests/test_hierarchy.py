@@ -28,6 +28,8 @@ def test_edits_return_new_validated_hierarchies():
     # ranks count in the hierarchy before the edit; a level it empties is removed
     only = Hierarchy("x", ((TaskEntry("com"),), (TaskEntry("posture"),)))
     assert only.with_task_at("com", 2).levels == ((TaskEntry("posture"), TaskEntry("com")),)
+    on_top = get_preset("posture-first").with_task_on_top("com")
+    assert on_top.levels[0] == (TaskEntry("com"),) and on_top.rank_of("posture") == 2
     appended = h.with_task_at("com", 3)
     assert appended.rank_of("com") == 3 and appended.rank_of("swing_foot") == 1
 
