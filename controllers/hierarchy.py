@@ -141,11 +141,13 @@ PRESETS: dict[str, Hierarchy] = {
             (TaskEntry("posture", 1.0),),
         ),
     ),
-    # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all.
+    # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. The swing
+    # foot outweighs the posture (which pulls the swing leg back under the hip), so that the
+    # foot lands where step adjustment asks: with equal weights it missed by 2-6 cm.
     "posture-first": Hierarchy(
         "posture-first",
         (
-            (TaskEntry("swing_foot", 1.0), TaskEntry("posture", 1.0)),
+            (TaskEntry("swing_foot", 10.0), TaskEntry("posture", 1.0)),
             (TaskEntry("base_orientation", 1.0),),
         ),
     ),

@@ -93,8 +93,9 @@ class ScenarioConfig:
 SCENARIOS: dict[str, ScenarioConfig] = {
     "stand": ScenarioConfig("stand", walking=False, duration_s=10.0, push_start_s=2.0),
     "walk": ScenarioConfig("walk", step_length_m=0.15, step_duration_s=0.5),
+    # pushed towards the swing foot: step 7 stands on the right foot and the push goes left
     "walk-push": ScenarioConfig(
-        "walk-push", step_length_m=0.15, step_duration_s=0.5, push_force_fraction=0.1
+        "walk-push", step_length_m=0.15, step_duration_s=0.5, push_force_fraction=0.1, push_step=7
     ),
     "step-in-place": ScenarioConfig(
         "step-in-place",
