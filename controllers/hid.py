@@ -10,20 +10,28 @@ result says which fallback acted: when a task level (rank 1 or lower) fails, the
 the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
 applied.
+
+`levels` builds the cascade's levels afresh from the task functions (readable, checked, for
+inspection and tests); `solve` writes the same rows into persistent buffers
+(`PhysicsLevels`, `TaskLevels`: one set per hierarchy in use) and only their values change
+from tick to tick, so the cascade's level solvers keep their shapes and warm starts.
 """
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from controllers.hierarchy import Hierarchy
-from controllers.physics_constraints import dynamics_rows, physics_levels
+from controllers.physics_constraints import PhysicsLevels, physics_levels
 from controllers.qp_cascade import CascadeResult, CascadeSettings, EqualityTask, Level, QPCascade
+from controllers.qp_level import check_backend
 from controllers.references import TaskGains, TaskReferences
 from controllers.tasks import (
+    TaskLevels,
     TaskMap,
     base_orientation_task,
     com_task,
@@ -33,6 +41,7 @@ from controllers.tasks import (
 from controllers.whole_body import WholeBodyModel, WholeBodyTerms
 
 PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
+TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)
 REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
 
@@ -66,9 +75,10 @@ class HierarchicalInverseDynamics:
         self.hierarchy = hierarchy
         self.gains = gains if gains is not None else TaskGains()
         if cascade_settings is None:
-            # rank-0 rows are torques (N m) and scaled forces: 1e-4 of either is no violation
+            # rank-0 rows are torques (N m) and contact wrench rows (N, N m): a violation of
+            # 1e-2 of either is numerical noise of the null space and OSQP, not infeasibility
             cascade_settings = CascadeSettings(
-                physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-4
+                physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-2
             )
         self.cascade = QPCascade(model.n_variables, cascade_settings)
         self.failures = 0
@@ -79,6 +89,25 @@ class HierarchicalInverseDynamics:
         self._regularization = Level(
             equalities=(EqualityTask("regularization", np.eye(n), np.zeros(n), weights),)
         )
+        self._physics = PhysicsLevels(model, self.gains)
+        self._task_levels: dict[tuple, TaskLevels] = {}
+
+    def set_qp_solver(self, name: str) -> None:
+        """Solve every level with the QP back end `name` ("osqp", or an installed optional
+        extra: "daqp", "proxsuite"); a fresh cascade, so nothing is warm started."""
+        settings = replace(self.cascade.settings, qp_solver=check_backend(name))
+        self.cascade = QPCascade(self.model.n_variables, settings)
+
+    def _persistent_levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
+        """The same levels as `levels`, written into this HID's persistent buffers."""
+        key = tuple(tuple((e.name, e.weight) for e in level) for level in self.hierarchy.levels)
+        tasks = self._task_levels.get(key)
+        if tasks is None:
+            if len(self._task_levels) >= TASK_LEVEL_CACHE:
+                self._task_levels.pop(next(iter(self._task_levels)))
+            tasks = self._task_levels[key] = TaskLevels(self.model, key)
+        rank0 = self._physics.update(terms, refs)
+        return [*rank0, *tasks.update(terms, refs, self.gains), self._regularization]
 
     def reset(self) -> None:
         """Forget the fallback torques (e.g. after the simulation was reset)."""
@@ -112,11 +141,11 @@ class HierarchicalInverseDynamics:
     def solve(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidResult:
         """Torques for this tick (Eq. 9-16), with the fallbacks of the module docstring."""
         t0 = time.perf_counter()
-        levels = self.levels(terms, refs)
+        levels = self._persistent_levels(terms, refs)
         t1 = time.perf_counter()
         result = self.cascade.solve(levels)
         t2 = time.perf_counter()
-        finite = bool(np.all(np.isfinite(result.x)))
+        finite = math.isfinite(float(result.x.sum()))
         physics_held = result.infeasible_level is None and (
             result.failed_level is None or result.failed_level >= PHYSICAL_LEVELS
         )
@@ -126,8 +155,8 @@ class HierarchicalInverseDynamics:
             if not result.solved:
                 self.failures += 1
             nv = self.model.nv
-            a, b = dynamics_rows(self.model, terms, self.model.v_index_actuated)
-            tau = np.clip(a @ result.x - b, -self.model.torque_limits, self.model.torque_limits)
+            limits = self.model.torque_limits
+            tau = np.clip(self._physics.torques(result.x, terms), -limits, limits)
             self._last_tau = tau
             wrenches = (self.model.wrench_scale * result.x[nv:]).reshape(-1, 6)
             return HidResult(

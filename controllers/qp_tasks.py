@@ -5,10 +5,19 @@ In the hierarchical inverse dynamics of Sec. IV (Khadiv et al. 2016, after Herzo
 the least-squares sense, an inequality task asks lower <= C x <= upper. Rank 0 holds the
 physical consistency of Eq. 9 (dynamics, contacts, torque limits, friction). The cascade that
 solves them is :mod:`controllers.qp_cascade`.
+
+Two ways to build them. The constructors (``EqualityTask(...)``, ``InequalityTask(...)``,
+``Level(...)``) copy and check everything: shapes, NaN, weights, ``lower <= upper``. A
+controller that rebuilds the same problem every tick instead keeps *persistent* tasks:
+:meth:`Level.from_buffers` checks the shapes and weights once and keeps views into arrays the
+caller overwrites in place each tick; the cascade then refuses NaN (and inf outside one-sided
+bounds) with one cheap check of the stacked arrays per solve (:meth:`Level.check_finite`).
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -58,6 +67,11 @@ class EqualityTask:
         object.__setattr__(self, "b", _checked_vector(self.b, A.shape[0], "b", self.name, False))
         object.__setattr__(self, "weight", _checked_weight(self.weight, A.shape[0], self.name))
 
+    def check_values(self) -> None:
+        """Raise a ValueError naming this task if A or b holds NaN or inf."""
+        _checked_matrix(self.A, "A", self.name)
+        _checked_vector(self.b, self.A.shape[0], "b", self.name, False)
+
 
 @dataclass(frozen=True)
 class InequalityTask:
@@ -86,6 +100,25 @@ class InequalityTask:
         object.__setattr__(self, "upper", upper)
         object.__setattr__(self, "weight", _checked_weight(self.weight, m, self.name))
 
+    def check_values(self) -> None:
+        """Raise a ValueError naming this task if C holds NaN or inf, a bound NaN, or
+        lower > upper."""
+        _checked_matrix(self.C, "C", self.name)
+        m = self.C.shape[0]
+        _checked_vector(self.lower, m, "lower", self.name, True)
+        _checked_vector(self.upper, m, "upper", self.name, True)
+        if np.any(self.lower > self.upper):
+            rows = np.flatnonzero(self.lower > self.upper).tolist()
+            raise ValueError(f"task {self.name!r}: lower > upper in rows {rows}")
+
+
+def _view_task(cls, **fields):
+    """A task holding the given arrays as they are (views, no copy, no check)."""
+    task = object.__new__(cls)
+    for key, value in fields.items():
+        object.__setattr__(task, key, value)
+    return task
+
 
 @dataclass(frozen=True)
 class Level:
@@ -98,8 +131,73 @@ class Level:
         object.__setattr__(self, "equalities", tuple(self.equalities))
         object.__setattr__(self, "inequalities", tuple(self.inequalities))
 
+    @classmethod
+    def from_buffers(
+        cls,
+        n: int,
+        equalities: Sequence[tuple[str, int, float | np.ndarray]] = (),
+        inequalities: Sequence[tuple[str, int, float | np.ndarray]] = (),
+    ) -> Level:
+        """A persistent level over x in R^n whose tasks are views into stacked buffers.
+
+        ``equalities`` and ``inequalities`` list (name, rows, weight) in order; the buffers
+        start at A = 0, b = 0, C = 0, lower = -inf, upper = +inf and are meant to be
+        overwritten in place (``level.buffers`` or each task's arrays) before every solve.
+        Shapes and weights are checked here, once; values by the cascade at each solve.
+        """
+        m_eq = sum(rows for _, rows, _ in equalities)
+        m_in = sum(rows for _, rows, _ in inequalities)
+        # A, b and C share one block (one sum checks them all), the bounds another.
+        values = np.zeros(m_eq * n + m_eq + m_in * n)
+        A = values[: m_eq * n].reshape(m_eq, n)
+        b = values[m_eq * n : m_eq * (n + 1)]
+        C = values[m_eq * (n + 1) :].reshape(m_in, n)
+        lo, hi = np.full(m_in, -np.inf), np.full(m_in, np.inf)
+        w, sw = np.zeros(m_eq), np.zeros(m_in)
+        eq_tasks, in_tasks, start = [], [], 0
+        for name, rows, weight in equalities:
+            s = slice(start, start + rows)
+            w[s] = _checked_weight(weight, rows, name)
+            eq_tasks.append(_view_task(EqualityTask, name=name, A=A[s], b=b[s], weight=w[s]))
+            start += rows
+        start = 0
+        for name, rows, weight in inequalities:
+            s = slice(start, start + rows)
+            sw[s] = _checked_weight(weight, rows, name)
+            in_tasks.append(
+                _view_task(
+                    InequalityTask, name=name, C=C[s], lower=lo[s], upper=hi[s], weight=sw[s]
+                )
+            )
+            start += rows
+        level = cls(tuple(eq_tasks), tuple(in_tasks))
+        level.__dict__["stacked"] = (A, b, w, C, lo, hi, sw)
+        level.__dict__["_persistent"] = values
+        level.__dict__["_columns_checked"] = n
+        return level
+
+    @property
+    def buffers(self) -> tuple[np.ndarray, ...]:
+        """(A, b, weight, C, lower, upper, slack_weight): for a persistent level, the arrays
+        to overwrite; for any other level, the stacked copies (``stacked``)."""
+        return self.stacked
+
+    @property
+    def is_persistent(self) -> bool:
+        return "_persistent" in self.__dict__
+
+    def task(self, name: str) -> EqualityTask | InequalityTask:
+        """The task called `name`; an unknown name lists this level's tasks."""
+        for t in self.equalities + self.inequalities:
+            if t.name == name:
+                return t
+        names = [t.name for t in self.equalities + self.inequalities]
+        raise ValueError(f"no task {name!r} in this level; tasks: {', '.join(names)}")
+
     def check_columns(self, n: int, index: int) -> None:
         """Raise a ValueError naming the task whose matrix does not have n columns."""
+        if self.__dict__.get("_columns_checked") == n:
+            return
         tasks = [(t, "equality", "A", t.A) for t in self.equalities]
         tasks += [(t, "inequality", "C", t.C) for t in self.inequalities]
         for task, kind, what, matrix in tasks:
@@ -108,6 +206,33 @@ class Level:
                     f"level {index}, {kind} task {task.name!r}: {what} has {matrix.shape[1]} "
                     f"columns, expected n = {n}"
                 )
+        self.__dict__["_columns_checked"] = n
+
+    def check_finite(self, index: int) -> None:
+        """For a persistent level (values written after construction): raise a ValueError
+        naming the task when A, b or C hold NaN or inf, a bound is NaN or lower > upper.
+        Constructed levels were checked when their tasks were built; this returns at once.
+
+        The fast test is one sum over A, b and C (NaN or inf anywhere makes it non-finite; a
+        finite sum that overflows only sends us to the exact test) and one over each bound
+        vector (NaN only: bounds may be infinite). lower <= upper is the writer's duty: it is
+        only checked, with everything else, once a fast test has failed.
+        """
+        values = self.__dict__.get("_persistent")
+        if values is None:
+            return
+        _, _, _, _, lo, hi, _ = self.stacked
+        if (
+            math.isfinite(float(values.sum()))
+            and not math.isnan(float(lo.sum()))
+            and not math.isnan(float(hi.sum()))
+        ):
+            return
+        try:
+            for task in self.equalities + self.inequalities:
+                task.check_values()
+        except ValueError as error:
+            raise ValueError(f"level {index}: {error}") from None
 
     @cached_property
     def stacked(self) -> tuple[np.ndarray, ...]:

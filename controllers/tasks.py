@@ -1,16 +1,23 @@
 """The motion tasks of the HID (Sec. IV): each yields its affine map A x = b in x = [q'', lambda].
 
 A task has a name and a fixed number of rows whatever the contact state (a swing task in double
-support yields 0 = 0 rows), so a QP level keeps its sparsity pattern from tick to tick.
+support yields 0 = 0 rows), so a QP level keeps its shapes from tick to tick.
+
+Each task's rows are written by one ``fill_*`` function into arrays it is given: the task
+functions (``com_task``, ...) hand it fresh arrays and return a :class:`TaskMap`;
+:class:`TaskLevels` hands it the persistent buffers of the cascade's levels (the controller's
+fast path, no allocation and no copy per tick).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from controllers.qp_tasks import Level
 from controllers.references import TaskGains, TaskReferences
 from controllers.whole_body import WholeBodyModel, WholeBodyTerms
 
@@ -29,18 +36,25 @@ def com_reference_acceleration(
 ) -> np.ndarray:
     """Implements Eq. 14: x''_ref = [w0^2 (x - u_des); 0], the vertical part held by a PD."""
     p, v = terms.p_com_world, terms.v_com_world
-    horizontal = refs.omega_rad_s**2 * (p[:2] - refs.cop_desired_world)
+    w2 = refs.omega_rad_s**2
+    cop = refs.cop_desired_world
     vertical = gains.com_height_kp * (refs.com_height_m - p[2]) - gains.com_height_kd * v[2]
-    return np.array([horizontal[0], horizontal[1], vertical])
+    return np.array([w2 * (p[0] - cop[0]), w2 * (p[1] - cop[1]), vertical])
+
+
+def fill_com(a, b, model, terms, refs, gains) -> None:
+    """Eq. 14 rows into a (3 x n), b (3)."""
+    a[:, : model.nv] = terms.com_jacobian
+    np.subtract(com_reference_acceleration(terms, refs, gains), terms.com_drift, out=b)
 
 
 def com_task(
     model: WholeBodyModel, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
 ) -> TaskMap:
     """Implements Eq. 14 (the DCM law of Eq. 13 enters through u_des): J_com q'' + J_com' q'."""
-    a = np.zeros((3, model.n_variables))
-    a[:, : model.nv] = terms.com_jacobian
-    return TaskMap("com", a, com_reference_acceleration(terms, refs, gains) - terms.com_drift)
+    a, b = np.zeros((3, model.n_variables)), np.zeros(3)
+    fill_com(a, b, model, terms, refs, gains)
+    return TaskMap("com", a, b)
 
 
 def orientation_error_world(
@@ -48,6 +62,37 @@ def orientation_error_world(
 ) -> np.ndarray:
     """Rotation vector (rad, world frame) turning the current orientation into the desired one."""
     return pin.log3(rotation_world_desired @ rotation_world_current.T)
+
+
+_EYE3 = np.eye(3)
+
+
+def swing_rows(with_orientation: bool) -> int:
+    return 6 if with_orientation else 3
+
+
+def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
+    """Eq. 10 rows into a (3 or 6 x n), b; 0 = 0 without a swing foot."""
+    side = refs.swing_side
+    nv = model.nv
+    if side is None:
+        a[:, :nv] = 0.0
+        b[:] = 0.0
+        return
+    foot = terms.feet[side]
+    twist, drift = foot.twist_sole_world, foot.drift
+    a_lin_ref = (
+        refs.a_swing_world
+        + gains.swing_kd * (refs.v_swing_world - twist[:3])
+        + gains.swing_kp * (refs.p_swing_world - foot.p_sole_world)
+    )
+    a[:3, :nv] = foot.jacobian[:3]
+    np.subtract(a_lin_ref, drift[:3], out=b[:3])
+    if with_orientation:
+        rotation_d = refs.rotation_world_swing if refs.rotation_world_swing is not None else _EYE3
+        error = orientation_error_world(foot.rotation_world_sole, rotation_d)
+        a[3:, :nv] = foot.jacobian[3:]
+        b[3:] = gains.swing_kp * error - gains.swing_kd * twist[3:] - drift[3:]
 
 
 def swing_foot_task(
@@ -62,42 +107,38 @@ def swing_foot_task(
     Position rows always; orientation rows (level sole, desired yaw) only when the robot can
     orient its foot (active ankles). No swing foot (double support): rows are 0 = 0.
     """
-    n_rows = 6 if with_orientation else 3
-    a = np.zeros((n_rows, model.n_variables))
-    b = np.zeros(n_rows)
-    side = refs.swing_side
-    if side is None:
-        return TaskMap("swing_foot", a, b)
-    foot = terms.feet[side]
-    v_lin, omega = foot.twist_sole_world[:3], foot.twist_sole_world[3:]
-    a_lin_ref = (
-        refs.a_swing_world
-        + gains.swing_kd * (refs.v_swing_world - v_lin)
-        + gains.swing_kp * (refs.p_swing_world - foot.p_sole_world)
-    )
-    a[:3, : model.nv] = foot.jacobian[:3]
-    b[:3] = a_lin_ref - foot.drift[:3]
-    if with_orientation:
-        rotation_d = (
-            refs.rotation_world_swing if refs.rotation_world_swing is not None else np.eye(3)
-        )
-        error = orientation_error_world(foot.rotation_world_sole, rotation_d)
-        a[3:, : model.nv] = foot.jacobian[3:]
-        b[3:] = gains.swing_kp * error - gains.swing_kd * omega - foot.drift[3:]
+    n_rows = swing_rows(with_orientation)
+    a, b = np.zeros((n_rows, model.n_variables)), np.zeros(n_rows)
+    fill_swing(a, b, model, terms, refs, gains, with_orientation)
     return TaskMap("swing_foot", a, b)
+
+
+def fill_posture(a, b, model, terms, refs, gains) -> None:
+    """Eq. 15 rows into a (n_actuated x n), b."""
+    rows = model.v_index_actuated
+    a[np.arange(len(rows)), rows] = 1.0
+    q_joint = terms.q[7:][rows - 6]
+    q_desired = np.asarray(refs.posture_joint_positions_rad)[rows - 6]
+    b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[rows]
 
 
 def posture_task(
     model: WholeBodyModel, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
 ) -> TaskMap:
     """Implements Eq. 15 on the actuated joints: q'' = Kp (q_d - q) - Kd q'."""
-    rows = model.v_index_actuated
-    a = np.zeros((len(rows), model.n_variables))
-    a[np.arange(len(rows)), rows] = 1.0
-    q_joint = terms.q[7:][rows - 6]
-    q_desired = np.asarray(refs.posture_joint_positions_rad)[rows - 6]
-    b = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[rows]
+    rows = len(model.v_index_actuated)
+    a, b = np.zeros((rows, model.n_variables)), np.zeros(rows)
+    fill_posture(a, b, model, terms, refs, gains)
     return TaskMap("posture", a, b)
+
+
+def fill_base_orientation(a, b, model, terms, refs, gains) -> None:
+    """Eq. 16 rows into a (3 x n), b."""
+    a[:, 3:6] = _EYE3
+    rotation_d = refs.rotation_world_base if refs.rotation_world_base is not None else _EYE3
+    error_world = orientation_error_world(terms.rotation_world_base, rotation_d)
+    error_local = terms.rotation_world_base.T @ error_world
+    b[:] = gains.base_kp * error_local - gains.base_kd * terms.omega_base_local
 
 
 def base_orientation_task(
@@ -108,10 +149,57 @@ def base_orientation_task(
     The free flyer's angular rows of q'' are the base's angular acceleration in its own frame,
     so J_base = [0 I 0] and J_base' q' = 0.
     """
-    a = np.zeros((3, model.n_variables))
-    a[:, 3:6] = np.eye(3)
-    rotation_d = refs.rotation_world_base if refs.rotation_world_base is not None else np.eye(3)
-    error_world = orientation_error_world(terms.rotation_world_base, rotation_d)
-    error_local = terms.rotation_world_base.T @ error_world
-    b = gains.base_kp * error_local - gains.base_kd * terms.omega_base_local
+    a, b = np.zeros((3, model.n_variables)), np.zeros(3)
+    fill_base_orientation(a, b, model, terms, refs, gains)
     return TaskMap("base_orientation", a, b)
+
+
+def task_rows(model: WholeBodyModel, name: str) -> int:
+    """Rows of the task `name` for this robot (fixed whatever the contact state)."""
+    return {
+        "com": 3,
+        "swing_foot": swing_rows(model.spec.has_ankle_torque),
+        "posture": len(model.v_index_actuated),
+        "base_orientation": 3,
+    }[name]
+
+
+def task_filler(model: WholeBodyModel, name: str) -> Callable:
+    """The fill function of task `name`: f(a, b, model, terms, refs, gains)."""
+    if name == "swing_foot":
+        with_orientation = model.spec.has_ankle_torque
+
+        def swing(a, b, model, terms, refs, gains):
+            fill_swing(a, b, model, terms, refs, gains, with_orientation)
+
+        return swing
+    return {
+        "com": fill_com,
+        "posture": fill_posture,
+        "base_orientation": fill_base_orientation,
+    }[name]
+
+
+class TaskLevels:
+    """The ranks of one hierarchy as persistent cascade levels, refilled every tick.
+
+    ``levels`` is a sequence of ranks, each a sequence of (task name, weight); the tasks are
+    those of this module, their rows and weights as :func:`task_rows` and the hierarchy say.
+    """
+
+    def __init__(self, model: WholeBodyModel, levels) -> None:
+        self.model = model
+        self.levels: list[Level] = []
+        self._fills: list[tuple[Callable, np.ndarray, np.ndarray]] = []
+        for entries in levels:
+            spec = [(name, task_rows(model, name), weight) for name, weight in entries]
+            level = Level.from_buffers(model.n_variables, spec)
+            self.levels.append(level)
+            for (name, _, _), task in zip(spec, level.equalities, strict=True):
+                self._fills.append((task_filler(model, name), task.A, task.b))
+
+    def update(self, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains) -> list[Level]:
+        model = self.model
+        for fill, a, b in self._fills:
+            fill(a, b, model, terms, refs, gains)
+        return self.levels

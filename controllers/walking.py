@@ -31,7 +31,6 @@ from controllers.step_adjustment import ReachabilityLimits
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
-
 COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
 # the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
 

@@ -75,6 +75,7 @@ class WholeBodyModel:
         foot_scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1]) * half_weight_n
         self.wrench_scale = np.tile(foot_scale, len(SIDES))  # N and N m per unit of x
         self._zero_v = np.zeros(self.nv)
+        self._lower = np.tril_indices(self.nv, -1)
 
     def wrench_slice(self, side: str) -> slice:
         """Columns of x holding the (scaled) contact wrench of the sole on `side`."""
@@ -88,10 +89,16 @@ class WholeBodyModel:
         return q
 
     def compute(self, q: np.ndarray, v: np.ndarray) -> WholeBodyTerms:
-        """All rigid-body terms at (q, v), Pinocchio's convention."""
+        """All rigid-body terms at (q, v), Pinocchio's convention.
+
+        One pass of Pinocchio's computeAllTerms (M, N, joint Jacobians, CoM and its Jacobian),
+        one forward kinematics at q'' = 0 for the drift terms (J' q'), and the CoM's drift
+        from the accelerations that pass left in `data`.
+        """
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
-        mass = np.triu(data.M) + np.triu(data.M, 1).T
+        mass = data.M.copy()  # upper triangle only: mirror it
+        mass[self._lower] = mass.T[self._lower]
         nle = data.nle.copy()
         p_com = data.com[0].copy()
         v_com = data.vcom[0].copy()
@@ -99,10 +106,11 @@ class WholeBodyModel:
         # drift terms: accelerations at q'' = 0
         pin.forwardKinematics(model, data, q, v, self._zero_v)
         pin.updateFramePlacements(model, data)
-        pin.centerOfMass(model, data, q, v, self._zero_v)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         com_drift = data.acom[0].copy()
         feet = {}
         frame = pin.LOCAL_WORLD_ALIGNED
+        jacobians = []
         for side, frame_id in self.sole_frame_ids.items():
             placement = data.oMf[frame_id]
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
@@ -111,10 +119,11 @@ class WholeBodyModel:
             feet[side] = FootTerms(
                 p_sole_world=placement.translation.copy(),
                 rotation_world_sole=placement.rotation.copy(),
-                twist_sole_world=twist.copy(),
+                twist_sole_world=twist,
                 jacobian=jac,
-                drift=drift.copy(),
+                drift=drift,
             )
+            jacobians.append(jac)
         base = data.oMi[1]
         return WholeBodyTerms(
             q=q,
@@ -128,5 +137,5 @@ class WholeBodyModel:
             com_drift=com_drift,
             rotation_world_base=base.rotation.copy(),
             omega_base_local=v[3:6].copy(),
-            contact_jacobian=np.vstack([feet[s].jacobian for s in SIDES]),
+            contact_jacobian=np.concatenate(jacobians),
         )

@@ -153,3 +153,50 @@ def test_standing_solution_is_physical(model):
 
 def pd_copy(placement):
     return pin.SE3(placement.rotation.copy(), placement.translation.copy())
+
+
+@pytest.mark.parametrize("stance", [("left",), ("left", "right")])
+def test_persistent_levels_equal_the_task_functions(model, stance):
+    """The controller's fast path (buffers refilled in place) builds exactly the levels of the
+    readable task functions, tick after tick and across a contact switch."""
+    hid = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    for seed, sides in ((7, stance), (8, ("right",)), (9, stance)):
+        q, v = _random_state(model, seed)
+        terms = model.compute(q, v)
+        refs = TaskReferences(
+            sides,
+            np.array([0.01, -0.02]),
+            model.spec.com_height_m,
+            omega,
+            q[7:] + 0.05,
+            p_swing_world=np.array([0.1, 0.1, 0.05]),
+            v_swing_world=np.array([0.1, 0.0, 0.2]),
+            a_swing_world=np.array([0.0, 0.0, 1.0]),
+        )
+        reference = hid.levels(terms, refs)
+        fast = hid._persistent_levels(terms, refs)
+        assert len(fast) == len(reference)
+        for k, (a, b) in enumerate(zip(fast, reference, strict=True)):
+            assert [t.name for t in a.equalities] == [t.name for t in b.equalities], k
+            assert [t.name for t in a.inequalities] == [t.name for t in b.inequalities], k
+            for x, y in zip(a.stacked, b.stacked, strict=True):
+                np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-12, err_msg=f"level {k}")
+        result = hid.solve(terms, refs)
+        x = result.cascade.x
+        a, b = dynamics_rows(model, terms, model.v_index_actuated)
+        expected_tau = np.clip(a @ x - b, -model.torque_limits, model.torque_limits)
+        np.testing.assert_allclose(result.tau, expected_tau, rtol=1e-10, atol=1e-9)
+
+
+def test_persistent_level_refuses_nan_with_the_task_name(model):
+    hid = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
+    q, v = _random_state(model, 10)
+    terms = model.compute(q, v)
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    refs = TaskReferences(
+        ("left", "right"), np.array([np.nan, 0.0]), model.spec.com_height_m, omega, q[7:]
+    )
+    hid.hierarchy = hid.hierarchy.with_task_at("com", 1)
+    with pytest.raises(ValueError, match=r"level 2: task 'com'.*NaN"):
+        hid.solve(terms, refs)

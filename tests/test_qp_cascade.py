@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -242,7 +243,8 @@ def test_least_squares_shortcut_agrees_with_osqp(seed):
     fast = QPCascade(16).solve(levels)
     slow = QPCascade(16, CascadeSettings(try_least_squares=False)).solve(levels)
     assert fast.solved and slow.solved
-    assert all(lv.method in ("osqp", "osqp polished", "no freedom") for lv in slow.levels)
+    osqp_methods = ("osqp", "osqp polished", "osqp active set", "no freedom")
+    assert all(lv.method in osqp_methods for lv in slow.levels)
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-5 * max(1.0, np.abs(slow.x).max()))
 
 
@@ -275,7 +277,10 @@ def test_infeasible_rank0_is_reported():
 
 
 def test_osqp_failure_stops_the_cascade_and_says_why():
-    settings = CascadeSettings(osqp=OsqpSettings(max_iter=1, check_termination=1))
+    # rescue_after_iter=0: OSQP alone (its checked active-set rescue would finish this solve)
+    settings = CascadeSettings(
+        osqp=OsqpSettings(max_iter=1, check_termination=1, rescue_after_iter=0)
+    )
     box = InequalityTask("box", np.eye(3), -np.ones(3), np.ones(3))
     levels = [
         Level((EqualityTask("t", np.ones((1, 3)), [10.0]),), (box,)),
@@ -287,6 +292,42 @@ def test_osqp_failure_stops_the_cascade_and_says_why():
     assert "maximum iterations" in result.status
     assert result.levels[0].solved is False
     assert result.levels[1].status == "skipped"
+
+
+def test_unfinished_osqp_solve_is_rescued_to_the_exact_optimum():
+    # Two iterations of OSQP cannot finish this; its active set, checked, gives the optimum.
+    rng = np.random.default_rng(11)
+    n, m = 5, 8
+    C = rng.standard_normal((m, n))
+    upper = rng.uniform(0.2, 1.0, m)
+    A, b = rng.standard_normal((7, n)), 3.0 * rng.standard_normal(7)
+    levels = [
+        Level(inequalities=(InequalityTask("poly", C, np.full(m, -np.inf), upper),)),
+        eq_level((A, b)),
+    ]
+    settings = CascadeSettings(osqp=OsqpSettings(max_iter=2, check_termination=1))
+    result = QPCascade(n, settings).solve(levels)
+    assert result.solved, result.status
+    assert result.levels[1].method == "osqp active set"
+    np.testing.assert_allclose(result.x, active_set_reference(A, b, C, upper), atol=1e-6)
+    alone = QPCascade(n, replace(settings, osqp=OsqpSettings(max_iter=2, rescue_after_iter=0)))
+    assert not alone.solve(levels).solved  # without the rescue, OSQP alone fails
+
+
+def test_level_with_flat_directions_and_active_rows_solves_exactly():
+    # Level 1 sees only x0 + x1 (x0 - x1 is flat for it, as internal contact forces are for a
+    # task level in double support), while rank 0's rows on x0 and x1 alone are active.
+    box = InequalityTask("box", np.eye(2), [-1.0, -1.0], [1.0, 0.2])
+    levels = [
+        Level(inequalities=(box,)),
+        eq_level(([[1.0, 1.0]], [1.9])),
+        eq_level((np.eye(2), [0.0, 0.0], 1e-4)),
+    ]
+    result = QPCascade(2).solve(levels)
+    assert result.solved, result.status
+    # level 1 reaches x0 + x1 = 1.9 only with x1 <= 0.2: x0 >= 1.7 is cut by x0 <= 1 -> 1.2
+    assert levels[1].stacked[0] @ result.x == pytest.approx([1.2], abs=1e-6)  # hold_tol
+    np.testing.assert_allclose(result.x, [1.0, 0.2], atol=1e-6)
 
 
 # --- warm starts and re-setup ---------------------------------------------------------------
@@ -316,10 +357,11 @@ def test_warm_started_repeated_solves_stay_right_with_one_setup(try_least_square
         np.testing.assert_allclose(result.x, expected, atol=1e-6, err_msg=f"tick {tick}")
         methods |= {lv.method for lv in result.levels}
     if try_least_squares:  # OSQP only where a bound is active; at most one setup each
-        assert methods == {"least squares", "osqp polished"}
+        assert "least squares" in methods and "osqp polished" in methods
+        assert methods <= {"least squares", "osqp polished", "osqp active set"}
         assert max(cascade.setup_counts) == 1
     else:
-        assert methods <= {"osqp", "osqp polished"}
+        assert methods <= {"osqp", "osqp polished", "osqp active set"}
         assert cascade.setup_counts == (1, 1, 1)
 
 

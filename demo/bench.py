@@ -1,0 +1,326 @@
+"""`dcm-stepping bench`: where the wall time of the closed loop goes, scenario by scenario.
+
+In one process and one sitting, each of the scenarios ``stand``, ``walk`` and ``step-in-place``
+runs headless (MuJoCo at 1 ms, the controller every tick) with the lines of
+:meth:`demo.simulation.Simulation.step` replicated here, so that the state conversion and
+``mj_step`` are timed on their own. Per tick it keeps the wall time of: the state conversion
+(MuJoCo -> Pinocchio), the Pinocchio terms, the gait, the task assembly, the QP cascade (all
+levels, and each level with its iterations), the controller in total (everything but the
+physics) and ``mj_step``; the report gives median, p99 and max of each, in microseconds.
+
+The physics floor: the same model, from the same keyframe, stepped by MuJoCo alone with the
+torques (and pushes) the closed loop applied, replayed open loop. MuJoCo is deterministic, so
+the replay retraces the closed loop's trajectory exactly (``physics_replay_exact`` says whether
+it did): the same contacts, the same simulated time, no controller.
+
+Several QP back ends (``--qp-solver osqp,daqp``) run the same scenarios one after the other in
+the same process, so their numbers compare like for like.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+BENCH_SCENARIOS = ("stand", "walk", "step-in-place")
+PARTS = ("state", "dynamics", "gait", "assembly", "qp", "controller", "mj_step")
+DEFAULT_DURATION_S = 5.0
+
+
+@dataclass(frozen=True)
+class BenchSettings:
+    """What to run: simulated seconds per scenario, the scenarios, the QP back ends."""
+
+    duration_s: float = DEFAULT_DURATION_S
+    scenarios: tuple[str, ...] = BENCH_SCENARIOS
+    qp_solvers: tuple[str, ...] = ("osqp",)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 600):
+            raise ValueError(f"bench duration must be in (0, 600] s, got {self.duration_s}")
+        if not self.scenarios or not self.qp_solvers:
+            raise ValueError("the bench needs at least one scenario and one QP solver")
+
+
+@dataclass
+class _Log:
+    """Per-tick wall times (s) of one closed-loop run."""
+
+    parts: dict[str, list[float]] = field(default_factory=lambda: {p: [] for p in PARTS})
+    levels: list[list[float]] = field(default_factory=list)
+    iterations: list[list[int]] = field(default_factory=list)
+    used_qp: list[list[bool]] = field(default_factory=list)  # the level called the QP solver
+    ctrl: list[np.ndarray] = field(default_factory=list)
+    xfrc: list[np.ndarray] = field(default_factory=list)
+    failures: int = 0
+
+    def add_levels(self, cascade) -> None:
+        levels = () if cascade is None else cascade.levels
+        while len(self.levels) < len(levels):
+            self.levels.append([])
+            self.iterations.append([])
+            self.used_qp.append([])
+        for k, level in enumerate(levels):
+            self.levels[k].append(level.solve_time_s)
+            self.iterations[k].append(level.iterations)
+            self.used_qp[k].append(level.method not in ("least squares", "no freedom", "empty"))
+
+
+def _stats_us(values: Sequence[float]) -> dict[str, float]:
+    a = 1e6 * np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"p50": 0.0, "p99": 0.0, "max": 0.0}
+    return {
+        "p50": float(np.median(a)),
+        "p99": float(np.percentile(a, 99)),
+        "max": float(a.max()),
+    }
+
+
+def _stats(values: Sequence[float]) -> dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"p50": 0.0, "p99": 0.0, "max": 0.0}
+    return {"p50": float(np.median(a)), "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def _use_qp_solver(sim, name: str) -> None:
+    hid = sim.controller.hid
+    if hasattr(hid, "set_qp_solver"):
+        hid.set_qp_solver(name)
+    elif name != "osqp":
+        raise ValueError(f"this controller has only the osqp back end, not {name!r}")
+
+
+def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> dict:
+    """One scenario headless, timed part by part; the numbers of ``scenarios.<name>``."""
+    from demo.scenarios import build_simulation, scenario_config
+    from demo.simulation import check_fall
+
+    config = scenario_config(name, duration_s=duration_s)
+    sim = build_simulation(config)
+    _use_qp_solver(sim, qp_solver)
+    push = config.push()
+    if push is not None:
+        sim.push(push)
+    model, data, controller = sim.model, sim.data, sim.controller
+    actuators, pelvis = sim.models.actuator_of_joint, sim.pelvis_id
+    n_ticks = int(round(duration_s / sim.dt_s))
+    log = _Log()
+    parts = log.parts
+    fell, reason = False, ""
+    perf = time.perf_counter
+    wall_start = perf()
+    for _ in range(n_ticks):
+        # Simulation.step, line by line, with clocks in between.
+        t0 = perf()
+        t_s = float(data.time)
+        q, v = sim.state()
+        t1 = perf()
+        output = controller.compute(t_s, q, v)
+        data.ctrl[actuators] = output.tau
+        force = sim.push_force_world(t_s)
+        data.xfrc_applied[pelvis, :3] = force
+        t2 = perf()
+        mujoco.mj_step(model, data)
+        t3 = perf()
+        fall = check_fall(sim.models, data, sim._warnings)
+        sim._warnings = np.array(data.warning.number)
+        timing, hid = output.timing, output.hid
+        parts["state"].append(t1 - t0)
+        parts["dynamics"].append(timing.dynamics_s)
+        parts["gait"].append(timing.gait_s)
+        parts["assembly"].append(timing.assembly_s)
+        parts["qp"].append(timing.qp_s)
+        parts["controller"].append(t2 - t0)
+        parts["mj_step"].append(t3 - t2)
+        log.add_levels(hid.cascade)
+        log.failures += 0 if hid.solved else 1
+        log.ctrl.append(data.ctrl.copy())
+        log.xfrc.append(data.xfrc_applied.copy())
+        if fall.fell:
+            fell, reason = True, fall.reason
+            break
+    wall = perf() - wall_start
+    simulated = len(parts["state"]) * sim.dt_s
+    final_qpos = data.qpos.copy()
+    physics = _physics_only(model, log, final_qpos)
+    result = {
+        "robot": config.robot,
+        "qp_solver": qp_solver,
+        "simulated_s": simulated,
+        "ticks": len(parts["state"]),
+        "wall_s": wall,
+        "real_time_factor": simulated / wall,
+        "physics_only_real_time_factor": simulated / physics["wall_s"],
+        "slower_than_physics": wall / physics["wall_s"],
+        "physics_replay_exact": physics["exact"],
+        "fell": fell,
+        "fall_reason": reason or None,
+        "qp_failures": log.failures,
+        "tick_us": {part: _stats_us(values) for part, values in parts.items()},
+        "qp_iterations": {},
+        "qp_solver_share": {},
+    }
+    result["tick_us"]["physics_only_mj_step"] = _stats_us(physics["steps"])
+    for k, times in enumerate(log.levels):
+        result["tick_us"][f"qp_level_{k}"] = _stats_us(times)
+        result["qp_iterations"][f"qp_level_{k}"] = _stats(log.iterations[k])
+        result["qp_solver_share"][f"qp_level_{k}"] = float(np.mean(log.used_qp[k]))
+    return result
+
+
+def _physics_only(model: mujoco.MjModel, log: _Log, final_qpos: np.ndarray) -> dict:
+    """MuJoCo alone, replaying the closed loop's torques and pushes from the same keyframe."""
+    data = mujoco.MjData(model)
+    mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    steps = np.zeros(len(log.ctrl))
+    perf = time.perf_counter
+    wall_start = perf()
+    for k, (ctrl, xfrc) in enumerate(zip(log.ctrl, log.xfrc, strict=True)):
+        t0 = perf()
+        data.ctrl[:] = ctrl
+        data.xfrc_applied[:] = xfrc
+        mujoco.mj_step(model, data)
+        steps[k] = perf() - t0
+    wall = perf() - wall_start
+    return {"wall_s": wall, "steps": steps, "exact": bool(np.array_equal(data.qpos, final_qpos))}
+
+
+def machine_info() -> dict:
+    """CPU model and core count of this machine (and the Python it runs)."""
+    cpu = platform.processor() or ""
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count()
+    return {
+        "cpu_model": cpu or platform.machine(),
+        "cpu_count": os.cpu_count(),
+        "cpu_count_usable": usable,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+    }
+
+
+def versions() -> dict:
+    import numpy
+    import osqp
+    import pinocchio
+    import scipy
+
+    out = {
+        "mujoco": mujoco.__version__,
+        "pin": pinocchio.__version__,
+        "osqp": osqp.__version__,
+        "numpy": numpy.__version__,
+        "scipy": scipy.__version__,
+    }
+    for optional in ("daqp", "proxsuite"):
+        try:
+            module = __import__(optional)
+        except ImportError:
+            continue
+        out[optional] = str(getattr(module, "__version__", "installed"))
+    return out
+
+
+def run_bench(
+    settings: BenchSettings | None = None, progress: Callable[[str], None] | None = None
+) -> dict:
+    """All scenarios for every QP back end; the first back end's numbers are ``scenarios``."""
+    settings = settings if settings is not None else BenchSettings()
+    by_solver: dict[str, dict] = {}
+    for solver in settings.qp_solvers:
+        runs = {}
+        for name in settings.scenarios:
+            if progress is not None:
+                progress(f"{name} ({solver}) ...")
+            runs[name] = run_closed_loop(name, settings.duration_s, solver)
+        by_solver[solver] = runs
+    primary = by_solver[settings.qp_solvers[0]]
+    simulated = sum(r["simulated_s"] for r in primary.values())
+    physics_wall = sum(
+        r["simulated_s"] / r["physics_only_real_time_factor"] for r in primary.values()
+    )
+    report = {
+        "duration_s": settings.duration_s,
+        "qp_solver": settings.qp_solvers[0],
+        "scenarios": primary,
+        "physics_only_real_time_factor": simulated / physics_wall,
+        "machine": machine_info(),
+        "versions": versions(),
+    }
+    if len(settings.qp_solvers) > 1:
+        report["by_qp_solver"] = by_solver
+    return report
+
+
+def _row(label: str, stats: dict[str, float]) -> str:
+    return f"  {label:<22}{stats['p50']:>9.1f}{stats['p99']:>9.1f}{stats['max']:>10.1f}"
+
+
+def format_report(report: dict) -> str:
+    """The terminal table: one block per scenario (and back end), microseconds per tick."""
+    m, v = report["machine"], report["versions"]
+    lines = [
+        f"machine: {m['cpu_model']}, {m['cpu_count']} cores; "
+        + ", ".join(f"{k} {val}" for k, val in v.items()),
+        f"physics alone (all scenarios): {report['physics_only_real_time_factor']:.1f}x real time",
+    ]
+    by_solver = report.get("by_qp_solver", {report["qp_solver"]: report["scenarios"]})
+    for solver, runs in by_solver.items():
+        for name, r in runs.items():
+            fell = f"FELL ({r['fall_reason']})" if r["fell"] else "no fall"
+            lines += [
+                "",
+                f"{name} [{r['robot']} ankles, qp solver {solver}]: {r['simulated_s']:.2f} s "
+                f"simulated, real-time factor {r['real_time_factor']:.2f} (physics alone "
+                f"{r['physics_only_real_time_factor']:.1f}, loop {r['slower_than_physics']:.1f}x "
+                f"slower), QP failures {r['qp_failures']}, {fell}",
+                f"  {'part (us per tick)':<22}{'p50':>9}{'p99':>9}{'max':>10}  qp solver share,"
+                " iterations p50/p99/max",
+            ]
+            for part, stats in r["tick_us"].items():
+                row = _row(part, stats)
+                if part in r["qp_iterations"]:
+                    it = r["qp_iterations"][part]
+                    share = 100.0 * r["qp_solver_share"][part]
+                    row += f"  {share:5.1f} %, {it['p50']:.0f}/{it['p99']:.0f}/{it['max']:.0f}"
+                lines.append(row)
+    if len(by_solver) > 1:
+        lines += ["", "side by side (controller p50 / p99 / max us, real-time factor):"]
+        for name in report["scenarios"]:
+            cells = []
+            for solver, runs in by_solver.items():
+                c = runs[name]["tick_us"]["controller"]
+                rtf = runs[name]["real_time_factor"]
+                cells.append(
+                    f"{solver}: {c['p50']:.0f} / {c['p99']:.0f} / {c['max']:.0f}, RTF {rtf:.2f}"
+                )
+            lines.append(f"  {name:<14}" + " | ".join(cells))
+    return "\n".join(lines) + "\n"
+
+
+def write_report(report: dict, out_dir: Path) -> Path:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    path = out_dir / "bench.json"
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return path
