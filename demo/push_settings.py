@@ -1,0 +1,100 @@
+"""What a push sweep runs (`SweepSettings`), kept free of the simulation's imports so the
+command line can build it cheaply."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from demo.push_cases import PushCase
+
+DEFAULT_PHASES = (0.2, 0.45, 0.7)
+
+
+def bisection_steps(max_fraction: float, tolerance: float) -> int:
+    """How many halvings bring the bracket [0, max_fraction] to at most `tolerance` wide."""
+    steps, width = 0, max_fraction
+    while width > tolerance * (1 + 1e-9):
+        width /= 2
+        steps += 1
+    return steps
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """What a sweep runs. Forces are fractions of body weight (55 kg * 9.81 m/s^2)."""
+
+    robot: str = "active"
+    seed: int = 0
+    directions: int = 12  # evenly spaced from 0 deg (+x forward); 90 deg is the robot's left
+    phases: tuple[float, ...] = DEFAULT_PHASES  # moments of the step, fractions in [0, 1)
+    random_pushes: int = 100
+    random_max_fraction: float = 0.3
+    max_fraction: float = 0.6  # top of the bisection bracket
+    bisection_tolerance: float = 0.01
+    push_step: int = 2  # the push starts in this step (counted from the first lift-off)
+    push_duration_s: float = 0.3
+    post_push_s: float = 3.0
+
+    def __post_init__(self) -> None:
+        from robots.spec import ROBOTS
+
+        if self.robot not in ROBOTS:
+            raise ValueError(f"unknown robot {self.robot!r}; robots: {', '.join(sorted(ROBOTS))}")
+        if not 1 <= self.directions <= 360:
+            raise ValueError(f"directions must be in [1, 360], got {self.directions}")
+        if not self.phases:
+            raise ValueError("give at least one phase, fractions of the step in [0, 1)")
+        for phase in self.phases:
+            if not (math.isfinite(phase) and 0 <= phase < 1):
+                raise ValueError(f"phase must be a fraction of the step in [0, 1), got {phase}")
+        if len(set(self.phases)) != len(self.phases):
+            raise ValueError(f"phases must be distinct, got {self.phases}")
+        if not 0 <= self.random_pushes <= 100_000:
+            raise ValueError(f"random pushes must be in [0, 100000], got {self.random_pushes}")
+        if not (math.isfinite(self.max_fraction) and 0 < self.max_fraction <= 5):
+            raise ValueError(f"max fraction must be in (0, 5], got {self.max_fraction}")
+        if not (math.isfinite(self.random_max_fraction) and 0 < self.random_max_fraction <= 5):
+            raise ValueError(
+                f"random max fraction must be in (0, 5], got {self.random_max_fraction}"
+            )
+        tol = self.bisection_tolerance
+        if not (math.isfinite(tol) and 1e-4 <= tol <= self.max_fraction):
+            raise ValueError(
+                f"bisection tolerance must be in [0.0001, max fraction = {self.max_fraction}], "
+                f"got {tol}"
+            )
+        if not (math.isfinite(self.push_duration_s) and 0 < self.push_duration_s <= 5):
+            raise ValueError(f"push duration must be in (0, 5] s, got {self.push_duration_s}")
+
+    @property
+    def direction_degs(self) -> tuple[float, ...]:
+        return tuple(round(360.0 * k / self.directions, 9) for k in range(self.directions))
+
+    @property
+    def bisection_steps(self) -> int:
+        return bisection_steps(self.max_fraction, self.bisection_tolerance)
+
+    @property
+    def simulations(self) -> int:
+        n_brackets = self.directions * len(self.phases) * 2
+        return n_brackets * self.bisection_steps + 2 * self.random_pushes
+
+    def case(
+        self, direction_deg: float, phase: float, step_adjustment: bool, force: float
+    ) -> PushCase:
+        """The simulation of one push of this sweep."""
+        from demo.push_cases import PushCase
+
+        return PushCase(
+            robot=self.robot,
+            direction_deg=direction_deg,
+            phase=phase,
+            step_adjustment=step_adjustment,
+            force_fraction=force,
+            push_step=self.push_step,
+            push_duration_s=self.push_duration_s,
+            post_push_s=self.post_push_s,
+        )

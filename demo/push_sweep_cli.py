@@ -1,0 +1,205 @@
+"""`dcm-stepping push-sweep [...]`: the push-recovery map and the random push protocol; writes
+DIR/push_sweep.json and the PNG figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from demo.push_settings import DEFAULT_PHASES, SweepSettings
+from robots.spec import ROBOTS
+
+_DEFAULTS = SweepSettings()
+
+
+def _phases(value: str) -> tuple[float, ...]:
+    try:
+        phases = tuple(float(v) for v in value.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated fractions of the step in [0, 1), got {value!r}"
+        ) from None
+    if not phases:
+        raise argparse.ArgumentTypeError("expected one or more fractions of the step in [0, 1)")
+    for phase in phases:
+        if not 0 <= phase < 1:  # also rejects nan
+            raise argparse.ArgumentTypeError(
+                f"each phase must be a fraction of the step in [0, 1), got {phase:g}"
+            )
+    return phases
+
+
+def _bounded(kind, low, high, what: str):
+    def parse(value: str):
+        try:
+            number = kind(value)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be a number, got {value!r}") from None
+        if not low <= number <= high:  # also rejects nan
+            raise argparse.ArgumentTypeError(f"{what} must be in [{low}, {high}], got {value}")
+        return number
+
+    return parse
+
+
+def add_parser(sub) -> None:
+    d = _DEFAULTS
+    p = sub.add_parser(
+        "push-sweep",
+        help="largest survivable push per direction and moment, and a seeded random protocol; "
+        "writes push_sweep.json and polar plots",
+        description=(
+            "The walking robot is pushed on the pelvis from evenly spaced directions at given "
+            "moments of a step; for each (direction, moment, step adjustment on/off) the largest "
+            "push it survives is found by bisection on the force. Then a seeded set of random "
+            "pushes runs with step adjustment on and off. Survived = no fall within 3 s after "
+            "the push. Runs on all local cores, or on a Dask cluster with --scheduler; the "
+            "numbers do not depend on the executor. The options below shrink a sweep."
+        ),
+    )
+    p.add_argument("--robot", choices=sorted(ROBOTS), default=d.robot, help="default %(default)s")
+    p.add_argument(
+        "--seed", type=int, default=d.seed, metavar="N", help="random protocol seed (%(default)s)"
+    )
+    p.add_argument(
+        "--workers",
+        type=_bounded(int, 1, 4096, "--workers"),
+        metavar="K",
+        help="local worker processes (default: all cores)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on the Dask distributed cluster at ADDRESS (e.g. tcp://host:8786; needs the "
+        "optional extra: pip install 'dcm-stepping[dask]')",
+    )
+    p.add_argument(
+        "--directions",
+        type=_bounded(int, 1, 360, "--directions"),
+        default=d.directions,
+        metavar="N",
+        help="push directions, every 360/N deg from forward (%(default)s)",
+    )
+    p.add_argument(
+        "--phases",
+        type=_phases,
+        default=DEFAULT_PHASES,
+        metavar="P[,P...]",
+        help="moments of the step, fractions in [0, 1) (default "
+        + ",".join(f"{x:g}" for x in DEFAULT_PHASES)
+        + ")",
+    )
+    p.add_argument(
+        "--random-pushes",
+        type=_bounded(int, 0, 100_000, "--random-pushes"),
+        default=d.random_pushes,
+        metavar="N",
+        help="pushes of the random protocol (%(default)s)",
+    )
+    p.add_argument(
+        "--random-max-fraction",
+        type=_bounded(float, 0.001, 5.0, "--random-max-fraction"),
+        default=d.random_max_fraction,
+        metavar="F",
+        help="largest random push, fraction of body weight (%(default)s)",
+    )
+    p.add_argument(
+        "--max-fraction",
+        type=_bounded(float, 0.001, 5.0, "--max-fraction"),
+        default=d.max_fraction,
+        metavar="F",
+        help="top of the bisection bracket, fraction of body weight (%(default)s)",
+    )
+    p.add_argument(
+        "--bisection-tolerance",
+        type=_bounded(float, 1e-4, 5.0, "--bisection-tolerance"),
+        default=d.bisection_tolerance,
+        metavar="F",
+        help="final bracket width, fraction of body weight (%(default)s)",
+    )
+    p.add_argument(
+        "--push-step",
+        type=_bounded(int, 0, 100, "--push-step"),
+        default=d.push_step,
+        metavar="I",
+        help="the step (from the first lift-off) the push starts in (%(default)s)",
+    )
+    p.add_argument(
+        "--post-push-s",
+        type=_bounded(float, 0.1, 60.0, "--post-push-s"),
+        default=d.post_push_s,
+        metavar="S",
+        help="survived = no fall this long after the push ends (%(default)s s)",
+    )
+    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
+    p.set_defaults(func=run)
+
+
+def _format_summary(summary: dict) -> str:
+    lines = ["direction  max push on   max push off   (fraction of body weight, worst moment)"]
+    on, off = summary["max_push_fraction"]["on"], summary["max_push_fraction"]["off"]
+    v_on, v_off = summary["max_push_velocity_mps"]["on"], summary["max_push_velocity_mps"]["off"]
+    for d in on:
+        lines.append(
+            f"{d:>7} deg  {on[d]:.3f} ({v_on[d]:.2f} m/s)  {off[d]:.3f} ({v_off[d]:.2f} m/s)"
+        )
+    rates = summary["random_survival_rate"]
+    if rates["on"] is not None:
+        lines.append(
+            f"random protocol ({summary['random_pushes']} pushes up to "
+            f"{summary['random_max_fraction']:g}, seed {summary['seed']}): survived "
+            f"{100 * rates['on']:.0f} % with step adjustment, {100 * rates['off']:.0f} % without"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def settings_from_args(args: argparse.Namespace) -> SweepSettings:
+    return SweepSettings(
+        robot=args.robot,
+        seed=args.seed,
+        directions=args.directions,
+        phases=tuple(args.phases),
+        random_pushes=args.random_pushes,
+        random_max_fraction=args.random_max_fraction,
+        max_fraction=args.max_fraction,
+        bisection_tolerance=args.bisection_tolerance,
+        push_step=args.push_step,
+        post_push_s=args.post_push_s,
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    from demo.progress_bar import ProgressBar
+    from demo.push_executors import make_runner
+    from demo.push_sweep import run_sweep
+    from demo.push_sweep_figures import write_sweep_figures
+
+    settings = settings_from_args(args)
+    runner = make_runner(args.workers, args.scheduler)
+    with runner:
+        print(
+            f"push-sweep: {settings.robot} ankles, {settings.directions} directions x "
+            f"{len(settings.phases)} moments x on/off, {settings.bisection_steps} bisection steps "
+            f"each, {settings.random_pushes} random pushes x on/off (seed {settings.seed}): "
+            f"{settings.simulations} simulations on {runner.name}",
+            flush=True,
+        )
+        bar = ProgressBar(settings.simulations, "push-sweep", sys.stderr)
+        try:
+            result = run_sweep(settings, runner, bar.update)
+        finally:
+            bar.close()
+    sweep = result.to_json()
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "push_sweep.json"
+    path.write_text(json.dumps(sweep, indent=2) + "\n")
+    figures = write_sweep_figures(sweep, args.out)
+    print(_format_summary(sweep["summary"]), end="")
+    print(
+        f"{sweep['run']['simulations']} simulations, {sweep['run']['simulated_s']:.0f} s simulated "
+        f"in {sweep['run']['wall_time_s']:.0f} s wall; wrote {path} and "
+        + ", ".join(str(f) for f in figures)
+    )
+    return 0
