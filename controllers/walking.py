@@ -10,6 +10,12 @@ the DCM onto the first stance foot before lift-off; during double support (stand
 the controller therefore puts the CoM task alone at a new rank 1, above the others (at the same
 rank as the posture task it would be traded against the posture and the DCM would barely
 move). In single support the hierarchy is used exactly as given.
+
+The CoM task (Eq. 14) gets Eq. 13's CoP before projection: the QP's rank-0 CoP constraint does
+the projection onto the sole (Sec. IV-C), and whatever CoM acceleration the CoP cannot give may
+then come from angular momentum. With the projected CoP a passive-ankle robot in double support
+would get no sagittal feedback at all, its CoP being pinned to the line between the ankles.
+The projected CoP is still computed and reported (`ControlOutput.cop`).
 """
 
 from __future__ import annotations
@@ -144,7 +150,7 @@ class WalkingController:
         swing = gait.swing
         refs = TaskReferences(
             stance_sides=gait.stance_sides,
-            cop_desired_world=cop.cop_world,
+            cop_desired_world=cop.cop_desired_world,
             com_height_m=self.spec.com_height_m,
             omega_rad_s=self.omega,
             posture_joint_positions_rad=self.posture,
