@@ -31,18 +31,22 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     robots = sub.add_parser("robots", help=f"list the robots ({', '.join(sorted(ROBOTS))})")
     robots.set_defaults(func=_cmd_robots)
-    from demo import scenario_cli
+    from demo import push_sweep_cli, scenario_cli, serve_cli
 
     scenario_cli.add_parser(sub)
+    from demo import bench_cli
+
+    bench_cli.add_parser(sub)
+    push_sweep_cli.add_parser(sub)
+    serve_cli.add_parser(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 0
+    if args.command is None:  # the default command: the web demo with its defaults
+        args = parser.parse_args(["serve"])
     try:
         return args.func(args)
     except ValueError as error:

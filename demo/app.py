@@ -1,0 +1,237 @@
+"""The web demo: a viser server showing the simulation thread's snapshots, and its controls.
+
+`DemoApp.start()` starts the simulation thread, the viser server and a publisher thread. The
+publisher reads the latest snapshot about 30 times a second and moves the scene in one atomic
+batch; every 0.2 s it also updates the plots, the status line and the controls, turns new
+simulation events (falls, errors, refusals) into notifications, and moves each client's camera
+along with the robot. It never touches MuJoCo data: everything it shows comes from snapshots.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import threading
+import time
+
+import numpy as np
+import viser
+
+from demo.gui_controls import Controls
+from demo.plots import DcmPlots
+from demo.scene import SceneView
+from demo.sim_thread import SimThread
+from demo.snapshot import Snapshot
+from demo.teaching import TOPICS, load_topic
+from robots.model import load_robot
+
+log = logging.getLogger(__name__)
+FRAME_PERIOD_S = 1.0 / 30.0
+SLOW_PERIOD_S = 0.2  # plots, status, controls, notifications, camera
+DRAG_BODY_WEIGHTS_PER_M = 0.4  # a 0.25 m drag pushes with 10 % of the body weight
+DRAG_MAX_BODY_WEIGHTS = 1.0
+LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
+NOTIFY_MIN_INTERVAL_S = 2.0  # per kind of event
+EVENT_COLORS = {"fall": "orange", "error": "red", "refused": "red", "info": "blue"}
+CAMERA_OFFSET_M = np.array([2.1, -1.3, 1.05])  # front right of the robot (it walks along +x)
+CAMERA_LOOK_AT_M = np.array([0.0, 0.35, 0.5])  # beside the pelvis: robot clear of the panel
+FOLLOW_TOLERANCE_M = 0.01
+CAMERA_PLACE_S = 5.0  # a new page's view is set this long (the page may reset it once)
+
+
+def status_html(s: Snapshot) -> str:
+    """The status line: four lines of fixed height, so the panel below never jumps."""
+    c = s.counters
+    if s.paused:
+        rtf = "paused"
+    elif math.isfinite(s.real_time_factor):
+        rtf = f"{s.real_time_factor:.2f}"
+    else:
+        rtf = "..."
+    phase = s.phase.replace("_", " ") + (f", swing {s.swing_side}" if s.swing_side else "")
+    controller = f"{s.controller_ms:.1f} ms/tick" if math.isfinite(s.controller_ms) else "-"
+    lines = (
+        f"<b>t</b> {s.t_s:.1f} s &middot; <b>steps</b> {s.steps} &middot; <b>falls</b> {c.falls}"
+        f" &middot; <b>resets</b> {c.resets}",
+        f"<b>real-time factor</b> {rtf} (target {s.speed:.1f}) &middot; <b>QP failures</b>"
+        f" {c.qp_failures} &middot; <b>errors</b> {c.errors}",
+        f"{html.escape(s.robot_title)} &middot; preset <i>{html.escape(s.scenario)}</i>",
+        f"{phase} &middot; DCM error {100 * s.dcm_error_m:.1f} cm &middot; controller {controller}",
+    )
+    rows = "".join(f'<div style="{_LINE_STYLE}">{line}</div>' for line in lines)
+    return f'<div style="{_BOX_STYLE}">{rows}</div>'
+
+
+_BOX_STYLE = "height: 5.8em; font-size: 0.8em; line-height: 1.45em; padding: 0 0.75em;"
+_LINE_STYLE = "white-space: nowrap; overflow: hidden; text-overflow: ellipsis;"
+
+
+class DemoApp:
+    """The server, the simulation thread and the publisher; `start`, then `stop`."""
+
+    def __init__(
+        self,
+        host: str = "127.0.0.1",
+        port: int = 8080,
+        robot: str = "active",
+        preset: str | None = None,
+        publish_hz: float = 30.0,
+    ) -> None:
+        self.host, self.requested_port = host, port
+        self.sim = SimThread(robot, preset, publish_hz=publish_hz)
+        self.frames_published = 0
+        self._stopping = threading.Event()
+        self._models: dict[str, object] = {}
+        self._last_seq = -1
+        self._last_event_seq = 0
+        self._placing_until: dict[int, float] = {}
+        self._last_notified: dict[str, float] = {}
+        self._thread = threading.Thread(target=self._loop, name="dcm-web", daemon=True)
+
+    @property
+    def url(self) -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        return f"http://{host}:{self.port}"
+
+    def start(self) -> None:
+        self.sim.start()
+        self.server = viser.ViserServer(
+            host=self.host, port=self.requested_port, label="DCM stepping", verbose=False
+        )
+        self.port = self.server.get_port()
+        gui = self.server.gui
+        self.status = gui.add_html(status_html(self.sim.latest()))
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Controls"):
+            self.controls = Controls(self.server, self.sim)
+        with tabs.add_tab("Plots"):
+            self.plots = DcmPlots(gui)
+        with tabs.add_tab("Learn"):
+            self._add_teaching(gui)
+        self.scene = SceneView(self.server)
+        self.server.initial_camera.position = tuple(CAMERA_LOOK_AT_M + CAMERA_OFFSET_M)
+        self.server.initial_camera.look_at = tuple(CAMERA_LOOK_AT_M)  # the robot starts at 0
+        self.server.on_client_disconnect(
+            lambda client: self._placing_until.pop(client.client_id, None)
+        )
+        self._last_event_seq = max((e.seq for e in self.sim.latest().events), default=0)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stopping.set()
+        if self._thread.is_alive():
+            self._thread.join(2.0)
+        self.sim.stop()
+        if hasattr(self, "server"):
+            self.server.stop()
+
+    def _add_teaching(self, gui: viser.GuiApi) -> None:
+        topic = gui.add_dropdown("Topic", tuple(TOPICS), hint="teaching notes (static/*.md)")
+        text = gui.add_markdown(load_topic(TOPICS[topic.value]))
+
+        @topic.on_update
+        def _(_event) -> None:
+            text.content = load_topic(TOPICS[topic.value])
+
+    # -- the publisher --------------------------------------------------------------------
+    def _loop(self) -> None:
+        next_frame = next_slow = time.perf_counter()
+        while not self._stopping.is_set():
+            now = time.perf_counter()
+            try:
+                self._frame()
+                if now >= next_slow:
+                    self._slow_update()
+                    next_slow = now + SLOW_PERIOD_S
+            except Exception:  # the page must keep going whatever a frame does
+                log.exception("web: update failed")
+            next_frame = max(next_frame + FRAME_PERIOD_S, time.perf_counter() - FRAME_PERIOD_S)
+            self._stopping.wait(max(next_frame - time.perf_counter(), 0.001))
+
+    def _frame(self) -> None:
+        snapshot = self.sim.latest()
+        if snapshot.robot != self.scene.robot_name:
+            if snapshot.robot not in self._models:
+                self._models[snapshot.robot] = load_robot(snapshot.robot).mj_model
+            robot = self.scene.set_robot(snapshot.robot, self._models[snapshot.robot])
+            for mesh in robot.meshes:
+                mesh.on_drag("left")(self._on_drag)
+            self._last_seq = -1
+        if snapshot.seq == self._last_seq or not self.server.get_clients():
+            return  # nothing new, or nobody to show it to (a new page gets the last state)
+        with self.server.atomic():
+            self.scene.update(snapshot)
+        self._last_seq = snapshot.seq
+        self.frames_published += 1
+
+    def _slow_update(self) -> None:
+        snapshot = self.sim.latest()
+        self.plots.update(snapshot.series)
+        self.controls.sync(snapshot)
+        self.status.content = status_html(snapshot)
+        clients = list(self.server.get_clients().values())
+        for event in snapshot.events:
+            if event.seq <= self._last_event_seq:
+                continue
+            self._last_event_seq = event.seq
+            if event.kind == "refused":  # the sender was told at once (`Controls`)
+                continue
+            now = time.monotonic()
+            if now - self._last_notified.get(event.kind, -math.inf) < NOTIFY_MIN_INTERVAL_S:
+                continue  # a burst (falls in a row): the status line counts them
+            self._last_notified[event.kind] = now
+            for client in clients:
+                client.add_notification(
+                    event.kind.capitalize(),
+                    event.message,
+                    color=EVENT_COLORS.get(event.kind),
+                    auto_close_seconds=6.0,
+                )
+        self._follow(snapshot, clients)
+
+    def _follow(self, snapshot: Snapshot, clients) -> None:
+        """Keep each client's look-at point beside the robot. For the first seconds of a
+        client the whole view is set (front right of the robot); later only translated, so
+        the view direction and distance stay as the user left them."""
+        if not self.controls.follow.value:
+            return
+        target = np.array([*snapshot.push_point_world[:2], 0.0]) + CAMERA_LOOK_AT_M
+        now = time.monotonic()
+        for client in clients:
+            camera = client.camera
+            placing = now < self._placing_until.setdefault(client.client_id, now + CAMERA_PLACE_S)
+            if (
+                placing
+                and np.linalg.norm(camera.position - camera.look_at - CAMERA_OFFSET_M) > 0.01
+            ):
+                camera.look_at = target  # before the page has settled its own initial view
+                camera.position = target + CAMERA_OFFSET_M
+                camera.look_at = target
+                continue
+            shift = target - np.asarray(camera.look_at)
+            if np.linalg.norm(shift) > FOLLOW_TOLERANCE_M:
+                camera.position = np.asarray(camera.position) + shift
+
+    # -- pushing by dragging on the robot -------------------------------------------------
+    def _drag_push(self, event) -> tuple[float, float, np.ndarray]:
+        """(force in N, direction in deg, force vector) of the push a drag describes."""
+        d = np.asarray(event.end_position, dtype=float) - np.asarray(
+            event.start_position, dtype=float
+        )
+        length = float(np.hypot(d[0], d[1]))
+        weight = self.sim.latest().body_weight_n
+        force_n = min(DRAG_BODY_WEIGHTS_PER_M * length, DRAG_MAX_BODY_WEIGHTS) * weight
+        direction_deg = math.degrees(math.atan2(d[1], d[0]))
+        angle = math.radians(direction_deg)
+        return force_n, direction_deg, force_n * np.array([math.cos(angle), math.sin(angle), 0.0])
+
+    async def _on_drag(self, event) -> None:
+        force_n, direction_deg, force = self._drag_push(event)
+        tip = np.asarray(event.start_position, dtype=float)
+        if event.phase in ("start", "update"):
+            self.scene.show_drag(tip, force)
+            return
+        self.scene.show_drag(None, None)
+        if force_n >= 1.0:
+            self.controls.submit_push(event.client, force_n, direction_deg)

@@ -1,0 +1,266 @@
+"""The control panel: robot and presets, simulation speed, push, walking, hierarchy, status.
+
+Every control sends a command to the simulation thread (`SimThread.submit`), which validates
+it; a refused command shows a notification to the client that sent it and the control goes
+back to the last good value. `sync` keeps the controls equal to the published state (another
+client, a preset or a reset may change it), except a control a user touched a moment ago.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+
+import viser
+
+from controllers.gait_parameters import PARAMETER_RANGES
+from controllers.hierarchy import PRESETS, TASK_HINTS, TASK_NAMES
+from demo import sim_commands as cmd
+from demo.sim_thread import SimThread
+from demo.snapshot import Snapshot
+from demo.web_presets import WEB_PRESETS
+from robots.spec import ROBOTS
+
+TOUCH_HOLD_S = 1.0  # a control a user changed is not overwritten by sync for this long
+RANK_OPTIONS = ("off", "1", "2", "3", "4")
+SLIDERS = {  # gait parameter -> (label, step, hint)
+    "step_duration_s": ("Step duration T (s)", 0.01, "T of Eq. 3-7; takes effect at the next step"),
+    "step_length_m": ("Step length (m)", 0.01, "forward distance between footprints (Eq. 4-5)"),
+    "step_width_m": ("Step width (m)", 0.01, "lateral distance between the footprints (Eq. 4-5)"),
+    "dcm_gain_per_s": ("DCM gain K_xi (1/s)", 0.1, "K_xi of Eq. 12-13; takes effect at once"),
+}
+CHECKBOXES = {
+    "step_adjustment": ("Step adjustment", "Eq. 6-8: move the swing foot's landing point (live)"),
+    "walking": ("Walk", "off: finish the step, then stand on both feet"),
+}
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, float) or isinstance(b, float):
+        return math.isclose(float(a), float(b), rel_tol=0, abs_tol=1e-9)
+    return a == b
+
+
+class Controls:
+    """Builds the GUI folders on `server` and wires them to `sim`."""
+
+    def __init__(self, server: viser.ViserServer, sim: SimThread) -> None:
+        self.server, self.sim = server, sim
+        self._touched: dict[str, float] = {}
+        self._synced: dict[str, viser.GuiInputHandle] = {}
+        self._read: dict[str, Callable[[Snapshot], object]] = {}
+        gui = server.gui
+        snapshot = sim.latest()
+        with gui.add_folder("Robot and experiment"):
+            self._add_synced(
+                "robot",
+                gui.add_dropdown(
+                    "Robot",
+                    tuple(sorted(ROBOTS)),
+                    initial_value=snapshot.robot,
+                    hint="; ".join(f"{n}: {s.title}" for n, s in sorted(ROBOTS.items())),
+                ),
+                lambda s: s.robot,
+                lambda v: cmd.SwitchRobot(str(v)),
+            )
+            for preset in WEB_PRESETS.values():
+                button = gui.add_button(preset.title, hint=f"set up '{preset.name}' and reset")
+                button.on_click(self._sender(lambda p=preset.name: cmd.LoadScenario(p)))
+            gui.add_button("Reset", color="red", hint="stand again, same settings").on_click(
+                self._sender(cmd.Reset)
+            )
+        with gui.add_folder("Simulation"):
+            self._add_synced(
+                "speed",
+                gui.add_slider(
+                    "Speed (x real time)",
+                    *cmd.SPEED_RANGE,
+                    0.05,
+                    snapshot.speed,
+                    hint="at most this fast; the status shows what the controller reaches",
+                ),
+                lambda s: s.speed,
+                lambda v: cmd.SetSpeed(float(v)),
+            )
+            self._add_synced(
+                "paused",
+                gui.add_checkbox("Paused", snapshot.paused, hint="freeze the simulation"),
+                lambda s: s.paused,
+                lambda v: cmd.SetPaused(bool(v)),
+            )
+            gui.add_button("Step 10 ms", hint="pause and advance 10 control ticks").on_click(
+                self._sender(lambda: cmd.SingleStep(10))
+            )
+            self.follow = gui.add_checkbox(
+                "Camera follows robot", True, hint="keep the robot in view (off: pan freely)"
+            )
+        with gui.add_folder("Push"):
+            self.push_fraction = gui.add_slider(
+                "Force (body weights)",
+                0.0,
+                1.0,
+                0.01,
+                0.1,
+                hint="horizontal force on the pelvis as a fraction of m g",
+            )
+            self.push_newtons = gui.add_markdown("")
+            self.push_duration = gui.add_slider(
+                "Duration (s)", 0.05, 1.0, 0.05, 0.3, hint="how long it acts"
+            )
+            self.push_direction = gui.add_slider(
+                "Direction (deg)",
+                -180.0,
+                180.0,
+                5.0,
+                90.0,
+                hint="0 = forward, 90 = to the robot's left",
+            )
+            self.push_button = gui.add_button("Push", color="orange", hint="push now")
+            self.push_button.on_click(self._sender(self._push_command))
+            gui.add_markdown("Or drag on the robot: the drag's direction and length set the push.")
+            self.push_fraction.on_update(lambda _: self._show_newtons())
+            self._show_newtons()
+        with gui.add_folder("Walking"):
+            for name, (label, step, hint) in SLIDERS.items():
+                low, high, _, _ = PARAMETER_RANGES[name]
+                self._add_param(
+                    name,
+                    gui.add_slider(
+                        label, low, high, step, getattr(snapshot.parameters, name), hint=hint
+                    ),
+                )
+            for name, (label, hint) in CHECKBOXES.items():
+                self._add_param(
+                    name, gui.add_checkbox(label, getattr(snapshot.parameters, name), hint=hint)
+                )
+        with gui.add_folder("Hierarchy"):
+            self._add_synced(
+                "hierarchy_preset",
+                gui.add_dropdown(
+                    "Preset",
+                    (*PRESETS, "custom"),
+                    initial_value=_preset_name(snapshot),
+                    hint="dcm-first: experiment A; posture-first: experiment B",
+                ),
+                _preset_name,
+                lambda v: None if v == "custom" else cmd.SetHierarchyPreset(str(v)),
+            )
+            for task in TASK_NAMES:
+                self._add_synced(
+                    f"rank_{task}",
+                    gui.add_dropdown(
+                        f"{task} rank",
+                        RANK_OPTIONS,
+                        initial_value=_rank(snapshot, task),
+                        hint=f"{TASK_HINTS[task]}; 1 = highest after physics",
+                    ),
+                    lambda s, t=task: _rank(s, t),
+                    lambda v, t=task: cmd.SetTaskRank(t, None if v == "off" else int(v)),
+                )
+            self.hierarchy_text = gui.add_markdown("")
+
+    @property
+    def inputs(self) -> dict[str, viser.GuiInputHandle]:
+        """The controls that mirror the simulation's state, by key (parameter name, "robot",
+        "speed", "paused", "hierarchy_preset", "rank_<task>")."""
+        return dict(self._synced)
+
+    # -- wiring ---------------------------------------------------------------------------
+    def _add_param(self, name: str, handle) -> None:
+        self._add_synced(
+            name,
+            handle,
+            lambda s, n=name: getattr(s.parameters, n),
+            lambda v, n=name: cmd.SetParameter(n, v if isinstance(v, bool) else float(v)),
+        )
+
+    def _add_synced(self, key: str, handle, read, make_command) -> None:
+        """A control that mirrors `read(snapshot)` and sends `make_command(value)` on change."""
+        self._synced[key], self._read[key] = handle, read
+
+        def changed(event: viser.GuiEvent) -> None:
+            if event.client is None:  # our own sync, not a user
+                return
+            self._touched[key] = time.monotonic()
+            try:
+                command = make_command(handle.value)
+            except (TypeError, ValueError) as error:
+                self._refused(event.client, key, f"{handle.label}: {error}")
+                return
+            if command is not None:
+                receipt = self.sim.submit(command)
+                if not receipt.accepted:
+                    self._refused(event.client, key, receipt.message)
+
+        handle.on_update(changed)
+
+    def _sender(self, make_command: Callable[[], object]):
+        def clicked(event: viser.GuiEvent) -> None:
+            try:
+                command = make_command()
+            except (TypeError, ValueError) as error:  # e.g. a slider value that is no number
+                self._refused(event.client, None, str(error))
+                return
+            receipt = self.sim.submit(command)
+            if not receipt.accepted:
+                self._refused(event.client, None, receipt.message)
+
+        return clicked
+
+    def _refused(self, client, key: str | None, message: str) -> None:
+        if client is not None:
+            client.add_notification("Refused", message, color="red", auto_close_seconds=6.0)
+        if key is not None:
+            self._touched.pop(key, None)
+            self.sync(self.sim.latest())
+
+    def _push_command(self) -> cmd.ApplyPush:
+        weight = self.sim.latest().body_weight_n
+        return cmd.ApplyPush(
+            float(self.push_fraction.value) * weight,
+            float(self.push_direction.value),
+            float(self.push_duration.value),
+        )
+
+    def _show_newtons(self) -> None:
+        try:
+            newtons = float(self.push_fraction.value) * self.sim.latest().body_weight_n
+        except (TypeError, ValueError):
+            return
+        self.push_newtons.content = f"= **{newtons:.0f} N** on the pelvis"
+
+    def submit_push(self, client, force_n: float, direction_deg: float) -> None:
+        """A push from a drag on the robot, with the Push folder's duration."""
+        command = cmd.ApplyPush(force_n, direction_deg, float(self.push_duration.value))
+        receipt = self.sim.submit(command)
+        if not receipt.accepted:
+            self._refused(client, None, receipt.message)
+        elif client is not None:
+            client.add_notification(
+                "Push",
+                f"{force_n:.0f} N towards {direction_deg:.0f} deg for {command.duration_s:.2f} s",
+                auto_close_seconds=3.0,
+            )
+
+    # -- state -> controls ----------------------------------------------------------------
+    def sync(self, snapshot: Snapshot) -> None:
+        now = time.monotonic()
+        for key, handle in self._synced.items():
+            if now - self._touched.get(key, -math.inf) < TOUCH_HOLD_S:
+                continue
+            value = self._read[key](snapshot)
+            if not _same(handle.value, value):
+                handle.value = value
+        text = "```\n" + snapshot.hierarchy.describe() + "\n```"
+        if self.hierarchy_text.content != text:
+            self.hierarchy_text.content = text
+
+
+def _preset_name(snapshot: Snapshot) -> str:
+    return snapshot.hierarchy.name if snapshot.hierarchy.name in PRESETS else "custom"
+
+
+def _rank(snapshot: Snapshot, task: str) -> str:
+    rank = snapshot.hierarchy.rank_of(task)
+    return "off" if rank is None else str(rank)
