@@ -14,6 +14,7 @@ import logging
 import math
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import viser
@@ -65,6 +66,26 @@ def status_html(s: Snapshot) -> str:
 
 _BOX_STYLE = "height: 5.8em; font-size: 0.8em; line-height: 1.45em; padding: 0 0.75em;"
 _LINE_STYLE = "white-space: nowrap; overflow: hidden; text-overflow: ellipsis;"
+
+
+@dataclass(frozen=True, eq=False)
+class DragPush:
+    """The push a drag on the robot describes (world frame, horizontal)."""
+
+    force_n: float
+    direction_deg: float  # 0 = +x (forward), 90 = +y (the robot's left)
+    force_world: np.ndarray  # (3,)
+
+
+def drag_to_push(start_world, end_world, body_weight_n: float) -> DragPush:
+    """Direction: the drag's horizontal direction; force: `DRAG_BODY_WEIGHTS_PER_M` body
+    weights per metre of drag, at most `DRAG_MAX_BODY_WEIGHTS`."""
+    d = np.asarray(end_world, dtype=float) - np.asarray(start_world, dtype=float)
+    length_m = float(np.hypot(d[0], d[1]))
+    force_n = min(DRAG_BODY_WEIGHTS_PER_M * length_m, DRAG_MAX_BODY_WEIGHTS) * body_weight_n
+    angle = math.atan2(d[1], d[0])
+    force_world = force_n * np.array([math.cos(angle), math.sin(angle), 0.0])
+    return DragPush(force_n, math.degrees(angle), force_world)
 
 
 class DemoApp:
@@ -156,7 +177,7 @@ class DemoApp:
                 self._models[snapshot.robot] = load_robot(snapshot.robot).mj_model
             robot = self.scene.set_robot(snapshot.robot, self._models[snapshot.robot])
             for mesh in robot.meshes:
-                mesh.on_drag("left")(self._on_drag)
+                mesh.on_drag("left")(self.on_robot_drag)
             self._last_seq = -1
         if snapshot.seq == self._last_seq or not self.server.get_clients():
             return  # nothing new, or nobody to show it to (a new page gets the last state)
@@ -214,24 +235,14 @@ class DemoApp:
                 camera.position = np.asarray(camera.position) + shift
 
     # -- pushing by dragging on the robot -------------------------------------------------
-    def _drag_push(self, event) -> tuple[float, float, np.ndarray]:
-        """(force in N, direction in deg, force vector) of the push a drag describes."""
-        d = np.asarray(event.end_position, dtype=float) - np.asarray(
-            event.start_position, dtype=float
+    async def on_robot_drag(self, event) -> None:
+        """A drag on the robot's meshes: show the push while dragging, apply it on release."""
+        push = drag_to_push(
+            event.start_position, event.end_position, self.sim.latest().body_weight_n
         )
-        length = float(np.hypot(d[0], d[1]))
-        weight = self.sim.latest().body_weight_n
-        force_n = min(DRAG_BODY_WEIGHTS_PER_M * length, DRAG_MAX_BODY_WEIGHTS) * weight
-        direction_deg = math.degrees(math.atan2(d[1], d[0]))
-        angle = math.radians(direction_deg)
-        return force_n, direction_deg, force_n * np.array([math.cos(angle), math.sin(angle), 0.0])
-
-    async def _on_drag(self, event) -> None:
-        force_n, direction_deg, force = self._drag_push(event)
-        tip = np.asarray(event.start_position, dtype=float)
         if event.phase in ("start", "update"):
-            self.scene.show_drag(tip, force)
+            self.scene.show_drag(np.asarray(event.start_position, dtype=float), push.force_world)
             return
         self.scene.show_drag(None, None)
-        if force_n >= 1.0:
-            self.controls.submit_push(event.client, force_n, direction_deg)
+        if push.force_n >= 1.0:
+            self.controls.submit_push(event.client, push.force_n, push.direction_deg)

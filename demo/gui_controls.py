@@ -22,7 +22,7 @@ from demo.snapshot import Snapshot
 from demo.web_presets import WEB_PRESETS
 from robots.spec import ROBOTS
 
-TOUCH_HOLD_S = 1.0  # a control a user changed is not overwritten by sync for this long
+TOUCH_HOLD_S = 1.0  # a control changed this recently is not overwritten by sync
 RANK_OPTIONS = ("off", "1", "2", "3", "4")
 SLIDERS = {  # gait parameter -> (label, step, hint)
     "step_duration_s": ("Step duration T (s)", 0.01, "T of Eq. 3-7; takes effect at the next step"),
@@ -47,7 +47,6 @@ class Controls:
 
     def __init__(self, server: viser.ViserServer, sim: SimThread) -> None:
         self.server, self.sim = server, sim
-        self._touched: dict[str, float] = {}
         self._synced: dict[str, viser.GuiInputHandle] = {}
         self._read: dict[str, Callable[[Snapshot], object]] = {}
         gui = server.gui
@@ -176,15 +175,19 @@ class Controls:
         )
 
     def _add_synced(self, key: str, handle, read, make_command) -> None:
-        """A control that mirrors `read(snapshot)` and sends `make_command(value)` on change."""
+        """A control that mirrors `read(snapshot)` and sends `make_command(value)` on change.
+
+        The callback is async: it runs on viser's event loop right after the page's value
+        arrived, so it sends that value (a thread-pool callback could read a value `sync` had
+        just put back)."""
         self._synced[key], self._read[key] = handle, read
 
-        def changed(event: viser.GuiEvent) -> None:
+        async def changed(event: viser.GuiEvent) -> None:
             if event.client is None:  # our own sync, not a user
                 return
-            self._touched[key] = time.monotonic()
+            value = handle.value
             try:
-                command = make_command(handle.value)
+                command = make_command(value)
             except (TypeError, ValueError) as error:
                 self._refused(event.client, key, f"{handle.label}: {error}")
                 return
@@ -209,11 +212,11 @@ class Controls:
         return clicked
 
     def _refused(self, client, key: str | None, message: str) -> None:
+        """Tell `client` why, and put control `key` back to the last good value."""
         if client is not None:
             client.add_notification("Refused", message, color="red", auto_close_seconds=6.0)
         if key is not None:
-            self._touched.pop(key, None)
-            self.sync(self.sim.latest())
+            self._synced[key].value = self._read[key](self.sim.latest())
 
     def _push_command(self) -> cmd.ApplyPush:
         weight = self.sim.latest().body_weight_n
@@ -245,9 +248,11 @@ class Controls:
 
     # -- state -> controls ----------------------------------------------------------------
     def sync(self, snapshot: Snapshot) -> None:
-        now = time.monotonic()
+        """Controls := published state, except those changed (by a page or by us) a moment
+        ago: their command may not have reached a snapshot yet."""
+        now = time.time()
         for key, handle in self._synced.items():
-            if now - self._touched.get(key, -math.inf) < TOUCH_HOLD_S:
+            if now - handle.update_timestamp < TOUCH_HOLD_S:
                 continue
             value = self._read[key](snapshot)
             if not _same(handle.value, value):

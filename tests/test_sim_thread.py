@@ -245,3 +245,17 @@ def test_stop_is_prompt():
     assert time.perf_counter() - start < 1.0
     assert not thread.alive
     assert math.isfinite(thread.latest().t_s)
+
+
+def test_a_drag_on_the_robot_becomes_a_push_along_it():
+    from demo.app import DRAG_BODY_WEIGHTS_PER_M, drag_to_push
+
+    weight = 55 * 9.81
+    push = drag_to_push((0.1, 0.0, 1.1), (0.1, -0.25, 1.05), weight)  # 0.25 m to the right
+    assert push.force_n == pytest.approx(0.25 * DRAG_BODY_WEIGHTS_PER_M * weight)
+    assert push.direction_deg == pytest.approx(-90.0)
+    assert push.force_world == pytest.approx([0.0, -push.force_n, 0.0], abs=1e-9)
+    assert drag_to_push((0, 0, 1), (50, 0, 1), weight).force_n == pytest.approx(weight)  # capped
+    command = cmd.ApplyPush(push.force_n, push.direction_deg, 0.3)
+    thread = SimThread("active", preset="walk")
+    assert thread.submit(command).accepted

@@ -181,8 +181,6 @@ def test_step_adjustment_checkbox_changes_the_controller_within_one_step(app, pa
     arrived = []  # simulated time when the page's change reached the server
     checkbox = app.controls.inputs["step_adjustment"]
     checkbox.on_update(lambda event: arrived.append(app.sim.latest().t_s) if event.client else None)
-    checkbox.on_update(lambda event: print("DEBUG checkbox", event.client is not None, checkbox.value, app.sim.latest().t_s, app.sim.latest().parameters.step_adjustment, flush=True))
-    print("DEBUG page checked", page.page.get_by_label("Step adjustment", exact=True).is_checked(), flush=True)
     on_page = page.page.get_by_label("Step adjustment", exact=True)
     off = until(app, lambda: click(on_page), lambda s: not s.parameters.step_adjustment)
     assert arrived, "the change did not come through the page's callback"
@@ -240,7 +238,8 @@ def test_a_fall_is_announced_on_the_page_and_the_robot_reset(app, page):
 
 
 def torso_on_screen(page) -> tuple[float, float]:
-    """Pixel of the robot's torso in a screenshot (the torso box's colour, left of the panel)."""
+    """Pixel of the robot's torso in a screenshot: the torso box's colour, between the
+    notifications (left) and the panel (right); the camera keeps the robot there."""
     from io import BytesIO
 
     from PIL import Image
@@ -248,8 +247,8 @@ def torso_on_screen(page) -> tuple[float, float]:
     image = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB")).astype(int)
     torso = np.array((0.20, 0.45, 0.75)) * 255  # geom_rgba of the torso box
     mask = np.all(np.abs(image - torso) < (45, 45, 50), axis=-1)
-    mask[:, int(0.62 * image.shape[1]) :] = False  # not the blue buttons of the panel
-    mask[: int(0.1 * image.shape[0]), :] = False
+    mask[:, int(0.62 * image.shape[1]) :] = False  # not the blue buttons of the panel ...
+    mask[:, : int(0.33 * image.shape[1])] = False  # ... nor the notifications' blue stripes
     ys, xs = np.nonzero(mask)
     assert len(xs) > 200, "the robot's torso is not in view"
     return float(np.median(xs)), float(np.median(ys))
@@ -271,9 +270,6 @@ def test_dragging_on_the_robot_pushes_it(app, page):
         while time.time() - client.camera.update_timestamp < 0.5 and time.monotonic() < deadline:
             p.wait_for_timeout(100)  # until the page's camera has settled
         x, y = torso_on_screen(p)
-        print("DEBUG torso", x, y, p.evaluate("[document.visibilityState, document.hasFocus()]"), flush=True)
-        p.evaluate("""window.__ptr = {down: 0, move: 0, up: 0};
-          for (const k of ['down', 'move', 'up']) window.addEventListener('pointer' + k, () => window.__ptr[k]++, true);""")
         before = app.sim.latest().counters.pushes
 
         def drag() -> None:
@@ -290,7 +286,6 @@ def test_dragging_on_the_robot_pushes_it(app, page):
             pushed = app.sim.wait_for(
                 lambda s: s.counters.pushes > before and np.any(s.push_force_world), 15.0
             )
-            print("DEBUG pointer events", p.evaluate("window.__ptr"), drags, flush=True)
             if pushed is not None:
                 break
         assert pushed is not None, f"no push from the drag; drag events seen: {drags}"
