@@ -34,7 +34,7 @@ def test_active_robot_recovers_from_a_lateral_push_in_double_support():
     assert m["max_dcm_error_during_push_m"] > 0.02  # the push did move the DCM
 
 
-def test_torques_stay_within_limits(standing):
+def test_torques_stay_within_limits():
     # the recorder keeps no torques: rerun a short push and check every tick's output
     from demo.scenarios import build_simulation
 
