@@ -122,6 +122,8 @@ class DemoApp:
         )
         self.port = self.server.get_port()
         gui = self.server.gui
+        # no public share link: the page's share button (which would request one) is hidden
+        gui.configure_theme(show_share_button=False)
         self.status = gui.add_html(status_html(self.sim.latest()))
         tabs = gui.add_tab_group()
         with tabs.add_tab("Controls"):
