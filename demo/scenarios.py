@@ -25,7 +25,7 @@ from demo.simulation import Push, Simulation
 from robots.model import load_robot
 
 BODY_WEIGHT_N = 55.0 * 9.81  # both robots weigh 55 kg (checked against the spec at run time)
-TUNED_STEP_DURATION_S = 0.5  # passive stepping in place: see the README's timing sweep
+TUNED_STEP_DURATION_S = 0.5  # passive stepping; no T in 0.3-0.75 s gave a limit cycle yet (README)
 
 
 @dataclass(frozen=True)
