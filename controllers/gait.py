@@ -95,6 +95,7 @@ class GaitScheduler:
         parameters: GaitParameters | None = None,
         n_preview_steps: int = 5,
         limits: ReachabilityLimits | None = None,
+        swing_landing_speed_m_s: float = 0.0,
     ) -> None:
         if n_preview_steps < 2:
             raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
@@ -104,6 +105,8 @@ class GaitScheduler:
         self.parameters = parameters if parameters is not None else GaitParameters()
         self.n_preview_steps = n_preview_steps
         self.limits = limits if limits is not None else ReachabilityLimits()
+        SwingParameters(landing_speed_m_s=swing_landing_speed_m_s)  # validates
+        self.swing_landing_speed_m_s = swing_landing_speed_m_s
 
     # -- phases ---------------------------------------------------------------------------
     def reset(self, t_s: float, p_feet_world: dict[str, np.ndarray]) -> None:
@@ -193,7 +196,10 @@ class GaitScheduler:
         start = np.asarray(p_feet_world[swing_side], dtype=float)
         target = np.array([footprints[1][0], footprints[1][1], 0.0])
         self._swing = SwingTrajectory.plan(
-            start, target, p.step_duration_s, SwingParameters(p.swing_apex_m)
+            start,
+            target,
+            p.step_duration_s,
+            SwingParameters(p.swing_apex_m, landing_speed_m_s=self.swing_landing_speed_m_s),
         )
         self._last_adjustment = None
         self.phase, self.phase_start_s = "single_support", t_s

@@ -141,14 +141,18 @@ PRESETS: dict[str, Hierarchy] = {
             (TaskEntry("posture", 1.0),),
         ),
     ),
-    # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. The swing
-    # foot outweighs the posture (which pulls the swing leg back under the hip), so that the
-    # foot lands where step adjustment asks: with equal weights it missed by 2-6 cm.
+    # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. "Posture"
+    # here is the upper body's (Eq. 16: the base kept upright) and the joint posture (Eq. 15)
+    # fills rank 2. With the joint posture at rank 1 (the literal reading) every motor is held:
+    # the robot pivots on its ankle like one rigid body, and after each adjusted landing the
+    # posture task pulls the new stance leg back to its nominal angles and kicks the DCM; it
+    # then fell within 3-6 steps at every step time from 0.5 to 0.75 s, with step adjustment.
+    # The swing foot outweighs the base (10:1), so that it lands where step adjustment asks.
     "posture-first": Hierarchy(
         "posture-first",
         (
-            (TaskEntry("swing_foot", 10.0), TaskEntry("posture", 1.0)),
-            (TaskEntry("base_orientation", 1.0),),
+            (TaskEntry("swing_foot", 10.0), TaskEntry("base_orientation", 1.0)),
+            (TaskEntry("posture", 1.0),),
         ),
     ),
 }

@@ -13,6 +13,11 @@ Below ``min_replan_fraction * T`` of remaining time the target is frozen (a quin
 interval would ask for huge accelerations just before touch-down); the foot lands on the last
 accepted target. The vertical polynomial is never changed, as in the paper.
 
+``landing_speed_m_s`` > 0 makes the sole arrive moving down at that speed instead of at rest. With
+zero speed and acceleration at T the sextic creeps the last centimetre for a sixth of the step; a
+foot that cannot be oriented (passive ankles) dangles a little and then touches down 40-100 ms
+early, while the controller still treats it as swinging.
+
 Coefficients are solved once (at step start and at each re-target); evaluation is one dot
 product per part (coefficient arrays in numpy.polynomial's low-to-high order, derivatives
 precomputed).
@@ -33,6 +38,7 @@ class SwingParameters:
 
     apex_height_m: float = 0.05
     min_replan_fraction: float = 0.05
+    landing_speed_m_s: float = 0.0  # downward speed of the sole at touch-down
 
     def __post_init__(self) -> None:
         if not self.apex_height_m > 0.0:
@@ -40,6 +46,10 @@ class SwingParameters:
         if not 0.0 <= self.min_replan_fraction < 1.0:
             raise ValueError(
                 f"min_replan_fraction must be in [0, 1), got {self.min_replan_fraction}"
+            )
+        if not (np.isfinite(self.landing_speed_m_s) and 0.0 <= self.landing_speed_m_s <= 1.0):
+            raise ValueError(
+                f"landing_speed_m_s must be in [0, 1] m/s, got {self.landing_speed_m_s}"
             )
 
 
@@ -67,8 +77,9 @@ def quintic_coefficients(p0, v0, a0, p1, v1, a1, duration_s: float) -> np.ndarra
     return np.array([p0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def sextic_apex_coefficients(z0: float, z1: float, z_mid: float) -> np.ndarray:
-    """Coefficients (7,) in s = t / D: z(0)=z0, z(1)=z1, z(1/2)=z_mid, zero vel/acc at both ends."""
+def sextic_apex_coefficients(z0: float, z1: float, z_mid: float, dz1_ds: float = 0.0) -> np.ndarray:
+    """Coefficients (7,) in s = t / D: z(0)=z0, z(1)=z1, z(1/2)=z_mid, zero velocity and
+    acceleration at the start, zero acceleration and slope ``dz1_ds`` (dz/ds) at the end."""
     s_mid = 0.5
     rows = [
         [1, 0, 0, 0, 0, 0, 0],
@@ -79,7 +90,7 @@ def sextic_apex_coefficients(z0: float, z1: float, z_mid: float) -> np.ndarray:
         [0, 0, 2, 6, 12, 20, 30],
         [s_mid**k for k in range(7)],
     ]
-    return np.linalg.solve(np.array(rows, dtype=float), np.array([z0, 0, 0, z1, 0, 0, z_mid]))
+    return np.linalg.solve(np.array(rows, dtype=float), np.array([z0, 0, 0, z1, dz1_ds, 0, z_mid]))
 
 
 _POWERS = np.arange(7.0)
@@ -141,7 +152,8 @@ class SwingTrajectory:
         zero = np.zeros(2)
         horiz = quintic_coefficients(start[:2], zero, zero, target[:2], zero, zero, step_duration_s)
         z_mid = 0.5 * (start[2] + target[2]) + parameters.apex_height_m
-        vert = sextic_apex_coefficients(start[2], target[2], z_mid)
+        dz1_ds = -parameters.landing_speed_m_s * step_duration_s
+        vert = sextic_apex_coefficients(start[2], target[2], z_mid, dz1_ds)
         return cls(
             step_duration_s,
             parameters,

@@ -81,13 +81,29 @@ def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
         return
     foot = terms.feet[side]
     twist, drift = foot.twist_sole_world, foot.drift
+    if with_orientation:
+        p_world, v_world, p_desired = foot.p_sole_world, twist[:3], refs.p_swing_world
+        a[:3, :nv] = foot.jacobian[:3]
+        drift_lin = drift[:3]
+    else:
+        # A foot on passive ankles dangles: the point the legs control is the ankle, a lever r
+        # above the sole (world frame), and it is sent to the ankle of a level foot on the
+        # desired sole position. v_a = v + w x r, J_a = J_v - [r]x J_w and
+        # drift_a = drift_v + drift_w x r + w x (w x r).
+        height = model.spec.feet[0].ankle_height_m
+        r = foot.rotation_world_sole[:, 2] * height
+        omega = twist[3:]
+        p_world = foot.p_sole_world + r
+        v_world = twist[:3] + np.cross(omega, r)
+        p_desired = refs.p_swing_world + np.array([0.0, 0.0, height])
+        a[:3, :nv] = foot.jacobian[:3] - pin.skew(r) @ foot.jacobian[3:]
+        drift_lin = drift[:3] + np.cross(drift[3:], r) + np.cross(omega, np.cross(omega, r))
     a_lin_ref = (
         refs.a_swing_world
-        + gains.swing_kd * (refs.v_swing_world - twist[:3])
-        + gains.swing_kp * (refs.p_swing_world - foot.p_sole_world)
+        + gains.swing_kd * (refs.v_swing_world - v_world)
+        + gains.swing_kp * (p_desired - p_world)
     )
-    a[:3, :nv] = foot.jacobian[:3]
-    np.subtract(a_lin_ref, drift[:3], out=b[:3])
+    np.subtract(a_lin_ref, drift_lin, out=b[:3])
     if with_orientation:
         rotation_d = refs.rotation_world_swing if refs.rotation_world_swing is not None else _EYE3
         error = orientation_error_world(foot.rotation_world_sole, rotation_d)
@@ -105,7 +121,8 @@ def swing_foot_task(
     """Implements Eq. 10: J_sw q'' + J_sw' q' = X''_d + Kd (X'_d - X') + Kp (X_d - X).
 
     Position rows always; orientation rows (level sole, desired yaw) only when the robot can
-    orient its foot (active ankles). No swing foot (double support): rows are 0 = 0.
+    orient its foot (active ankles). A foot on passive ankles is steered by its ankle point
+    instead of its sole (see `fill_swing`). No swing foot (double support): rows are 0 = 0.
     """
     n_rows = swing_rows(with_orientation)
     a, b = np.zeros((n_rows, model.n_variables)), np.zeros(n_rows)

@@ -37,6 +37,9 @@ from controllers.step_adjustment import ReachabilityLimits
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
+# Feet on passive ankles arrive moving down at this speed (controllers.swing: at rest they would
+# touch down 40-100 ms early, still treated as swinging, and the support switch would then kick).
+PASSIVE_LANDING_SPEED_M_S = 0.2
 COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
 # the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
 
@@ -85,7 +88,7 @@ class WalkingController:
     ) -> None:
         self.spec = spec
         self.model = WholeBodyModel(pin_model, spec)
-        self.omega = natural_frequency(spec.com_height_m)
+        self.omega = spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m)
         foot = spec.feet[0]
         self.gait = GaitScheduler(
             self.omega,
@@ -94,6 +97,7 @@ class WalkingController:
             cop_in_foot=spec.has_ankle_torque,
             parameters=parameters,
             limits=limits,
+            swing_landing_speed_m_s=0.0 if spec.has_ankle_torque else PASSIVE_LANDING_SPEED_M_S,
         )
         self.hid = HierarchicalInverseDynamics(
             self.model, hierarchy or get_preset(spec.default_hierarchy), gains

@@ -25,7 +25,11 @@ from demo.simulation import Push, Simulation
 from robots.model import load_robot
 
 BODY_WEIGHT_N = 55.0 * 9.81  # both robots weigh 55 kg (checked against the spec at run time)
-TUNED_STEP_DURATION_S = 0.5  # passive stepping; no T in 0.3-0.75 s gave a limit cycle yet (README)
+# Passive stepping. The sweep (`python -m demo.timing_sweep`) found no natural limit cycle: without
+# step adjustment the robot falls about 1.9 s after its first lift-off at every T from 0.3 to
+# 0.9 s (README). 0.5 s, the middle of the range that step adjustment holds, stands in for the
+# tuned T of Fig. 5a; step-in-place-slow is then 0.75 s.
+TUNED_STEP_DURATION_S = 0.5
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,7 @@ WEB_PRESETS: dict[str, WebPreset] = {
         ),
         WebPreset(
             "step-in-place",
-            "B: step in place, passive ankles, tuned T",
+            "B: step in place, passive ankles, no step adjustment (falls)",
             "experiment_b",
             SCENARIOS["step-in-place"],
         ),
@@ -64,7 +64,8 @@ WEB_PRESETS: dict[str, WebPreset] = {
         ),
     )
 }
-DEFAULT_PRESET = {"active": "walk", "passive": "step-in-place"}
+# the passive robot starts with the preset it survives (without step adjustment it falls, README)
+DEFAULT_PRESET = {"active": "walk", "passive": "step-in-place-slow-adjusted"}
 
 
 def preset_by_title(title: str) -> WebPreset:

@@ -34,6 +34,7 @@ class FootSpec:
     corners_sole: tuple[tuple[float, float, float], ...]
     half_length_m: float
     half_width_m: float
+    ankle_height_m: float = 0.06  # the ankle joints' axes above the sole frame
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,9 @@ class RobotSpec:
     leg_length_m: float
     hip_width_m: float
     default_hierarchy: str
+    # w of the LIPM (Eq. 1-8, 12-14) when sqrt(g / com_height_m) does not describe the robot as
+    # it is controlled; None: sqrt(g / com_height_m)
+    pendulum_frequency_rad_s: float | None = None
 
     def __post_init__(self) -> None:
         if len(self.torque_limits_nm) != len(self.actuated_joints):
@@ -128,7 +132,21 @@ _KNEE_BEND_RAD = 0.421442  # hip pitch -a, knee 2a, ankle pitch -a: soles flat u
 _NOMINAL_LEG = (0.0, 0.0, -_KNEE_BEND_RAD, 2 * _KNEE_BEND_RAD, -_KNEE_BEND_RAD, 0.0)
 
 
-def _spec(name: str, title: str, folder: str, ankle_motors: bool, hierarchy: str) -> RobotSpec:
+# The passive robot pivots on its ankle, 6 cm above the sole, and its legs weigh 11 kg each:
+# identified from its own stepping in place (`python -m demo.identify_pendulum`: least squares of
+# the lateral CoM acceleration against the CoM's offset from the stance ankle, single support).
+# sqrt(g / z) would say 3.58 (z from the sole) or 3.72 (z from the ankle).
+PASSIVE_PENDULUM_FREQUENCY_RAD_S = 3.43
+
+
+def _spec(
+    name: str,
+    title: str,
+    folder: str,
+    ankle_motors: bool,
+    hierarchy: str,
+    pendulum_frequency_rad_s: float | None = None,
+) -> RobotSpec:
     actuated = tuple(j for j in _JOINTS if ankle_motors or "ankle" not in j)
     n_passive = len(_JOINTS) - len(actuated)
     return RobotSpec(
@@ -148,13 +166,19 @@ def _spec(name: str, title: str, folder: str, ankle_motors: bool, hierarchy: str
         leg_length_m=0.86,
         hip_width_m=0.20,
         default_hierarchy=hierarchy,
+        pendulum_frequency_rad_s=pendulum_frequency_rad_s,
     )
 
 
 ROBOTS: dict[str, RobotSpec] = {
     "active": _spec("active", "active ankles (Hermes role)", "active_ankles", True, "dcm-first"),
     "passive": _spec(
-        "passive", "passive ankles (Athena role)", "passive_ankles", False, "posture-first"
+        "passive",
+        "passive ankles (Athena role)",
+        "passive_ankles",
+        False,
+        "posture-first",
+        PASSIVE_PENDULUM_FREQUENCY_RAD_S,
     ),
 }
 

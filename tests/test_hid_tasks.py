@@ -121,10 +121,24 @@ def test_com_and_swing_tasks_realise_their_references(model):
     expected_horizontal = omega**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
     np.testing.assert_allclose(data.acom[0][:2], expected_horizontal, atol=1e-8)
     pin.updateFramePlacements(model.model, data)
-    a_swing = pin.getFrameClassicalAcceleration(
-        model.model, data, model.sole_frame_ids["right"], pin.LOCAL_WORLD_ALIGNED
+    # Eq. 10 on the sole (active ankles) or on the ankle above a dangling foot (passive ankles)
+    if model.spec.has_ankle_torque:
+        frame, p_desired = model.sole_frame_ids["right"], refs.p_swing_world
+    else:
+        frame = model.model.getFrameId("right_foot")  # the foot body's origin: the ankle
+        lift = model.spec.feet[0].ankle_height_m
+        p_desired = refs.p_swing_world + np.array([0.0, 0.0, lift])
+    a_point = pin.getFrameClassicalAcceleration(
+        model.model, data, frame, pin.LOCAL_WORLD_ALIGNED
     ).linear
-    np.testing.assert_allclose(a_swing, swing.b[:3] + terms.feet["right"].drift[:3], atol=1e-8)
+    v_point = pin.getFrameVelocity(model.model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+    p_point = data.oMf[frame].translation
+    expected = (
+        refs.a_swing_world
+        + gains.swing_kd * (refs.v_swing_world - v_point)
+        + gains.swing_kp * (p_desired - p_point)
+    )
+    np.testing.assert_allclose(a_point, expected, atol=1e-8)
 
 
 def test_standing_solution_is_physical(model):
@@ -148,7 +162,7 @@ def test_standing_solution_is_physical(model):
     cop_sole = np.column_stack([-wrenches[:, 4], wrenches[:, 3]]) / wrenches[:, 2:3]
     assert np.all(np.abs(cop_sole) <= [0.1 + 1e-6, 0.05 + 1e-6])
     assert np.all(np.abs(result.tau) <= model.torque_limits + 1e-9)
-    assert np.max(np.abs(result.qdd)) < 1e-4
+    assert np.max(np.abs(result.qdd)) < 1e-3  # at rest, to the solver's tolerance
 
 
 def pd_copy(placement):

@@ -13,7 +13,9 @@ def test_presets_are_the_papers():
     assert dcm_first.weight_of("base_orientation") < dcm_first.weight_of("com")
     posture_first = get_preset("posture-first")
     assert posture_first.rank_of("com") is None
-    assert posture_first.rank_of("posture") == 1 and posture_first.rank_of("swing_foot") == 1
+    assert posture_first.rank_of("swing_foot") == 1
+    # the upper body's posture at rank 1, the joint posture below it (see PRESETS)
+    assert posture_first.rank_of("base_orientation") == 1 and posture_first.rank_of("posture") == 2
 
 
 def test_edits_return_new_validated_hierarchies():
@@ -29,7 +31,8 @@ def test_edits_return_new_validated_hierarchies():
     only = Hierarchy("x", ((TaskEntry("com"),), (TaskEntry("posture"),)))
     assert only.with_task_at("com", 2).levels == ((TaskEntry("posture"), TaskEntry("com")),)
     on_top = get_preset("posture-first").with_task_on_top("com")
-    assert on_top.levels[0] == (TaskEntry("com"),) and on_top.rank_of("posture") == 2
+    assert on_top.levels[0] == (TaskEntry("com"),) and on_top.rank_of("swing_foot") == 2
+    assert on_top.rank_of("posture") == 3
     appended = h.with_task_at("com", 3)
     assert appended.rank_of("com") == 3 and appended.rank_of("swing_foot") == 1
 

@@ -227,7 +227,7 @@ def test_switch_robot_preset_and_hierarchy(sim):
     assert s.parameters.step_adjustment is True
     assert sim.submit(cmd.SetTaskRank("com", 1)).accepted
     s = wait(sim, lambda s: s.hierarchy.rank_of("com") == 1)
-    assert s.hierarchy.rank_of("posture") == 1
+    assert s.hierarchy.rank_of("swing_foot") == 1 and s.hierarchy.rank_of("posture") == 2
     assert sim.submit(cmd.SetHierarchyPreset("dcm-first")).accepted
     s = wait(sim, lambda s: s.hierarchy.name == "dcm-first")
     assert s.robot == "passive"

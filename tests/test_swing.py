@@ -31,6 +31,25 @@ def test_endpoints_rest_and_apex():
     np.testing.assert_allclose(mid.position_world[:2], (START[:2] + TARGET[:2]) / 2, atol=1e-9)
 
 
+def test_landing_speed_is_reached_without_dipping_below_the_ground():
+    swing = SwingTrajectory.plan(START, TARGET, T, SwingParameters(landing_speed_m_s=0.2))
+    end = swing.evaluate(T - 1e-9)
+    assert end.position_world[2] == pytest.approx(0.0, abs=1e-9)
+    assert end.velocity_world[2] == pytest.approx(-0.2, abs=1e-6)
+    assert end.acceleration_world[2] == pytest.approx(0.0, abs=1e-6)
+    heights = [swing.evaluate(t).position_world[2] for t in np.linspace(0.0, T, 301)]
+    assert min(heights) >= -1e-12
+    # it is off the ground longer than the at-rest landing: 1 cm above it 8 % of T later
+    at_rest = SwingTrajectory.plan(START, TARGET, T)
+    t_1cm = [
+        max(t for t in np.linspace(0.5 * T, T, 501) if sw.evaluate(t).position_world[2] > 0.01)
+        for sw in (at_rest, swing)
+    ]
+    assert t_1cm[1] - t_1cm[0] > 0.08 * T
+    with pytest.raises(ValueError, match="landing_speed_m_s"):
+        SwingParameters(landing_speed_m_s=-0.1)
+
+
 def test_uneven_end_heights_and_derivatives_match_finite_differences():
     swing = SwingTrajectory.plan([0, 0, 0.0], [0.3, 0.1, 0.04], T)
     assert swing.evaluate(T / 2).position_world[2] == pytest.approx(0.02 + 0.05, abs=1e-9)

@@ -6,10 +6,13 @@
   The ankles have no motor, only a small viscous damping (0.3 N m s/rad) that the controller models.
   Foot and ankle link have their centres of mass on the vertical through the ankle axes, below them,
   so a swinging foot hangs level.
+  Elliptic friction cones with impratio 10: under MuJoCo's default soft pyramidal friction an
+  unloading foot on passive ankles creeps (measured: 6 mm in 0.5 s standing, 15 cm during the first
+  weight shift), since no ankle torque can hold it.
 -->
 <mujoco model="biped_passive_ankles">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic" impratio="10"/>
 
   <default>
     <joint damping="0" armature="0" frictionloss="0" limited="true"/>
