@@ -3,8 +3,10 @@
 `DemoApp.start()` starts the simulation thread, the viser server and a publisher thread. The
 publisher reads the latest snapshot about 30 times a second and moves the scene in one atomic
 batch; every 0.2 s it also updates the plots, the status line and the controls, turns new
-simulation events (falls, errors, refusals) into notifications, and moves each client's camera
-along with the robot. It never touches MuJoCo data: everything it shows comes from snapshots.
+simulation events (falls, instabilities, errors, QP failures, refusals) into notifications, and
+moves each client's camera along with the robot. It never touches MuJoCo data: everything it
+shows comes from snapshots. `demo.web_guard` decides what the websocket lets in; a drag that
+its client's disconnection ends is dropped, never applied.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from demo.scene import SceneView
 from demo.sim_thread import SimThread
 from demo.snapshot import Snapshot
 from demo.teaching import TOPICS, load_topic
+from demo.web_guard import WebGuard, harden
 from robots.model import load_robot
 
 log = logging.getLogger(__name__)
@@ -34,7 +37,14 @@ DRAG_BODY_WEIGHTS_PER_M = 0.4  # a 0.25 m drag pushes with 10 % of the body weig
 DRAG_MAX_BODY_WEIGHTS = 1.0
 LOOPBACK_HOSTS = ("127.0.0.1", "localhost", "::1")
 NOTIFY_MIN_INTERVAL_S = 2.0  # per kind of event
-EVENT_COLORS = {"fall": "orange", "error": "red", "refused": "red", "info": "blue"}
+EVENT_STYLE = {  # kind -> (notification title, colour)
+    "fall": ("Fall", "orange"),
+    "unstable": ("Unstable simulation", "red"),
+    "error": ("Error", "red"),
+    "qp": ("QP failure", "orange"),
+    "refused": ("Refused", "red"),
+    "info": ("Info", "blue"),
+}
 CAMERA_OFFSET_M = np.array([2.1, -1.3, 1.05])  # front right of the robot (it walks along +x)
 CAMERA_LOOK_AT_M = np.array([0.0, 0.35, 0.5])  # beside the pelvis: robot clear of the panel
 FOLLOW_TOLERANCE_M = 0.01
@@ -52,11 +62,13 @@ def status_html(s: Snapshot) -> str:
         rtf = "..."
     phase = s.phase.replace("_", " ") + (f", swing {s.swing_side}" if s.swing_side else "")
     controller = f"{s.controller_ms:.1f} ms/tick" if math.isfinite(s.controller_ms) else "-"
+    unstable = f" ({c.unstable} unstable)" if c.unstable else ""
+    fallback = "" if s.qp_solved else ' <b style="color: #d9480f">fallback acting</b>'
     lines = (
         f"<b>t</b> {s.t_s:.1f} s &middot; <b>steps</b> {s.steps} &middot; <b>falls</b> {c.falls}"
-        f" &middot; <b>resets</b> {c.resets}",
+        f"{unstable} &middot; <b>resets</b> {c.resets}",
         f"<b>real-time factor</b> {rtf} (target {s.speed:.1f}) &middot; <b>QP failures</b>"
-        f" {c.qp_failures} &middot; <b>errors</b> {c.errors}",
+        f" {c.qp_failures}{fallback} &middot; <b>errors</b> {c.errors}",
         f"{html.escape(s.robot_title)} &middot; preset <i>{html.escape(s.scenario)}</i>",
         f"{phase} &middot; DCM error {100 * s.dcm_error_m:.1f} cm &middot; controller {controller}",
     )
@@ -75,6 +87,15 @@ class DragPush:
     force_n: float
     direction_deg: float  # 0 = +x (forward), 90 = +y (the robot's left)
     force_world: np.ndarray  # (3,)
+
+
+def drag_point(position) -> np.ndarray | None:
+    """A drag event's position as a finite 3-vector, or None (a page may send anything)."""
+    try:
+        point = np.asarray(position, dtype=float)
+    except (TypeError, ValueError):
+        return None
+    return point if point.shape == (3,) and np.all(np.isfinite(point)) else None
 
 
 def drag_to_push(start_world, end_world, body_weight_n: float) -> DragPush:
@@ -108,6 +129,8 @@ class DemoApp:
         self._last_event_seq = 0
         self._placing_until: dict[int, float] = {}
         self._last_notified: dict[str, float] = {}
+        self._dragging: set[int] = set()  # clients with a drag on the robot under way
+        self.guard: WebGuard | None = None
         self._thread = threading.Thread(target=self._loop, name="dcm-web", daemon=True)
 
     @property
@@ -121,6 +144,7 @@ class DemoApp:
             host=self.host, port=self.requested_port, label="DCM stepping", verbose=False
         )
         self.port = self.server.get_port()
+        self.guard = harden(self.server, loopback=self.host in LOOPBACK_HOSTS)
         gui = self.server.gui
         # no public share link: the page's share button (which would request one) is hidden
         gui.configure_theme(show_share_button=False)
@@ -135,9 +159,7 @@ class DemoApp:
         self.scene = SceneView(self.server)
         self.server.initial_camera.position = tuple(CAMERA_LOOK_AT_M + CAMERA_OFFSET_M)
         self.server.initial_camera.look_at = tuple(CAMERA_LOOK_AT_M)  # the robot starts at 0
-        self.server.on_client_disconnect(
-            lambda client: self._placing_until.pop(client.client_id, None)
-        )
+        self.server.on_client_disconnect(self._on_disconnect)
         self._last_event_seq = max((e.seq for e in self.sim.latest().events), default=0)
         self._thread.start()
 
@@ -149,12 +171,22 @@ class DemoApp:
         if hasattr(self, "server"):
             self.server.stop()
 
+    def _on_disconnect(self, client) -> None:
+        self._placing_until.pop(client.client_id, None)
+        if client.client_id in self._dragging:  # viser normally ends the drag first
+            self._end_drag(client.client_id)
+
     def _add_teaching(self, gui: viser.GuiApi) -> None:
         topic = gui.add_dropdown("Topic", tuple(TOPICS), hint="teaching notes (static/*.md)")
         text = gui.add_markdown(load_topic(TOPICS[topic.value]))
+        shown = [topic.value]
 
         @topic.on_update
         def _(_event) -> None:
+            if topic.value not in TOPICS:  # not one of the options: a page sent it
+                topic.value = shown[0]
+                return
+            shown[0] = topic.value
             text.content = load_topic(TOPICS[topic.value])
 
     # -- the publisher --------------------------------------------------------------------
@@ -198,19 +230,15 @@ class DemoApp:
             if event.seq <= self._last_event_seq:
                 continue
             self._last_event_seq = event.seq
-            if event.kind == "refused":  # the sender was told at once (`Controls`)
-                continue
+            # a "refused" event is a command the thread refused when it applied it (it had
+            # become invalid after it was sent): everyone is told, as the sender is unknown
             now = time.monotonic()
             if now - self._last_notified.get(event.kind, -math.inf) < NOTIFY_MIN_INTERVAL_S:
                 continue  # a burst (falls in a row): the status line counts them
             self._last_notified[event.kind] = now
+            title, color = EVENT_STYLE.get(event.kind, (event.kind, None))
             for client in clients:
-                client.add_notification(
-                    event.kind.capitalize(),
-                    event.message,
-                    color=EVENT_COLORS.get(event.kind),
-                    auto_close_seconds=6.0,
-                )
+                client.add_notification(title, event.message, color=color, auto_close_seconds=6.0)
         self._follow(snapshot, clients)
 
     def _follow(self, snapshot: Snapshot, clients) -> None:
@@ -223,6 +251,8 @@ class DemoApp:
         now = time.monotonic()
         for client in clients:
             camera = client.camera
+            if not (np.all(np.isfinite(camera.position)) and np.all(np.isfinite(camera.look_at))):
+                continue  # a page that reports no usable view is left alone
             placing = now < self._placing_until.setdefault(client.client_id, now + CAMERA_PLACE_S)
             if (
                 placing
@@ -238,13 +268,25 @@ class DemoApp:
 
     # -- pushing by dragging on the robot -------------------------------------------------
     async def on_robot_drag(self, event) -> None:
-        """A drag on the robot's meshes: show the push while dragging, apply it on release."""
-        push = drag_to_push(
-            event.start_position, event.end_position, self.sim.latest().body_weight_n
-        )
-        if event.phase in ("start", "update"):
-            self.scene.show_drag(np.asarray(event.start_position, dtype=float), push.force_world)
+        """A drag on the robot's meshes: show the push while dragging, apply it on release.
+        A drag that ends because its client went away (viser ends it then) is dropped."""
+        client_id = event.client_id
+        start, end = drag_point(event.start_position), drag_point(event.end_position)
+        if start is None or end is None:
+            self._end_drag(client_id)
             return
-        self.scene.show_drag(None, None)
+        push = drag_to_push(start, end, self.sim.latest().body_weight_n)
+        if event.phase in ("start", "update"):
+            self._dragging.add(client_id)
+            self.scene.show_drag(start, push.force_world)
+            return
+        self._end_drag(client_id)
+        if client_id not in self.server.get_clients():
+            log.info("client %s left during a drag: no push", client_id)
+            return
         if push.force_n >= 1.0:
             self.controls.submit_push(event.client, push.force_n, push.direction_deg)
+
+    def _end_drag(self, client_id: int) -> None:
+        self._dragging.discard(client_id)
+        self.scene.show_drag(None, None)

@@ -38,6 +38,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench_cli.add_parser(sub)
     push_sweep_cli.add_parser(sub)
+    from demo import soak
+
+    soak.add_parser(sub)
     serve_cli.add_parser(sub)
     return parser
 

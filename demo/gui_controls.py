@@ -2,8 +2,10 @@
 
 Every control sends a command to the simulation thread (`SimThread.submit`), which validates
 it; a refused command shows a notification to the client that sent it and the control goes
-back to the last good value. `sync` keeps the controls equal to the published state (another
-client, a preset or a reset may change it), except a control a user touched a moment ago.
+back to the last good value. The push sliders, which only the push button reads, are checked
+against their own range when they change (a page can send any value, not only what a slider
+allows). `sync` keeps the controls equal to the published state (another client, a preset or a
+reset may change it), except a control a user touched a moment ago.
 """
 
 from __future__ import annotations
@@ -24,6 +26,9 @@ from robots.spec import ROBOTS
 
 TOUCH_HOLD_S = 1.0  # a control changed this recently is not overwritten by sync
 RANK_OPTIONS = ("off", "1", "2", "3", "4")
+PUSH_FRACTION_RANGE = (0.0, 1.0)  # body weights
+PUSH_DURATION_RANGE_S = (0.05, 1.0)
+PUSH_DIRECTION_RANGE_DEG = (-180.0, 180.0)
 SLIDERS = {  # gait parameter -> (label, step, hint)
     "step_duration_s": ("Step duration T (s)", 0.01, "T of Eq. 3-7; takes effect at the next step"),
     "step_length_m": ("Step length (m)", 0.01, "forward distance between footprints (Eq. 4-5)"),
@@ -34,6 +39,15 @@ CHECKBOXES = {
     "step_adjustment": ("Step adjustment", "Eq. 6-8: move the swing foot's landing point (live)"),
     "walking": ("Walk", "off: finish the step, then stand on both feet"),
 }
+
+
+def _in_range(value, low: float, high: float) -> bool:
+    return (
+        isinstance(value, (int, float))
+        and not isinstance(value, bool)
+        and math.isfinite(value)
+        and low <= value <= high
+    )
 
 
 def _same(a, b) -> bool:
@@ -97,24 +111,25 @@ class Controls:
         with gui.add_folder("Push"):
             self.push_fraction = gui.add_slider(
                 "Force (body weights)",
-                0.0,
-                1.0,
+                *PUSH_FRACTION_RANGE,
                 0.01,
                 0.1,
                 hint="horizontal force on the pelvis as a fraction of m g",
             )
             self.push_newtons = gui.add_markdown("")
             self.push_duration = gui.add_slider(
-                "Duration (s)", 0.05, 1.0, 0.05, 0.3, hint="how long it acts"
+                "Duration (s)", *PUSH_DURATION_RANGE_S, 0.05, 0.3, hint="how long it acts"
             )
             self.push_direction = gui.add_slider(
                 "Direction (deg)",
-                -180.0,
-                180.0,
+                *PUSH_DIRECTION_RANGE_DEG,
                 5.0,
                 90.0,
                 hint="0 = forward, 90 = to the robot's left",
             )
+            self._check_range(self.push_fraction, *PUSH_FRACTION_RANGE)
+            self._check_range(self.push_duration, *PUSH_DURATION_RANGE_S)
+            self._check_range(self.push_direction, *PUSH_DIRECTION_RANGE_DEG)
             self.push_button = gui.add_button("Push", color="orange", hint="push now")
             self.push_button.on_click(self._sender(self._push_command))
             gui.add_markdown("Or drag on the robot: the drag's direction and length set the push.")
@@ -195,6 +210,27 @@ class Controls:
                 receipt = self.sim.submit(command)
                 if not receipt.accepted:
                     self._refused(event.client, key, receipt.message)
+
+        handle.on_update(changed)
+
+    def _check_range(self, handle, low: float, high: float) -> None:
+        """A slider that no command mirrors: refuse values outside [low, high], keep the last
+        good one."""
+        good = [handle.value]
+
+        async def changed(event: viser.GuiEvent) -> None:
+            value = handle.value
+            if _in_range(value, low, high):
+                good[0] = value
+                return
+            if event.client is not None:
+                event.client.add_notification(
+                    "Refused",
+                    f"{handle.label} must be a number in [{low:g}, {high:g}], got {value!r}",
+                    color="red",
+                    auto_close_seconds=6.0,
+                )
+            handle.value = good[0]
 
         handle.on_update(changed)
 

@@ -36,6 +36,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
 
 
+def host_warning(host: str, loopback_hosts: tuple[str, ...]) -> str | None:
+    """The warning for a host other than loopback (None for loopback)."""
+    if host in loopback_hosts:
+        return None
+    return (
+        f"WARNING: serving on {host}: anyone who can reach this address can control the "
+        "simulation. Use --host 127.0.0.1 to keep it local."
+    )
+
+
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.port <= 65535:
         raise ValueError(f"port must be in [1, 65535], got {args.port}")
@@ -43,12 +53,9 @@ def run(args: argparse.Namespace) -> int:
     logging.getLogger("websockets").setLevel(logging.WARNING)
     from demo.app import LOOPBACK_HOSTS, DemoApp
 
-    if args.host not in LOOPBACK_HOSTS:
-        print(
-            f"WARNING: serving on {args.host}: anyone who can reach this address can control "
-            "the simulation. Use --host 127.0.0.1 to keep it local.",
-            file=sys.stderr,
-        )
+    warning = host_warning(args.host, LOOPBACK_HOSTS)
+    if warning:
+        print(warning, file=sys.stderr)
     app = DemoApp(host=args.host, port=args.port, robot=args.robot)
     try:
         app.start()

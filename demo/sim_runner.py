@@ -2,10 +2,12 @@
 
 `SimRunner` owns the `Simulation` (MuJoCo data and controller) and is used by exactly one
 thread (`demo.sim_thread.SimThread`'s). It applies validated commands, advances one control
-tick at a time, and turns what happens into counters and events: a fall or an exception in the
-controller or the simulation step is logged, counted, reported and followed by a fresh run
-with the same settings. It has no clock and no thread of its own, so tests can drive it
-directly.
+tick at a time, and turns what happens into counters and events: a fall, a non-finite state or
+MuJoCo warning (checked before and after every step, so within one tick), or an exception in
+the controller or the simulation step is logged, counted, reported and followed by a fresh run
+with the same settings; a QP that fails is counted and reported (the controller's fallback
+acts for that tick). `inject` applies the faults of `demo.faults`. It has no clock and no
+thread of its own, so tests can drive it directly.
 """
 
 from __future__ import annotations
@@ -16,7 +18,8 @@ from dataclasses import replace
 
 from controllers.hierarchy import get_preset
 from demo import sim_commands as cmd
-from demo.simulation import Push
+from demo.faults import FaultInjector, InjectFault
+from demo.simulation import FallCheck, Push, check_state
 from demo.snapshot import Counters, PlotBuffer, SimEvent, Snapshot, plot_row
 from demo.snapshot_builder import build_snapshot
 from demo.web_presets import (
@@ -31,6 +34,7 @@ from robots.spec import ROBOTS
 log = logging.getLogger(__name__)
 QUICK_FAILURE_TICKS = 50  # a run that fails within this many ticks counts as a repeated failure
 MAX_QUICK_FAILURES = 5  # then the runner pauses and says so
+QP_EVENT_MIN_INTERVAL_S = 1.0  # simulated time between two "qp" events
 
 
 class SimRunner:
@@ -48,6 +52,8 @@ class SimRunner:
         self._controller_s, self._controller_ticks = 0.0, 0
         self._run_ticks, self._quick_failures, self._last_error_text = 0, 0, ""
         self.restarts = 0  # bumps whenever the simulation is rebuilt (the clock jumps back)
+        self.faults = FaultInjector()
+        self._qp_failed_ticks, self._next_qp_event_s = 0, 0.0
         self.sim = factory(setup)
         self._start_run()
 
@@ -59,30 +65,64 @@ class SimRunner:
     def body_weight_n(self) -> float:
         return self.sim.models.spec.mass_kg * 9.81
 
+    @property
+    def last_output(self):
+        """The controller's output of the last tick of this run (None right after a reset)."""
+        return self._last_output
+
     # -- ticks ----------------------------------------------------------------------------
     def tick(self) -> bool:
         """One control tick; False when it ended the run (fall or error, then a reset)."""
         t_s = self.sim.t_s
+        state = check_state(self.sim.data)  # corrupted between ticks: the controller never sees it
+        if state.fell:
+            self._on_fall(t_s, state)
+            return False
         try:
             report = self.sim.step()
+            self.faults.after_tick()
+            row = plot_row(report.output, report.t_s)  # a malformed output raises here
+            controller_s = report.output.timing.total_s
         except Exception as error:
             self._on_step_error(t_s, error)
             return False
         self._last_output, self._last_push_force = report.output, report.push_force_world
-        self._plot.maybe_record(report.t_s, plot_row(report.output, report.t_s))
-        self._controller_s += report.output.timing.total_s
+        self._plot.maybe_record(report.t_s, row)
+        self._controller_s += controller_s
         self._controller_ticks += 1
         self._run_ticks += 1
         self._count(ticks=1)
+        self._check_qp(report.t_s, report.output)
         if report.fall.fell:
-            log.info("fall at t = %.2f s: %s", report.t_s, report.fall.reason)
-            self._count(falls=1)
-            self.event(
-                "fall", f"the robot fell at t = {report.t_s:.2f} s ({report.fall.reason}); reset"
-            )
-            self.restart()
+            self._on_fall(report.t_s, report.fall)
             return False
         return True
+
+    def _on_fall(self, t_s: float, fall: FallCheck) -> None:
+        if fall.unstable:
+            log.warning("simulation unstable at t = %.3f s: %s", t_s, fall.reason)
+            self._count(falls=1, unstable=1)
+            self.event(
+                "unstable",
+                f"the simulation became unstable at t = {t_s:.2f} s ({fall.reason}); reset",
+            )
+        else:
+            log.info("fall at t = %.2f s: %s", t_s, fall.reason)
+            self._count(falls=1)
+            self.event("fall", f"the robot fell at t = {t_s:.2f} s ({fall.reason}); reset")
+        self.restart()
+
+    def _check_qp(self, t_s: float, output) -> None:
+        """Report the first tick of a run of failed QPs (at most one event a second)."""
+        hid = getattr(output, "hid", None)
+        if hid is None or hid.solved:
+            self._qp_failed_ticks = 0
+            return
+        self._qp_failed_ticks += 1
+        if self._qp_failed_ticks == 1 and t_s >= self._next_qp_event_s:
+            self._next_qp_event_s = t_s + QP_EVENT_MIN_INTERVAL_S
+            log.warning("QP failed at t = %.3f s: %s", t_s, hid.status)
+            self.event("qp", f"QP failed at t = {t_s:.2f} s ({hid.status}); fallback torques")
 
     def _on_step_error(self, t_s: float, error: Exception) -> None:
         """Log (a repeated error without its traceback), count, report, reset; after
@@ -164,7 +204,18 @@ class SimRunner:
             self.paused = command.paused
         elif isinstance(command, cmd.SingleStep):
             self.paused = True
-            self.pending_ticks += command.ticks
+            self.pending_ticks = min(self.pending_ticks + command.ticks, cmd.SINGLE_STEP_MAX_TICKS)
+
+    def recover(self, error: Exception) -> None:
+        """An error outside the step (the thread's own code): count, report, reset."""
+        self._count(errors=1)
+        self.event("error", f"simulation thread error ({type(error).__name__}: {error}); reset")
+        self.restart()
+
+    def inject(self, fault: InjectFault) -> None:
+        """Inject a fault of `demo.faults` into the running simulation (tests, soak)."""
+        self.faults.inject(self.sim, fault)
+        self.event("info", f"fault injected: {fault.fault.value} ({fault.ticks} ticks)")
 
     # -- runs, events, snapshots ----------------------------------------------------------
     def restart(self) -> None:
@@ -182,6 +233,8 @@ class SimRunner:
         self._start_run()
 
     def _start_run(self) -> None:
+        self.faults.forget()
+        self._qp_failed_ticks, self._next_qp_event_s = 0, 0.0
         if self.setup.scheduled_push is not None:
             self.sim.push(self.setup.scheduled_push)
         self._run_ticks = 0

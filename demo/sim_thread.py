@@ -7,7 +7,9 @@ published about `publish_hz` times per wall second. The loop runs at `speed` x r
 the controller is fast enough, and as fast as it can otherwise, without trying to catch up
 (the snapshot reports the real-time factor it reached). Falls and exceptions in the step are
 handled by the runner (count, event, reset); anything else is caught here, so no command can
-stop the thread.
+stop the thread. At most `MAX_QUEUED_COMMANDS` commands wait at a time (a page that floods the
+channel gets refusals, not unbounded memory). `inject` queues a fault of `demo.faults`, which
+`submit` refuses: the page cannot send one.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from demo import sim_commands as cmd
+from demo.faults import InjectFault
 from demo.sim_runner import SimRunner
 from demo.snapshot import Snapshot
 from demo.web_presets import (
@@ -35,6 +38,7 @@ from robots.spec import ROBOTS
 log = logging.getLogger(__name__)
 MAX_LAG_S = 0.1  # behind real time by more than this: give up catching up
 RTF_WINDOW_S = 2.0
+MAX_QUEUED_COMMANDS = 500
 
 
 @dataclass(frozen=True)
@@ -63,7 +67,7 @@ class SimThread:
             raise ValueError(f"publish rate must be in [1, 120] Hz, got {publish_hz}")
         self._runner = SimRunner(preset_setup(preset or DEFAULT_PRESET[robot]), factory)
         self._publish_period_s = 1.0 / publish_hz
-        self._commands: queue.Queue = queue.Queue()
+        self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()
         self._new_snapshot = threading.Condition()
         self._refused_lock = threading.Lock()
@@ -81,7 +85,10 @@ class SimThread:
     def stop(self, timeout_s: float = 5.0) -> None:
         """Stop the loop and wait for the thread (at most `timeout_s`)."""
         self._stop.set()
-        self._commands.put(None)  # wake the loop
+        try:
+            self._commands.put_nowait(None)  # wake the loop (a full queue wakes it anyway)
+        except queue.Full:
+            pass
         if self._thread.is_alive():
             self._thread.join(timeout_s)
 
@@ -116,12 +123,24 @@ class SimThread:
                 tuple(WEB_PRESETS),
             )
         except Exception as error:  # CommandRefused, or anything a strange value raises
-            with self._refused_lock:
-                self._refused_at_submit += 1
             message = str(error) if isinstance(error, cmd.CommandRefused) else repr(error)
-            return CommandReceipt(False, message)
-        self._commands.put(checked)
+            return self._refuse(message)
+        try:
+            self._commands.put_nowait(checked)
+        except queue.Full:
+            return self._refuse(f"too many commands waiting ({MAX_QUEUED_COMMANDS}); try again")
         return CommandReceipt(True, "")
+
+    def inject(self, fault: InjectFault, timeout_s: float = 5.0) -> None:
+        """Queue a fault of `demo.faults` (tests, soak); not reachable from the page."""
+        if not isinstance(fault, InjectFault):
+            raise TypeError(f"inject takes an InjectFault, not {type(fault).__name__}")
+        self._commands.put(fault, timeout=timeout_s)
+
+    def _refuse(self, message: str) -> CommandReceipt:
+        with self._refused_lock:
+            self._refused_at_submit += 1
+        return CommandReceipt(False, message)
 
     # -- the loop -------------------------------------------------------------------------
     def _run(self) -> None:
@@ -134,12 +153,9 @@ class SimThread:
                 now = time.perf_counter()
                 if runner.paused:
                     if runner.pending_ticks:
-                        n, runner.pending_ticks = runner.pending_ticks, 0
-                        for _ in range(n):
-                            if not runner.tick():
-                                break
-                        self._publish()
-                    self._wait(max(next_publish - now, 0.001))
+                        self._single_steps()
+                    else:
+                        self._wait(max(next_publish - now, 0.001))
                     self._anchor()
                 else:
                     target = self._anchor_wall + (runner.t_s - self._anchor_sim) / runner.speed
@@ -155,10 +171,9 @@ class SimThread:
                     next_publish = max(next_publish + self._publish_period_s, time.perf_counter())
             except Exception as error:  # the loop itself must never die
                 log.exception("simulation thread: unexpected error")
-                runner.event("error", f"simulation thread error ({type(error).__name__}: {error})")
                 self._stop.wait(0.1)
                 try:
-                    runner.restart()
+                    runner.recover(error)
                 except Exception:
                     log.exception("simulation thread: restart failed")
 
@@ -169,12 +184,26 @@ class SimThread:
         if command is None:
             return
         speed, paused, restarts = self._runner.speed, self._runner.paused, self._runner.restarts
-        self._runner.apply(command)
         runner = self._runner
+        if isinstance(command, InjectFault):
+            runner.inject(command)
+        else:
+            runner.apply(command)
         if (runner.speed, runner.paused, runner.restarts) != (speed, paused, restarts):
             self._anchor()
         if runner.paused:
             self._publish()  # a paused page still sees what its command did
+
+    def _single_steps(self) -> None:
+        """Pending single-step ticks for at most one publish period, then publish: commands and
+        snapshots go on between the chunks of a long step."""
+        runner = self._runner
+        deadline = time.perf_counter() + self._publish_period_s
+        while runner.pending_ticks and time.perf_counter() < deadline:
+            runner.pending_ticks -= 1
+            if not runner.tick():
+                runner.pending_ticks = 0  # the run ended (fall or error): the step with it
+        self._publish()
 
     def _wait(self, timeout_s: float) -> None:
         """Sleep up to `timeout_s`, waking at once for a command."""

@@ -7,6 +7,7 @@ draws or serves; the web app runs this loop in a thread and reads snapshots.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -16,6 +17,7 @@ import numpy as np
 from robots.model import RobotModels
 from robots.state import mujoco_to_pinocchio
 
+log = logging.getLogger(__name__)
 FALL_HEIGHT_FRACTION = 0.6
 FALL_TILT_RAD = np.deg2rad(45.0)
 
@@ -55,19 +57,31 @@ class Push:
 
 @dataclass(frozen=True)
 class FallCheck:
+    """Whether the run is over, and why; `unstable`: the numerics failed (a non-finite state,
+    a MuJoCo warning or MuJoCo's own reset), not the robot's balance."""
+
     fell: bool
     reason: str
+    unstable: bool = False
+
+
+def check_state(data: mujoco.MjData) -> FallCheck:
+    """A non-finite position or velocity (checked before the controller sees the state)."""
+    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+        return FallCheck(True, "non-finite state", unstable=True)
+    return FallCheck(False, "")
 
 
 def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.ndarray) -> FallCheck:
     """Fall: pelvis below 60 % of its nominal height, torso tilt over 45 degrees, a non-finite
     state, or any new MuJoCo warning (MuJoCo's silent auto-reset raises one)."""
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
-        return FallCheck(True, "non-finite state")
+    state = check_state(data)
+    if state.fell:
+        return state
     new_warnings = np.array(data.warning.number) - warnings_before
-    if np.any(new_warnings > 0):
+    if np.any(new_warnings != 0):  # != : MuJoCo's reset clears the counts before it adds one
         names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(new_warnings)]
-        return FallCheck(True, f"MuJoCo warning {', '.join(names)}")
+        return FallCheck(True, f"MuJoCo warning {', '.join(names)}", unstable=True)
     height = data.qpos[2]
     if height < FALL_HEIGHT_FRACTION * models.spec.nominal_base_height_m:
         return FallCheck(True, f"pelvis at {height:.2f} m, below 60 % of its nominal height")
@@ -89,10 +103,22 @@ class StepReport:
     fall: FallCheck
 
 
+def _mujoco_warning(message: str) -> None:
+    log.warning("MuJoCo: %s", message.strip())
+
+
+def route_mujoco_warnings() -> None:
+    """MuJoCo's warnings to this log, instead of stdout and a MUJOCO_LOG.TXT file in the
+    working folder (unless someone installed a handler of their own)."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_mujoco_warning)
+
+
 class Simulation:
     """One robot in MuJoCo driven by one controller, at the model's 1 ms timestep."""
 
     def __init__(self, models: RobotModels, controller: Controller) -> None:
+        route_mujoco_warnings()
         self.models = models
         self.model = models.mj_model
         self.data = mujoco.MjData(self.model)
@@ -140,5 +166,7 @@ class Simulation:
         self.data.xfrc_applied[self.pelvis_id, :3] = force
         mujoco.mj_step(self.model, self.data)
         fall = check_fall(self.models, self.data, self._warnings)
+        if not fall.fell and self.data.time < t_s:  # MuJoCo reset its data without a warning
+            fall = FallCheck(True, "MuJoCo reset the simulation (its clock went back)", True)
         self._warnings = np.array(self.data.warning.number)
         return StepReport(t_s, output, force, fall)

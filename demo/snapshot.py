@@ -85,7 +85,8 @@ class Counters:
     """What happened since the thread started."""
 
     ticks: int = 0
-    falls: int = 0
+    falls: int = 0  # runs ended by a fall, the unstable ones included
+    unstable: int = 0  # of the falls: a non-finite state, a MuJoCo warning or MuJoCo's reset
     errors: int = 0  # exceptions in the controller or the simulation step
     resets: int = 0  # every reset: asked for, after a fall, after an error
     pushes: int = 0
@@ -98,7 +99,7 @@ class SimEvent:
     """Something the page should say: a fall, an error, a refusal, an applied preset."""
 
     seq: int
-    kind: str  # "fall", "error", "refused", "info"
+    kind: str  # "fall", "unstable", "error", "qp", "refused", "info"
     message: str
     t_s: float
 

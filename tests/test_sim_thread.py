@@ -125,8 +125,11 @@ def test_pause_and_single_step(sim):
     time.sleep(0.3)
     assert sim.latest().t_s == before.t_s
     assert sim.submit(cmd.SingleStep(10)).accepted
-    after = wait(sim, lambda s: s.t_s > before.t_s)
+    # a long step is published in chunks (one per publish period): wait for its end
+    after = wait(sim, lambda s: s.t_s >= before.t_s + 0.010 - 1e-9)
     assert after.t_s == pytest.approx(before.t_s + 0.010, abs=1e-9)
+    time.sleep(0.2)
+    assert sim.latest().t_s == after.t_s  # and no further
     assert after.paused and after.real_time_factor == 0.0
 
 
