@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol
 
 import numpy as np
@@ -116,13 +117,18 @@ class PolygonSupport:
                 pts.append(np.asarray(r, dtype=float).reshape(-1, 2))
         return cls(convex_hull(np.vstack(pts)))
 
+    @cached_property
+    def _edges(self) -> np.ndarray:
+        """Edge vectors, vertex k to vertex k + 1 (counter-clockwise, closing the polygon)."""
+        v = self.vertices_world
+        return np.concatenate((v[1:], v[:1])) - v
+
     def project(self, point_world: np.ndarray) -> np.ndarray:
         v = self.vertices_world
         p = np.asarray(point_world, dtype=float)
         if len(v) == 1:
             return v[0].copy()
-        a, b = v, np.roll(v, -1, axis=0)
-        edge = b - a
+        a, edge = v, self._edges
         rel = p - a
         if len(v) >= 3 and np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= 0.0):
             return p.copy()  # inside (left of every counter-clockwise edge)

@@ -37,6 +37,7 @@ from controllers.step_adjustment import (
 from controllers.swing import SwingParameters, SwingState, SwingTrajectory, quintic_coefficients
 
 RETARGET_THRESHOLD_M = 5e-4
+HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
 FIRST_STANCE_SIDE = "left"
 
 
@@ -125,6 +126,7 @@ class GaitScheduler:
         self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
         self._stopping = False
         self._last_adjustment: StepAdjustmentResult | None = None
+        self._hull: tuple[np.ndarray, PolygonSupport] | None = None  # feet xy, their hull
 
     def update(
         self, t_s: float, dcm_world: np.ndarray, p_feet_world: dict[str, np.ndarray]
@@ -234,7 +236,6 @@ class GaitScheduler:
     # -- references -----------------------------------------------------------------------
     def _double_support_reference(self, t_s: float, p_feet_world) -> GaitReference:
         xi_d, xi_d_dot = self._move.at(t_s)
-        regions = [self._foot_support(p_feet_world[s][:2]) for s in ("left", "right")]
         return GaitReference(
             phase=self.phase,
             step_index=self.steps_completed,
@@ -242,8 +243,19 @@ class GaitScheduler:
             stance_sides=("left", "right"),
             dcm_desired_world=xi_d,
             dcm_desired_velocity_world=xi_d_dot,
-            support=PolygonSupport.hull_of(*regions),
+            support=self._double_support(p_feet_world),
         )
+
+    def _double_support(self, p_feet_world) -> PolygonSupport:
+        """The hull of both soles, rebuilt only when a sole moved by more than
+        HULL_REUSE_M since it was last built (standing feet barely move)."""
+        feet = np.concatenate([p_feet_world["left"][:2], p_feet_world["right"][:2]])
+        cached = self._hull
+        if cached is not None and np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
+            return cached[1]
+        hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
+        self._hull = (feet, hull)
+        return hull
 
     def _single_support_reference(self, t_s: float, dcm_world: np.ndarray) -> GaitReference:
         t_step = t_s - self.phase_start_s

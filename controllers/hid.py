@@ -14,7 +14,10 @@ applied.
 `levels` builds the cascade's levels afresh from the task functions (readable, checked, for
 inspection and tests); `solve` writes the same rows into persistent buffers
 (`PhysicsLevels`, `TaskLevels`: one set per hierarchy in use) and only their values change
-from tick to tick, so the cascade's level solvers keep their shapes and warm starts.
+from tick to tick, so the cascade's level solvers keep their shapes and warm starts. Rank 0's
+first level (its equations) is not solved by the cascade but eliminated from its known
+structure (`controllers.rank0_nullspace`): the tasks start in the null space of the contact
+and floating-base equations, r = actuated joints less passive ones (12 or 8) unknowns.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from controllers.hierarchy import Hierarchy
 from controllers.physics_constraints import PhysicsLevels, physics_levels
 from controllers.qp_cascade import CascadeResult, CascadeSettings, EqualityTask, Level, QPCascade
 from controllers.qp_level import check_backend
+from controllers.records import frozen_record
 from controllers.references import TaskGains, TaskReferences
 from controllers.tasks import (
     TaskLevels,
@@ -91,6 +95,10 @@ class HierarchicalInverseDynamics:
         )
         self._physics = PhysicsLevels(model, self.gains)
         self._task_levels: dict[tuple, TaskLevels] = {}
+        self._last_tasks: tuple[Hierarchy, TaskLevels] | None = None
+        # rank 0's equations by their structure (controllers.rank0_nullspace); off: by the
+        # cascade's generic level (the same solution, to rounding)
+        self.eliminate_rank0_equations = True
 
     def set_qp_solver(self, name: str) -> None:
         """Solve every level with the QP back end `name` ("osqp", or an installed optional
@@ -100,12 +108,18 @@ class HierarchicalInverseDynamics:
 
     def _persistent_levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
         """The same levels as `levels`, written into this HID's persistent buffers."""
-        key = tuple(tuple((e.name, e.weight) for e in level) for level in self.hierarchy.levels)
-        tasks = self._task_levels.get(key)
-        if tasks is None:
-            if len(self._task_levels) >= TASK_LEVEL_CACHE:
-                self._task_levels.pop(next(iter(self._task_levels)))
-            tasks = self._task_levels[key] = TaskLevels(self.model, key)
+        hierarchy = self.hierarchy
+        last = self._last_tasks
+        if last is not None and last[0] is hierarchy:  # hierarchies are immutable
+            tasks = last[1]
+        else:
+            key = tuple(tuple((e.name, e.weight) for e in level) for level in hierarchy.levels)
+            tasks = self._task_levels.get(key)
+            if tasks is None:
+                if len(self._task_levels) >= TASK_LEVEL_CACHE:
+                    self._task_levels.pop(next(iter(self._task_levels)))
+                tasks = self._task_levels[key] = TaskLevels(self.model, key)
+            self._last_tasks = (hierarchy, tasks)
         rank0 = self._physics.update(terms, refs)
         return [*rank0, *tasks.update(terms, refs, self.gains), self._regularization]
 
@@ -143,7 +157,8 @@ class HierarchicalInverseDynamics:
         t0 = time.perf_counter()
         levels = self._persistent_levels(terms, refs)
         t1 = time.perf_counter()
-        result = self.cascade.solve(levels)
+        eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
+        result = self.cascade.solve(levels, eliminate)
         t2 = time.perf_counter()
         finite = math.isfinite(float(result.x.sum()))
         physics_held = result.infeasible_level is None and (
@@ -156,19 +171,20 @@ class HierarchicalInverseDynamics:
                 self.failures += 1
             nv = self.model.nv
             limits = self.model.torque_limits
-            tau = np.clip(self._physics.torques(result.x, terms), -limits, limits)
+            tau = np.minimum(np.maximum(self._physics.torques(result.x, terms), -limits), limits)
             self._last_tau = tau
             wrenches = (self.model.wrench_scale * result.x[nv:]).reshape(-1, 6)
-            return HidResult(
-                tau,
-                result.x[:nv],
-                wrenches,
-                result.solved,
-                not result.solved,
-                result.status,
-                result,
-                t1 - t0,
-                t2 - t1,
+            return frozen_record(
+                HidResult,
+                tau=tau,
+                qdd=result.x[:nv],
+                contact_wrenches=wrenches,
+                solved=result.solved,
+                used_fallback=not result.solved,
+                status=result.status,
+                cascade=result,
+                assembly_time_s=t1 - t0,
+                solve_time_s=t2 - t1,
             )
         self.failures += 1
         return HidResult(

@@ -6,20 +6,21 @@ its shapes from tick to tick.
 
 Two ways in: the functions (``floating_base_dynamics``, ``stance_contact``, ...) build checked
 task objects, one call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent
-buffers and rewrites only their values every tick (the controller's fast path). Both fill the
-rows through the same ``_fill_*`` helpers, so they cannot disagree.
+buffers and rewrites only their values every tick (the controller's fast path: Eq. 9 once for
+all joints, its base, passive and actuated rows copied out of it, both soles' wrench rows in
+one product). Both use the same row definitions; a test checks that they agree.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers.qp_cascade import EqualityTask, InequalityTask, Level
+from controllers.contact_wrench_cone import CONE_ROWS, cone_rows, cone_view, fill_cones
+from controllers.qp_tasks import EqualityTask, InequalityTask, Level
+from controllers.rank0_nullspace import EquationPattern, NullSpaceStart
 from controllers.references import TaskGains, TaskReferences
 from controllers.whole_body import WRENCH_SIZE, WholeBodyModel, WholeBodyTerms
 from robots.spec import SIDES
-
-CONE_ROWS = 11  # rows of `contact_wrench_rows` per foot
 
 
 def dynamics_rows(model: WholeBodyModel, terms: WholeBodyTerms, rows: np.ndarray):
@@ -58,7 +59,10 @@ def _fill_stance(a, b, model, terms, refs, gains) -> None:
         if side in refs.stance_sides:
             foot = terms.feet[side]
             a[r, :nv] = foot.jacobian
-            b[r] = -foot.drift - gains.stance_damping * foot.twist_sole_world
+            if gains.stance_damping:
+                b[r] = -foot.drift - gains.stance_damping * foot.twist_sole_world
+            else:
+                np.negative(foot.drift, out=b[r])
         else:
             a[r, :nv] = 0.0
             b[r] = 0.0
@@ -76,28 +80,6 @@ def _fill_torque_limits(c, lo, hi, model, terms, jc_t) -> None:
     _fill_dynamics(c, lo, model, terms, model.v_index_actuated, jc_t)
     np.add(lo, model.torque_limits, out=hi)
     lo -= model.torque_limits
-
-
-def _cone_blocks(model: WholeBodyModel, gains: TaskGains) -> tuple[np.ndarray, ...]:
-    """Force and moment parts of the wrench rows of one foot, columns scaled like x."""
-    foot = model.spec.feet[0]
-    g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, gains.friction_coefficient)
-    blocks = []
-    for k in range(len(SIDES)):
-        scale = model.wrench_scale[WRENCH_SIZE * k : WRENCH_SIZE * (k + 1)]
-        blocks.append((g[:, :3], g[:, 3:], scale[:3], scale[3:]))
-    return tuple(blocks)
-
-
-def _fill_cones(c, model, terms, blocks) -> None:
-    # G w_sole with w_sole = blockdiag(R^T, R^T) w_world, columns scaled like x's wrench.
-    for k, side in enumerate(SIDES):
-        r = terms.feet[side].rotation_world_sole
-        g_f, g_m, s_f, s_m = blocks[k]
-        rows = slice(CONE_ROWS * k, CONE_ROWS * (k + 1))
-        start = model.nv + WRENCH_SIZE * k
-        c[rows, start : start + 3] = (g_f @ r.T) * s_f
-        c[rows, start + 3 : start + 6] = (g_m @ r.T) * s_m
 
 
 def floating_base_dynamics(model: WholeBodyModel, terms: WholeBodyTerms) -> EqualityTask:
@@ -140,28 +122,6 @@ def torque_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTas
     return InequalityTask("torque_limits", c, lo, hi)
 
 
-def contact_wrench_rows(half_length_m: float, half_width_m: float, mu: float) -> np.ndarray:
-    """Rows G with G w_sole <= 0 for a wrench w = [f, m] in the sole frame (Sec. IV-C):
-    fz >= 0; |fx|, |fy| <= mu fz (friction pyramid); CoP inside the sole rectangle,
-    |m_x| <= half_width fz and |m_y| <= half_length fz; |m_z| <= mu * half_width fz."""
-    return np.array(
-        [
-            [0, 0, -1, 0, 0, 0],
-            [1, 0, -mu, 0, 0, 0],
-            [-1, 0, -mu, 0, 0, 0],
-            [0, 1, -mu, 0, 0, 0],
-            [0, -1, -mu, 0, 0, 0],
-            [0, 0, -half_width_m, 1, 0, 0],
-            [0, 0, -half_width_m, -1, 0, 0],
-            [0, 0, -half_length_m, 0, 1, 0],
-            [0, 0, -half_length_m, 0, -1, 0],
-            [0, 0, -mu * half_width_m, 0, 0, 1],
-            [0, 0, -mu * half_width_m, 0, 0, -1],
-        ],
-        dtype=float,
-    )
-
-
 def contact_wrench_cones(
     model: WholeBodyModel, terms: WholeBodyTerms, gains: TaskGains
 ) -> InequalityTask:
@@ -172,7 +132,7 @@ def contact_wrench_cones(
     """
     rows = CONE_ROWS * len(SIDES)
     c = np.zeros((rows, model.n_variables))
-    _fill_cones(c, model, terms, _cone_blocks(model, gains))
+    fill_cones(cone_view(c, model.nv), terms, cone_rows(model, gains))
     return InequalityTask("contact_wrench_cones", c, np.full(rows, -np.inf), np.zeros(rows))
 
 
@@ -206,13 +166,15 @@ class PhysicsLevels:
 
     Same tasks, same rows, same order; the shapes and weights are checked once here, the values
     by the cascade at each solve. :meth:`update` returns the two levels (valid until the next
-    update) and keeps the scaled Jc^T and the torque rows for the torques of Eq. 9.
+    update) and keeps the torque rows for the torques of Eq. 9; :meth:`null_space_start` gives
+    the first level's solution and null space from its known structure
+    (:mod:`controllers.rank0_nullspace`), so that the cascade need not solve it.
     """
 
     def __init__(self, model: WholeBodyModel, gains: TaskGains) -> None:
         self.model = model
         self.gains = gains
-        n, n_passive = model.n_variables, len(model.v_index_passive)
+        n, nv, n_passive = model.n_variables, model.nv, len(model.v_index_passive)
         equalities = [("floating_base_dynamics", 6, 1.0)]
         if n_passive:
             equalities.append(("passive_joint_torque", n_passive, 1.0))
@@ -222,31 +184,74 @@ class PhysicsLevels:
         self.inequalities = Level.from_buffers(
             n, inequalities=[("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
         )
-        self._cones = _cone_blocks(model, gains)
+        self._cone_rows = cone_rows(model, gains)
         cones = self.inequalities.task("contact_wrench_cones")
         cones.upper[:] = 0.0  # lower stays -inf
+        self._cones = cone_view(cones.C, nv)
+        self._rotations_t = np.empty((len(SIDES), 1, 3, 3))
+        # Eq. 9 for every joint, [M, -Jc^T], and -N: the base, passive and torque rows are
+        # rows of it.
+        self._dynamics = np.zeros((nv, n))
+        self._bias = np.zeros(nv)
+        self._minus_scale = -model.wrench_scale
+        self._jc_scaled = np.zeros((model.n_forces, nv))  # -scale * Jc
+        self._passive_rows = model.v_index_passive.astype(np.intp)
+        self._actuated_rows = model.v_index_actuated.astype(np.intp)
         self._stance: tuple[str, ...] | None = None
+        first_stance = 6 + n_passive
+        self._patterns = {
+            stance: EquationPattern(
+                np.concatenate(
+                    [np.arange(first_stance)]
+                    + [first_stance + 6 * SIDES.index(s) + np.arange(6) for s in stance]
+                ),
+                np.concatenate(
+                    [np.arange(nv)]
+                    + [nv + WRENCH_SIZE * SIDES.index(s) + np.arange(WRENCH_SIZE) for s in stance]
+                ),
+                n,
+            )
+            for stance in (("left",), ("right",), ("left", "right"), ("right", "left"))
+        }
 
     def update(self, terms: WholeBodyTerms, refs: TaskReferences) -> tuple[Level, Level]:
-        model, gains = self.model, self.gains
-        jc_t = _scaled_contact_jacobian_t(model, terms)
+        model, gains, nv = self.model, self.gains, self.model.nv
+        dyn, bias = self._dynamics, self._bias
+        dyn[:, :nv] = terms.mass_matrix
+        np.multiply(terms.contact_jacobian, self._minus_scale[:, None], out=self._jc_scaled)
+        dyn[:, nv:] = self._jc_scaled.T
+        np.negative(terms.nonlinear_effects, out=bias)
         eq = self.equations
         base = eq.equalities[0]
-        _fill_dynamics(base.A, base.b, model, terms, slice(0, 6), jc_t)
-        if len(model.v_index_passive):
+        base.A[:] = dyn[:6]
+        base.b[:] = bias[:6]
+        if len(self._passive_rows):
             passive = eq.equalities[1]
-            _fill_passive(passive.A, passive.b, model, terms, jc_t)
+            dyn.take(self._passive_rows, axis=0, out=passive.A)
+            np.subtract(
+                bias.take(self._passive_rows),
+                model.passive_damping * terms.v.take(self._passive_rows),
+                out=passive.b,
+            )
         stance, unloaded = eq.equalities[-2], eq.equalities[-1]
         _fill_stance(stance.A, stance.b, model, terms, refs, gains)
         if refs.stance_sides != self._stance:  # only a contact switch changes these rows
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
         limits, cones = self.inequalities.inequalities
-        _fill_torque_limits(limits.C, limits.lower, limits.upper, model, terms, jc_t)
-        _fill_cones(cones.C, model, terms, self._cones)
+        dyn.take(self._actuated_rows, axis=0, out=limits.C)
+        bias.take(self._actuated_rows, out=limits.lower)
+        np.add(limits.lower, model.torque_limits, out=limits.upper)
+        np.subtract(limits.lower, model.torque_limits, out=limits.lower)
+        fill_cones(self._cones, terms, self._cone_rows, self._rotations_t)
         return self.equations, self.inequalities
+
+    def null_space_start(self) -> NullSpaceStart | None:
+        """x0 and Z of the first level as last updated (None: let the cascade solve it)."""
+        A, b = self.equations.stacked[:2]
+        return self._patterns[self._stance].eliminate(A, b)
 
     def torques(self, x: np.ndarray, terms: WholeBodyTerms) -> np.ndarray:
         """tau = M_a q'' + N_a - Jc_a^T lambda (Eq. 9, actuated rows) for the last update."""
         limits = self.inequalities.inequalities[0]
-        return limits.C @ x - limits.lower - self.model.torque_limits
+        return limits.C.dot(x) - limits.lower - self.model.torque_limits

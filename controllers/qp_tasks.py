@@ -147,12 +147,14 @@ class Level:
         """
         m_eq = sum(rows for _, rows, _ in equalities)
         m_in = sum(rows for _, rows, _ in inequalities)
-        # A, b and C share one block (one sum checks them all), the bounds another.
+        # A, b and C share one block (one sum checks them all), the bounds another (one min
+        # finds a NaN among them).
         values = np.zeros(m_eq * n + m_eq + m_in * n)
         A = values[: m_eq * n].reshape(m_eq, n)
         b = values[m_eq * n : m_eq * (n + 1)]
         C = values[m_eq * (n + 1) :].reshape(m_in, n)
-        lo, hi = np.full(m_in, -np.inf), np.full(m_in, np.inf)
+        bounds = np.concatenate([np.full(m_in, -np.inf), np.full(m_in, np.inf)])
+        lo, hi = bounds[:m_in], bounds[m_in:]
         w, sw = np.zeros(m_eq), np.zeros(m_in)
         eq_tasks, in_tasks, start = [], [], 0
         for name, rows, weight in equalities:
@@ -173,6 +175,8 @@ class Level:
         level = cls(tuple(eq_tasks), tuple(in_tasks))
         level.__dict__["stacked"] = (A, b, w, C, lo, hi, sw)
         level.__dict__["_persistent"] = values
+        level.__dict__["_ones"] = np.ones(values.shape[0])
+        level.__dict__["_bounds"] = bounds if m_in else None
         level.__dict__["_columns_checked"] = n
         return level
 
@@ -213,19 +217,18 @@ class Level:
         naming the task when A, b or C hold NaN or inf, a bound is NaN or lower > upper.
         Constructed levels were checked when their tasks were built; this returns at once.
 
-        The fast test is one sum over A, b and C (NaN or inf anywhere makes it non-finite; a
-        finite sum that overflows only sends us to the exact test) and one over each bound
-        vector (NaN only: bounds may be infinite). lower <= upper is the writer's duty: it is
-        only checked, with everything else, once a fast test has failed.
+        The fast test is one sum over A, b and C (a dot product with ones: NaN or inf
+        anywhere makes it non-finite; a finite sum that overflows only sends us to the exact
+        test) and a count of NaN among the bounds (they may be infinite). lower <= upper is
+        the writer's duty: it is only checked, with everything else, once a fast test has
+        failed.
         """
         values = self.__dict__.get("_persistent")
         if values is None:
             return
-        _, _, _, _, lo, hi, _ = self.stacked
-        if (
-            math.isfinite(float(values.sum()))
-            and not math.isnan(float(lo.sum()))
-            and not math.isnan(float(hi.sum()))
+        bounds = self.__dict__["_bounds"]
+        if math.isfinite(values.dot(self.__dict__["_ones"])) and (
+            bounds is None or not np.count_nonzero(np.isnan(bounds))
         ):
             return
         try:
@@ -233,6 +236,34 @@ class Level:
                 task.check_values()
         except ValueError as error:
             raise ValueError(f"level {index}: {error}") from None
+
+    def rows_snapshot(self) -> tuple:
+        """The level's rows as they are now, for :meth:`snapshot_rows` later: a persistent
+        level's buffers change next tick, so copies of its two blocks; a constructed level's
+        own (immutable) arrays otherwise."""
+        values = self.__dict__.get("_persistent")
+        if values is None:
+            return (self, None, None)
+        bounds = self.__dict__["_bounds"]
+        return (self, values.copy(), None if bounds is None else bounds.copy())
+
+    @staticmethod
+    def snapshot_rows(snapshot: tuple) -> tuple[np.ndarray, ...]:
+        """(A, b, C, lower, upper) of a :meth:`rows_snapshot`."""
+        level, values, bounds = snapshot
+        A, b, _, C, lo, hi, _ = level.stacked
+        if values is None:
+            return A, b, C, lo, hi
+        m_eq, m_in, n = A.shape[0], C.shape[0], A.shape[1]
+        if bounds is None:
+            bounds = np.zeros(0)
+        return (
+            values[: m_eq * n].reshape(m_eq, n),
+            values[m_eq * n : m_eq * (n + 1)],
+            values[m_eq * (n + 1) :].reshape(m_in, n),
+            bounds[:m_in],
+            bounds[m_in:],
+        )
 
     @cached_property
     def stacked(self) -> tuple[np.ndarray, ...]:

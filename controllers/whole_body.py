@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from controllers.records import frozen_record
 from robots.spec import SIDES, RobotSpec
 
 WRENCH_SIZE = 6
@@ -74,8 +75,9 @@ class WholeBodyModel:
         half_weight_n = 0.5 * spec.mass_kg * 9.81
         foot_scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1]) * half_weight_n
         self.wrench_scale = np.tile(foot_scale, len(SIDES))  # N and N m per unit of x
-        self._zero_v = np.zeros(self.nv)
-        self._lower = np.tril_indices(self.nv, -1)
+        lower = np.tril_indices(self.nv, -1)
+        self._lower_flat = np.ravel_multi_index(lower, (self.nv, self.nv))
+        self._upper_flat = np.ravel_multi_index(lower[::-1], (self.nv, self.nv))
 
     def wrench_slice(self, side: str) -> slice:
         """Columns of x holding the (scaled) contact wrench of the sole on `side`."""
@@ -91,20 +93,21 @@ class WholeBodyModel:
     def compute(self, q: np.ndarray, v: np.ndarray) -> WholeBodyTerms:
         """All rigid-body terms at (q, v), Pinocchio's convention.
 
-        One pass of Pinocchio's computeAllTerms (M, N, joint Jacobians, CoM and its Jacobian),
-        one forward kinematics at q'' = 0 for the drift terms (J' q'), and the CoM's drift
-        from the accelerations that pass left in `data`.
+        One pass of Pinocchio's computeAllTerms (M, N, joint Jacobians, CoM and its Jacobian).
+        Its recursive Newton-Euler pass for N runs at q'' = 0, so the body accelerations it
+        leaves in `data.a` are the drift terms: J' q' of each sole and of the CoM come from
+        them without a second kinematics pass (a test checks them against finite differences).
         """
         model, data = self.model, self.data
         pin.computeAllTerms(model, data, q, v)
         mass = data.M.copy()  # upper triangle only: mirror it
-        mass[self._lower] = mass.T[self._lower]
+        flat = mass.ravel()
+        flat[self._lower_flat] = flat[self._upper_flat]
         nle = data.nle.copy()
         p_com = data.com[0].copy()
         v_com = data.vcom[0].copy()
         com_jac = data.Jcom.copy()
-        # drift terms: accelerations at q'' = 0
-        pin.forwardKinematics(model, data, q, v, self._zero_v)
+        # drift terms: the accelerations at q'' = 0 that computeAllTerms left in data.a
         pin.updateFramePlacements(model, data)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         com_drift = data.acom[0].copy()
@@ -116,7 +119,8 @@ class WholeBodyModel:
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector
-            feet[side] = FootTerms(
+            feet[side] = frozen_record(
+                FootTerms,
                 p_sole_world=placement.translation.copy(),
                 rotation_world_sole=placement.rotation.copy(),
                 twist_sole_world=twist,
@@ -125,7 +129,8 @@ class WholeBodyModel:
             )
             jacobians.append(jac)
         base = data.oMi[1]
-        return WholeBodyTerms(
+        return frozen_record(
+            WholeBodyTerms,
             q=q,
             v=v,
             mass_matrix=mass,

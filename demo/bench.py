@@ -50,6 +50,9 @@ class BenchSettings:
             raise ValueError("the bench needs at least one scenario and one QP solver")
 
 
+_NO_QP_SOLVER = ("least squares", "eliminated", "no freedom", "empty")  # LevelResult.method
+
+
 @dataclass
 class _Log:
     """Per-tick wall times (s) of one closed-loop run."""
@@ -71,7 +74,7 @@ class _Log:
         for k, level in enumerate(levels):
             self.levels[k].append(level.solve_time_s)
             self.iterations[k].append(level.iterations)
-            self.used_qp[k].append(level.method not in ("least squares", "no freedom", "empty"))
+            self.used_qp[k].append(level.method not in _NO_QP_SOLVER)
 
 
 def _stats_us(values: Sequence[float]) -> dict[str, float]:

@@ -48,6 +48,10 @@ def test_bench_json_has_every_scenario_and_part(report):
         for level in levels:
             assert set(run["qp_iterations"][level]) == {"p50", "p99", "max"}
             assert 0.0 <= run["qp_solver_share"][level] <= 1.0
+        # rank 0's equations never need a QP solver (eliminated from their structure)
+        assert run["qp_solver_share"]["qp_level_0"] == 0.0, name
+        if name in ("stand", "walk"):
+            assert run["qp_failures"] == 0, name
 
 
 def test_bench_json_names_the_machine_and_versions(report):

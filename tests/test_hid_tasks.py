@@ -1,5 +1,7 @@
 """The HID's tasks and rank-0 rows against finite differences and Pinocchio's own algorithms."""
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -7,6 +9,7 @@ import pytest
 from controllers.hid import HierarchicalInverseDynamics
 from controllers.hierarchy import get_preset
 from controllers.physics_constraints import dynamics_rows
+from controllers.rank0_nullspace import EquationPattern
 from controllers.references import TaskGains, TaskReferences
 from controllers.tasks import com_task, swing_foot_task
 from controllers.whole_body import WholeBodyModel
@@ -214,3 +217,79 @@ def test_persistent_level_refuses_nan_with_the_task_name(model):
     hid.hierarchy = hid.hierarchy.with_task_at("com", 1)
     with pytest.raises(ValueError, match=r"level 2: task 'com'.*NaN"):
         hid.solve(terms, refs)
+
+
+@pytest.mark.parametrize("sides", [("left",), ("right",), ("left", "right")])
+def test_eliminated_rank0_equations_give_the_generic_solution(model, sides):
+    """Rank 0's equations solved from their structure (controllers.rank0_nullspace) start the
+    cascade where its own rank-revealing QR would, and the torques agree."""
+    fast = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
+    generic = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
+    generic.eliminate_rank0_equations = False
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    for seed in (11, 12, 13):
+        q, v = _random_state(model, seed)
+        terms = model.compute(q, v)
+        refs = TaskReferences(
+            sides,
+            terms.p_com_world[:2] + 0.01,
+            model.spec.com_height_m,
+            omega,
+            q[7:],
+            p_swing_world=np.array([0.1, 0.1, 0.05]),
+            v_swing_world=np.zeros(3),
+            a_swing_world=np.zeros(3),
+        )
+        a, b = fast.solve(terms, refs), generic.solve(terms, refs)
+        assert a.cascade.levels[0].method == "eliminated"
+        assert b.cascade.levels[0].method == "least squares"
+        assert a.cascade.levels[0].rank_consumed == b.cascade.levels[0].rank_consumed
+        assert a.cascade.levels[0].equality_residual_norm < 1e-8
+        x0_a, x0_b = a.cascade.x_after_level[0], b.cascade.x_after_level[0]
+        np.testing.assert_allclose(x0_a, x0_b, atol=1e-9 * max(1.0, np.abs(x0_b).max()))
+        assert a.cascade.levels[1].inequality_slack_norm < 1e-5  # rank 0 holds at the end
+        exact = ("eliminated", "least squares", "no freedom")
+        if all(lv.method in exact for lv in a.cascade.levels + b.cascade.levels):
+            np.testing.assert_allclose(a.tau, b.tau, rtol=1e-9, atol=1e-7)
+        elif b.cascade.levels[1].inequality_slack_norm < 1e-5:
+            # a level went through OSQP: the same optimum to its tolerance (the generic path's
+            # active-set step can leave a held rank-0 row violated on the passive robot; then
+            # its answer is not the reference)
+            np.testing.assert_allclose(a.tau, b.tau, rtol=1e-4, atol=1e-3)
+
+
+def test_equation_pattern_null_space_and_refusal():
+    rng = np.random.default_rng(3)
+    n = 9
+    A = np.zeros((5, n))
+    A[:4, :7] = rng.standard_normal((4, 7))  # rows 0-3 on columns 0-6
+    A[4, 8] = 1.0  # column 8 fixed to 0 (like a swinging sole's wrench)
+    b = np.concatenate([rng.standard_normal(4), [0.0]])
+    pattern = EquationPattern(np.arange(4), np.arange(7), n)
+    start = pattern.eliminate(A, b)
+    assert start is not None and start.Z.shape == (n, 3)
+    np.testing.assert_allclose(A @ start.x, b, atol=1e-12)
+    np.testing.assert_allclose(A @ start.Z, 0.0, atol=1e-12)
+    np.testing.assert_allclose(start.Z.T @ start.Z, np.eye(3), atol=1e-12)
+    np.testing.assert_allclose(start.x, np.linalg.pinv(A) @ b, atol=1e-12)  # min norm
+    A[3, :7] = A[2, :7]  # dependent rows: no shortcut, the cascade's own QR decides
+    assert pattern.eliminate(A, b) is None
+
+
+def test_per_tick_records_have_every_field(model):
+    """The records built with controllers.records.frozen_record are whole and immutable."""
+    hid = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
+    q, v = _random_state(model, 14)
+    terms = model.compute(q, v)
+    omega = np.sqrt(9.81 / model.spec.com_height_m)
+    refs = TaskReferences(
+        ("left", "right"), terms.p_com_world[:2], model.spec.com_height_m, omega, q[7:]
+    )
+    result = hid.solve(terms, refs)
+    start = hid._physics.null_space_start()
+    for record in (terms, terms.feet["left"], result, result.cascade, start):
+        names = {f.name for f in dataclasses.fields(record)}
+        assert names <= set(vars(record)), type(record).__name__
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(record, next(iter(names)), None)
+    assert result.cascade.levels[0].method == "eliminated"

@@ -1,0 +1,156 @@
+"""Active-set steps that finish an unfinished OSQP solve of one cascade level.
+
+ADMM converges slowly on a level whose objective is flat in some directions (in double support
+the internal contact forces are left to the regularisation level) while rows that involve
+those directions are active. Its last multipliers usually still name the active rows well:
+:func:`active_set_rescue` solves the KKT system of the QP with those rows as equalities, then
+checks every KKT condition. When they do not (a warm start from the previous tick far away
+along the flat directions), :func:`primal_active_set` solves the small QP from a feasible
+point, exactly.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+RESCUED_STATUSES = ("maximum iterations reached", "solved inaccurate")
+"""OSQP statuses after which its last iterate's active set is tried (`active_set_rescue`)."""
+
+
+def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, y_guess):
+    """The exact optimum from OSQP's unfinished iterate, or None: OSQP's polish, checked.
+
+    The QP is the level's (min 1/2 w^T P w + f^T w, lower <= A w <= upper, w = [z, s]). With
+    the rows OSQP's multipliers name as active held as equalities, the KKT system is solved;
+    a failed check (a row out of its bounds, a multiplier of the wrong sign) adds the most
+    violated row or drops the multiplier of the wrong sign, and solves again (a few times at
+    most). A result that passes the check is the QP's optimum, to rounding.
+    Returns (w, y, iterations) or None.
+    """
+    n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
+    n_w = n_z + n_slack
+    P = np.zeros((n_w, n_w))
+    P[:n_z, :n_z] = H
+    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
+    f = np.zeros(n_w)
+    f[:n_z] = g
+    A = np.zeros((n_rows, n_w))
+    A[:, :n_z] = G
+    A[np.arange(n_rows - n_slack, n_rows), np.arange(n_z, n_w)] = slack_coefficients
+    scale_f = max(1.0, float(np.abs(f).max(initial=0.0)))
+    y_tol = 1e-7 * scale_f
+    # side: +1 at the upper bound, -1 at the lower, 0 free (equality rows sit at both)
+    side = np.where(y_guess > y_tol, 1, np.where(y_guess < -y_tol, -1, 0))
+    side[(lower == upper) & np.isfinite(lower)] = 1
+    for iteration in range(1, 2 * n_rows + 2):
+        active = np.flatnonzero(side)
+        target = np.where(side[active] > 0, upper[active], lower[active])
+        m = active.size
+        K = np.zeros((n_w + m, n_w + m))
+        K[:n_w, :n_w] = P
+        K[:n_w, n_w:] = A[active].T
+        K[n_w:, :n_w] = A[active]
+        rhs = np.concatenate([-f, target])
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        if not np.isfinite(sol).all():
+            return None
+        w, nu = sol[:n_w], sol[n_w:]
+        v = A @ w
+        tol = 1e-8 * (1.0 + np.abs(v))
+        violation = np.maximum(lower - v - tol, v - upper - tol)
+        violation[active] = -np.inf
+        eq = lower[active] == upper[active]
+        wrong = np.where(eq, 0.0, -nu * side[active])  # > 0: multiplier of the wrong sign
+        if wrong.max(initial=0.0) > y_tol:
+            side[active[int(np.argmax(wrong))]] = 0
+        elif violation.max(initial=-np.inf) > 0.0:
+            j = int(np.argmax(violation))
+            side[j] = 1 if v[j] > upper[j] else -1
+        else:
+            y = np.zeros(n_rows)
+            y[active] = nu
+            return w, y, iteration
+    return None
+
+
+def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=None):
+    """The QP's optimum by a primal active-set method from a feasible point, or None.
+
+    The last resort of an unfinished OSQP solve whose iterate names no usable active set. The
+    level's QP always has a feasible point: z = 0 (the held rows contain it) with each slack
+    at the nearest value that meets its own row. From there, each step solves the equality
+    QP on the working set; a step that would leave a row stops at it and adds it, a zero step
+    drops the row whose multiplier has the wrong sign, and when none has, the KKT conditions
+    hold: that is the optimum (convex QP, H positive definite). Returns (w, y, steps).
+    """
+    n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
+    n_w = n_z + n_slack
+    P = np.zeros((n_w, n_w))
+    P[:n_z, :n_z] = H
+    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
+    f = np.zeros(n_w)
+    f[:n_z] = g
+    A = np.zeros((n_rows, n_w))
+    A[:, :n_z] = G
+    own = np.arange(n_rows - n_slack, n_rows)
+    A[own, np.arange(n_z, n_w)] = slack_coefficients
+    w = np.zeros(n_w)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.asarray(slack_coefficients, dtype=float)
+        s_lo = np.where(c > 0, lower[own] / c, -np.inf)
+        s_hi = np.where(c > 0, upper[own] / c, np.inf)
+    w[n_z:] = np.clip(0.0, s_lo, s_hi)
+    v = A @ w
+    tol = 1e-9 * (1.0 + np.abs(v))
+    if np.any(v < lower - tol) or np.any(v > upper + tol):
+        return None
+    y_tol = 1e-9 * max(1.0, float(np.abs(f).max(initial=0.0)))
+    side = np.zeros(n_rows, dtype=int)  # +1 at the upper bound, -1 at the lower
+    equal = (lower == upper) & np.isfinite(lower)
+    side[equal] = 1
+    for step in range(1, (max_steps or 4 * (n_rows + n_w)) + 1):
+        active = np.flatnonzero(side)
+        m = active.size
+        K = np.zeros((n_w + m, n_w + m))
+        K[:n_w, :n_w] = P
+        K[:n_w, n_w:] = A[active].T
+        K[n_w:, :n_w] = A[active]
+        rhs = np.zeros(n_w + m)
+        rhs[:n_w] = -(P @ w + f)
+        target = np.where(side[active] > 0, upper[active], lower[active])
+        rhs[n_w:] = target - A[active] @ w  # 0 on the working set, but keeps it exact
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        if not np.isfinite(sol).all():
+            return None
+        p, nu = sol[:n_w], sol[n_w:]
+        if np.abs(p).max(initial=0.0) <= 1e-12 * (1.0 + np.abs(w).max(initial=0.0)):
+            wrong = np.where(equal[active], 0.0, -nu * side[active])
+            if wrong.max(initial=0.0) <= y_tol:
+                y = np.zeros(n_rows)
+                y[active] = nu
+                return w + p, y, step
+            side[active[int(np.argmax(wrong))]] = 0
+            continue
+        # the longest step along p that keeps every other row within its bounds
+        Ap = A @ p
+        v = A @ w
+        alpha, blocking, block_side = 1.0, -1, 0
+        free = side == 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = np.where(free & (Ap > 1e-14), (upper - v) / Ap, np.inf)
+            down = np.where(free & (Ap < -1e-14), (lower - v) / Ap, np.inf)
+        j_up, j_down = int(np.argmin(up)), int(np.argmin(down))
+        if up[j_up] < alpha:
+            alpha, blocking, block_side = max(up[j_up], 0.0), j_up, 1
+        if down[j_down] < alpha:
+            alpha, blocking, block_side = max(down[j_down], 0.0), j_down, -1
+        w = w + alpha * p
+        if blocking >= 0:
+            side[blocking] = block_side
+    return None
