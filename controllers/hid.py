@@ -158,7 +158,15 @@ class HierarchicalInverseDynamics:
         levels = self._persistent_levels(terms, refs)
         t1 = time.perf_counter()
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
-        result = self.cascade.solve(levels, eliminate)
+        try:
+            result = self.cascade.solve(levels, eliminate)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+            # a solver refusing its problem (e.g. a lower bound above an upper one, from an
+            # impossible torque limit) is a failed QP like any other: the fallback acts
+            self.failures += 1
+            return self._fallback(
+                f"QP solver error: {error}", None, t1 - t0, time.perf_counter() - t1
+            )
         t2 = time.perf_counter()
         finite = math.isfinite(float(result.x.sum()))
         physics_held = result.infeasible_level is None and (
@@ -167,11 +175,14 @@ class HierarchicalInverseDynamics:
         if finite and physics_held:
             # solved, or a task level failed: then x is the optimum of the levels above it,
             # which still satisfies rank 0 and every higher priority
-            if not result.solved:
-                self.failures += 1
             nv = self.model.nv
             limits = self.model.torque_limits
             tau = np.minimum(np.maximum(self._physics.torques(result.x, terms), -limits), limits)
+            if not math.isfinite(float(tau.sum())):  # e.g. infinite torque limits
+                self.failures += 1
+                return self._fallback("non-finite torques", result, t1 - t0, t2 - t1)
+            if not result.solved:
+                self.failures += 1
             self._last_tau = tau
             wrenches = (self.model.wrench_scale * result.x[nv:]).reshape(-1, 6)
             return frozen_record(
@@ -187,14 +198,18 @@ class HierarchicalInverseDynamics:
                 solve_time_s=t2 - t1,
             )
         self.failures += 1
+        return self._fallback(result.status, result, t1 - t0, t2 - t1)
+
+    def _fallback(self, why: str, result, assembly_s: float, solve_s: float) -> HidResult:
+        """The previous tick's torques, for a tick whose QP gave nothing physical."""
         return HidResult(
             self._last_tau.copy(),
             np.zeros(self.model.nv),
             np.zeros((self.model.n_forces // 6, 6)),
             False,
             True,
-            f"{result.status}; previous torques applied",
+            f"{why}; previous torques applied",
             result,
-            t1 - t0,
-            t2 - t1,
+            assembly_s,
+            solve_s,
         )

@@ -77,6 +77,13 @@ class OsqpProblem:
         self._q[:n_z] = g
         np.clip(lower, -OSQP_INFTY, OSQP_INFTY, out=self._lower[:n_rows])
         np.clip(upper, -OSQP_INFTY, OSQP_INFTY, out=self._upper[:n_rows])
+        crossed = np.flatnonzero(self._lower[:n_rows] > self._upper[:n_rows])
+        if crossed.size:  # OSQP would refuse it in its own words; say it in ours
+            k = int(crossed[0])
+            raise ValueError(
+                f"QP bounds cross at row {k}: lower {self._lower[k]:.4g} > upper "
+                f"{self._upper[k]:.4g} (e.g. an impossible torque limit)"
+            )
         setup = self._solver is None
         if setup:
             P = sp.csc_matrix((self._px.copy(), self._p_indices, self._p_indptr), (self._n_w,) * 2)

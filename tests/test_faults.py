@@ -99,16 +99,20 @@ def test_mujocos_own_silent_reset_does_not_hide_a_blow_up():
 
 
 @pytest.mark.filterwarnings("ignore:invalid value encountered:RuntimeWarning")
-def test_non_finite_torques_are_caught_within_one_tick():
-    # Infinite torque limits make the controller's torques NaN (it reports them as solved; see
-    # the report of issue 9): MuJoCo zeroes the controls and warns, the runner resets.
+def test_non_finite_torques_are_a_qp_failure_and_the_fallback_acts():
+    # Infinite torque limits make the torques of Eq. 9 NaN: the HID refuses them and applies the
+    # previous tick's torques; no reset, and the healthy limits come back after the fault.
     runner = make_runner()
     advance(runner, 50)
+    tau_before = runner.last_output.tau.copy()
     runner.inject(InjectFault(Fault.INFINITE_TORQUE_LIMIT, ticks=5))
-    assert ticks_until_reset(runner, 5) == 1
-    assert runner.counters.unstable == 1
-    assert "mjWARN_BADCTRL" in runner.events[-1].message
-    advance(runner, 100)  # the new run has its own, healthy limits
+    advance(runner, 5)
+    hid = runner.last_output.hid
+    assert not hid.solved and "non-finite torques; previous torques applied" in hid.status
+    np.testing.assert_array_equal(runner.last_output.tau, tau_before)
+    assert published(runner).counters.qp_failures == 5
+    advance(runner, 100)
+    assert runner.last_output.hid.solved and runner.counters.resets == 0
 
 
 # -- QP failures ----------------------------------------------------------------------------
@@ -152,20 +156,20 @@ def test_a_run_of_failed_qps_is_counted_tick_by_tick_but_reported_once():
     advance(runner, 300)
 
 
-def test_an_impossible_torque_limit_is_survived():
-    # Limits of -1 N m (lower bound above upper): OSQP refuses the problem. Today that is an
-    # exception out of the controller (counted as an error, then a reset); a controller that
-    # caught it would use its fallback instead (a QP failure, no reset). Either way the demo
-    # counts it and goes on.
+def test_an_impossible_torque_limit_is_a_qp_failure_and_the_fallback_acts():
+    # Limits of -1 N m put a lower bound above its upper one: the QP cannot be posed, the
+    # controller says so and applies the previous torques; the next tick solves again.
     runner = make_runner()
     advance(runner, 100)
+    tau_before = runner.last_output.tau.copy()
     runner.inject(InjectFault(Fault.IMPOSSIBLE_TORQUE_LIMIT, ticks=1))
-    survived = runner.tick()
-    c = runner.counters
-    if survived:
-        assert published(runner).counters.qp_failures == 1 and c.resets == 0
-    else:
-        assert c.errors == 1 and c.resets == 1 and runner.events[-1].kind == "error"
+    assert runner.tick()
+    hid = runner.last_output.hid
+    assert not hid.solved and "QP bounds cross" in hid.status
+    np.testing.assert_array_equal(runner.last_output.tau, tau_before)
+    assert published(runner).counters.qp_failures == 1
+    assert runner.tick() and runner.last_output.hid.solved
+    assert runner.counters.resets == 0 and runner.counters.errors == 0
     advance(runner, 100)
 
 
