@@ -30,6 +30,7 @@ import numpy as np
 
 from controllers.hierarchy import Hierarchy
 from controllers.physics_constraints import PhysicsLevels, physics_levels
+from controllers.qp_backends import QPProblemError
 from controllers.qp_cascade import CascadeResult, CascadeSettings, EqualityTask, Level, QPCascade
 from controllers.qp_level import check_backend
 from controllers.records import frozen_record
@@ -160,7 +161,7 @@ class HierarchicalInverseDynamics:
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
         try:
             result = self.cascade.solve(levels, eliminate)
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as error:
+        except QPProblemError as error:
             # a solver refusing its problem (e.g. a lower bound above an upper one, from an
             # impossible torque limit) is a failed QP like any other: the fallback acts
             self.failures += 1

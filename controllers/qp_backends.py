@@ -15,6 +15,11 @@ BACKENDS = ("osqp", "daqp", "proxsuite")
 OSQP_INFTY = 1e30  # OSQP's infinity (also used to clip the bounds of the other back ends)
 
 
+class QPProblemError(ValueError):
+    """A level's QP cannot be posed as given (e.g. a lower bound above its upper bound): a
+    failed QP, for which the HID's fallback acts, not a programming error."""
+
+
 def available_backends() -> tuple[str, ...]:
     """The QP back ends importable here, the default (osqp) first."""
     out = []

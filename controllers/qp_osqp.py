@@ -13,7 +13,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from controllers.qp_backends import OSQP_INFTY
+from controllers.qp_backends import OSQP_INFTY, QPProblemError
 from controllers.qp_results import LevelSolution
 from controllers.qp_settings import OsqpSettings
 
@@ -80,7 +80,7 @@ class OsqpProblem:
         crossed = np.flatnonzero(self._lower[:n_rows] > self._upper[:n_rows])
         if crossed.size:  # OSQP would refuse it in its own words; say it in ours
             k = int(crossed[0])
-            raise ValueError(
+            raise QPProblemError(
                 f"QP bounds cross at row {k}: lower {self._lower[k]:.4g} > upper "
                 f"{self._upper[k]:.4g} (e.g. an impossible torque limit)"
             )
