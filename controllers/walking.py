@@ -16,6 +16,10 @@ the projection onto the sole (Sec. IV-C), and whatever CoM acceleration the CoP 
 then come from angular momentum. With the projected CoP a passive-ankle robot in double support
 would get no sagittal feedback at all, its CoP being pinned to the line between the ankles.
 The projected CoP is still computed and reported (`ControlOutput.cop`).
+
+w of the LIPM (Eq. 1-8, 12-14) is sqrt(g / z0) unless the robot's spec gives the one identified
+from its own motion (`RobotSpec.pendulum_frequency_rad_s`: the passive robot, 3.43 rad/s against
+3.58); the swing feet of a robot on passive ankles land moving down (PASSIVE_LANDING_SPEED_M_S).
 """
 
 from __future__ import annotations
