@@ -1,0 +1,133 @@
+"""One level's solver inside the cascade: warm-started repeated solves and one set-up per
+problem shape, a representative problem of the controller's size, refused inputs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from qp_levels import violation, weighted_residual
+
+from controllers.qp_cascade import CascadeSettings, EqualityTask, InequalityTask, Level, QPCascade
+
+
+def box_problem(target: np.ndarray, c: float, d: float) -> list[Level]:
+    box = InequalityTask("box", np.eye(4), -np.ones(4), np.ones(4))
+    track = EqualityTask("track", np.eye(4)[:2], target)
+    mix = EqualityTask("mix", [[0.0, 0.0, 1.0, 1.0], [0.0, 0.0, 1.0, -1.0]], [c, d])
+    return [Level(inequalities=(box,)), Level(equalities=(track,)), Level(equalities=(mix,))]
+
+
+@pytest.mark.parametrize("try_least_squares", [False, True])
+def test_warm_started_repeated_solves_stay_right_with_one_setup(try_least_squares):
+    cascade = QPCascade(4, CascadeSettings(try_least_squares=try_least_squares))
+    methods = set()
+    rng = np.random.default_rng(3)
+    for tick in range(60):
+        target = 1.5 * np.array([np.sin(0.2 * tick), np.cos(0.3 * tick)])
+        c, d = 2.5 * np.sin(0.1 * tick), 0.7 + 0.05 * tick * (tick % 7 == 0)
+        if tick == 40:
+            target = target + rng.uniform(-3, 3, 2)  # a jump
+        result = cascade.solve(box_problem(target, c, d))
+        # (x2 + x3 - c)^2 + (x2 - x3 - d)^2 is separable: each component is clipped alone.
+        expected = np.clip(np.concatenate([target, [(c + d) / 2, (c - d) / 2]]), -1.0, 1.0)
+        assert result.solved, (tick, result.status)
+        np.testing.assert_allclose(result.x, expected, atol=1e-6, err_msg=f"tick {tick}")
+        methods |= {lv.method for lv in result.levels}
+    if try_least_squares:  # OSQP only where a bound is active; at most one setup each
+        assert "least squares" in methods and "osqp polished" in methods
+        assert methods <= {"least squares", "osqp polished", "osqp active set"}
+        assert max(cascade.setup_counts) == 1
+    else:
+        assert methods <= {"osqp", "osqp polished", "osqp active set"}
+        assert cascade.setup_counts == (1, 1, 1)
+
+
+def test_reshaped_level_triggers_a_new_setup_and_only_where_needed():
+    cascade = QPCascade(4, CascadeSettings(try_least_squares=False))
+    levels = box_problem(np.array([2.0, 0.0]), 0.0, 0.0)
+    cascade.solve(levels)
+    cascade.solve(levels)
+    assert cascade.setup_counts == (1, 1, 1)
+    # More equality rows change only P and q (n x n): same OSQP shapes, no new setup.
+    grown = Level(equalities=levels[2].equalities + (EqualityTask("x0", np.eye(4)[:1], [0.3]),))
+    result = cascade.solve(levels[:2] + [grown])
+    assert cascade.setup_counts == (1, 1, 1)
+    assert result.solved and result.x[0] == pytest.approx(1.0, abs=1e-6)  # level 1 holds x0
+    # A new rank-0 inequality row changes the rows of every level: each sets up again.
+    box5 = InequalityTask("box", np.vstack([np.eye(4), np.ones((1, 4))]), -np.ones(5), np.ones(5))
+    result = cascade.solve([Level(inequalities=(box5,))] + levels[1:])
+    assert cascade.setup_counts == (2, 2, 2)
+    assert result.solved and np.sum(result.x) <= 1.0 + 1e-6
+    np.testing.assert_allclose(result.x, [1.0, 0.0, 0.0, 0.0], atol=1e-6)
+    # An inequality added at level 1 re-sets levels 1 and 2 only.
+    band = InequalityTask("band", np.eye(4)[1:2], [-0.5], [0.5])
+    rank0 = Level(inequalities=(box5,))
+    result = cascade.solve([rank0, Level(levels[1].equalities, (band,)), levels[2]])
+    assert cascade.setup_counts == (2, 3, 3)
+    assert result.solved
+    # Dropping a level drops its solver.
+    cascade.solve([rank0, Level(levels[1].equalities, (band,))])
+    assert cascade.setup_counts == (2, 3)
+
+
+def representative_levels(base: list[np.ndarray]) -> list[Level]:
+    """n = 42: 12 eq + 40 ineq, then 15 eq + 10 ineq, then 20 eq (the benchmark's shape)."""
+    A0, b0, C0, A1, b1, C1, A2, b2 = base
+    lim = InequalityTask("lim", C0, -np.ones(40), np.ones(40))
+    band = InequalityTask("band", C1, -0.5 * np.ones(10), 0.5 * np.ones(10))
+    return [
+        Level((EqualityTask("dyn", A0, b0),), (lim,)),
+        Level((EqualityTask("t1", A1, 3.0 * b1, 2.0),), (band,)),
+        Level((EqualityTask("t2", A2, 3.0 * b2, 0.1),)),
+    ]
+
+
+def test_representative_n42_problem_solves_every_tick(capfd):
+    rng = np.random.default_rng(0)
+    shapes = [(12, 42), 12, (40, 42), (15, 42), 15, (10, 42), (20, 42), 20]
+    base = [rng.standard_normal(s) for s in shapes]
+    cascade = QPCascade(42)
+    for _ in range(20):
+        levels = representative_levels([a + 1e-3 * rng.standard_normal(a.shape) for a in base])
+        result = cascade.solve(levels)
+        assert result.solved, result.status
+        assert result.levels[0].equality_residual_norm < 1e-6
+        assert result.levels[0].inequality_slack_norm < 1e-6
+        x1 = result.x_after_level[1]
+        r1 = weighted_residual(levels[1], x1)
+        assert np.linalg.norm(weighted_residual(levels[1], result.x) - r1) <= 1e-6 * max(
+            1.0, np.linalg.norm(r1)
+        )
+        assert np.all(violation(levels[1], result.x) <= violation(levels[1], x1) + 2e-7)
+    assert max(cascade.setup_counts) == 1  # warm-started updates only
+    assert capfd.readouterr().out == ""  # OSQP prints nothing (see OsqpSettings.polishing)
+
+
+# --- input checks ---------------------------------------------------------------------------
+
+
+def test_wrong_column_count_names_task_and_expected_n():
+    level = Level(equalities=(EqualityTask("com", np.ones((3, 5)), np.zeros(3)),))
+    with pytest.raises(ValueError, match=r"'com'.*expected n = 6"):
+        QPCascade(6).solve([level])
+    level = Level(inequalities=(InequalityTask("friction", np.ones((2, 5)), [0, 0], [1, 1]),))
+    with pytest.raises(ValueError, match=r"'friction'.*expected n = 6"):
+        QPCascade(6).solve([level])
+
+
+def test_nan_and_bad_bounds_are_refused_with_task_name():
+    A = np.eye(2)
+    A[0, 1] = np.nan
+    with pytest.raises(ValueError, match="'posture'.*NaN"):
+        EqualityTask("posture", A, np.zeros(2))
+    with pytest.raises(ValueError, match="'posture'.*b.*NaN"):
+        EqualityTask("posture", np.eye(2), [0.0, np.nan])
+    with pytest.raises(ValueError, match="'lim'.*lower > upper"):
+        InequalityTask("lim", np.eye(2), [0.0, 2.0], [1.0, 1.0])
+    with pytest.raises(ValueError, match="'lim'.*lower.*NaN"):
+        InequalityTask("lim", np.eye(2), [0.0, np.nan], [1.0, 1.0])
+    with pytest.raises(ValueError, match="'w'.*weight"):
+        EqualityTask("w", np.eye(2), np.zeros(2), [1.0, -1.0])
+
+
+# --- a first level eliminated by its caller, frozen rows, result snapshots -----------------
