@@ -17,6 +17,22 @@ RESCUED_STATUSES = ("maximum iterations reached", "solved inaccurate")
 """OSQP statuses after which its last iterate's active set is tried (`active_set_rescue`)."""
 
 
+def stacked_problem(H, g, slack_weights, G, slack_coefficients):
+    """The level's QP over w = [z, s] as (P, f, A): cost 1/2 w'Pw + f'w, rows A w. The last
+    n_slack rows of G each own one slack, with coefficient ``slack_coefficients``."""
+    n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
+    n_w = n_z + n_slack
+    P = np.zeros((n_w, n_w))
+    P[:n_z, :n_z] = H
+    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
+    f = np.zeros(n_w)
+    f[:n_z] = g
+    A = np.zeros((n_rows, n_w))
+    A[:, :n_z] = G
+    A[np.arange(n_rows - n_slack, n_rows), np.arange(n_z, n_w)] = slack_coefficients
+    return P, f, A
+
+
 def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, y_guess):
     """The exact optimum from OSQP's unfinished iterate, or None: OSQP's polish, checked.
 
@@ -29,14 +45,7 @@ def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, 
     """
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
     n_w = n_z + n_slack
-    P = np.zeros((n_w, n_w))
-    P[:n_z, :n_z] = H
-    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
-    f = np.zeros(n_w)
-    f[:n_z] = g
-    A = np.zeros((n_rows, n_w))
-    A[:, :n_z] = G
-    A[np.arange(n_rows - n_slack, n_rows), np.arange(n_z, n_w)] = slack_coefficients
+    P, f, A = stacked_problem(H, g, slack_weights, G, slack_coefficients)
     scale_f = max(1.0, float(np.abs(f).max(initial=0.0)))
     y_tol = 1e-7 * scale_f
     # side: +1 at the upper bound, -1 at the lower, 0 free (equality rows sit at both)
@@ -88,15 +97,8 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
     """
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
     n_w = n_z + n_slack
-    P = np.zeros((n_w, n_w))
-    P[:n_z, :n_z] = H
-    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
-    f = np.zeros(n_w)
-    f[:n_z] = g
-    A = np.zeros((n_rows, n_w))
-    A[:, :n_z] = G
+    P, f, A = stacked_problem(H, g, slack_weights, G, slack_coefficients)
     own = np.arange(n_rows - n_slack, n_rows)
-    A[own, np.arange(n_z, n_w)] = slack_coefficients
     w = np.zeros(n_w)
     with np.errstate(divide="ignore", invalid="ignore"):
         c = np.asarray(slack_coefficients, dtype=float)
