@@ -237,19 +237,28 @@ def test_a_fall_is_announced_on_the_page_and_the_robot_reset(app, page):
     page.page.get_by_text("the robot fell at", exact=False).first.wait_for(timeout=UI_TIMEOUT_MS)
 
 
-def torso_on_screen(page) -> tuple[float, float]:
-    """Pixel of the robot's torso in a screenshot: the torso box's colour, between the
-    notifications (left) and the panel (right); the camera keeps the robot there."""
+def torso_on_screen(page, timeout_s: float = 10.0) -> tuple[float, float]:
+    """Pixel of the robot's torso in a screenshot: the torso box's blue, between the
+    notifications (left) and the panel (right); the camera keeps the robot there. Software
+    WebGL may show a frame from before the camera settled: screenshots are retaken until the
+    torso shows or `timeout_s` has passed."""
     from io import BytesIO
 
     from PIL import Image
 
-    image = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB")).astype(int)
-    torso = np.array((0.20, 0.45, 0.75)) * 255  # geom_rgba of the torso box
-    mask = np.all(np.abs(image - torso) < (45, 45, 50), axis=-1)
-    mask[:, int(0.62 * image.shape[1]) :] = False  # not the blue buttons of the panel ...
-    mask[:, : int(0.33 * image.shape[1])] = False  # ... nor the notifications' blue stripes
-    ys, xs = np.nonzero(mask)
+    # the torso box is the only clearly blue thing there (geom_rgba 0.20 0.45 0.75); its shade
+    # depends on the light and the camera angle, so it is found by hue, not by exact colour
+    deadline = time.monotonic() + timeout_s
+    while True:
+        image = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB")).astype(int)
+        r, g, b = image[..., 0], image[..., 1], image[..., 2]
+        mask = (b - r > 35) & (b - g > 10) & (b > 120)
+        mask[:, int(0.62 * image.shape[1]) :] = False  # not the blue buttons of the panel ...
+        mask[:, : int(0.33 * image.shape[1])] = False  # ... nor the notifications' blue stripes
+        ys, xs = np.nonzero(mask)
+        if len(xs) > 200 or time.monotonic() > deadline:
+            break
+        page.wait_for_timeout(250)
     assert len(xs) > 200, "the robot's torso is not in view"
     return float(np.median(xs)), float(np.median(ys))
 
