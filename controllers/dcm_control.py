@@ -118,23 +118,31 @@ class PolygonSupport:
         return cls(convex_hull(np.vstack(pts)))
 
     @cached_property
-    def _edges(self) -> np.ndarray:
-        """Edge vectors, vertex k to vertex k + 1 (counter-clockwise, closing the polygon)."""
+    def _edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Edge vectors e_k (vertex k to vertex k + 1, counter-clockwise, closing the
+        polygon), their normals rotated a quarter turn clockwise, and 1 / |e_k|^2 (0 for a
+        degenerate edge)."""
         v = self.vertices_world
-        return np.concatenate((v[1:], v[:1])) - v
+        edge = np.concatenate((v[1:], v[:1])) - v
+        length2 = np.square(edge).sum(axis=1)
+        inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
+        return edge, np.stack((edge[:, 1], -edge[:, 0]), axis=1), inverse
 
     def project(self, point_world: np.ndarray) -> np.ndarray:
         v = self.vertices_world
         p = np.asarray(point_world, dtype=float)
         if len(v) == 1:
             return v[0].copy()
-        a, edge = v, self._edges
-        rel = p - a
-        if len(v) >= 3 and np.all(edge[:, 0] * rel[:, 1] - edge[:, 1] * rel[:, 0] >= 0.0):
-            return p.copy()  # inside (left of every counter-clockwise edge)
-        t = np.clip(np.sum(rel * edge, axis=1) / np.sum(edge * edge, axis=1), 0.0, 1.0)
-        closest = a + t[:, None] * edge
-        return closest[np.argmin(np.sum((closest - p) ** 2, axis=1))]
+        edge, outward, inverse_length2 = self._edges
+        rel = p - v
+        # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0
+        if len(v) >= 3 and np.einsum("ij,ij->i", rel, outward).max() <= 0.0:
+            return p.copy()
+        # the closest point of each edge, then the closest of those
+        t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)
+        closest = v + t[:, None] * edge
+        gap = closest - p
+        return closest[np.einsum("ij,ij->i", gap, gap).argmin()]
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,6 +20,7 @@ and step adjustment at once (the next tick).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +35,14 @@ from controllers.step_adjustment import (
     StepAdjustmentResult,
     adjust_step,
 )
-from controllers.swing import SwingParameters, SwingState, SwingTrajectory, quintic_coefficients
+from controllers.swing import (
+    POWERS,
+    SwingParameters,
+    SwingState,
+    SwingTrajectory,
+    derivative_matrix,
+    quintic_coefficients,
+)
 
 RETARGET_THRESHOLD_M = 5e-4
 HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
@@ -64,21 +72,21 @@ class _DcmMove:
 
     start_s: float
     duration_s: float
-    coefficients: np.ndarray  # (6, 2) in normalised time
+    matrix: np.ndarray  # (6, 6): position, velocity, acceleration coefficients (derivative_matrix)
     goal_world: np.ndarray
 
     @classmethod
     def between(cls, start_s, duration_s, p0, v0, p1, v1, a1):
         zero = np.zeros(2)
         coefficients = quintic_coefficients(p0, v0, zero, p1, v1, a1, duration_s)
-        return cls(start_s, duration_s, coefficients, np.asarray(p1, dtype=float))
+        matrix = derivative_matrix(coefficients, duration_s)
+        return cls(start_s, duration_s, matrix, np.asarray(p1, dtype=float))
 
     def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired DCM and its velocity at `t_s` (held at the goal, at rest, once done)."""
         s = min(max((t_s - self.start_s) / self.duration_s, 0.0), 1.0)
-        powers = s ** np.arange(6)
-        d_powers = np.arange(6) * np.concatenate([[0.0], powers[:5]])
-        velocity = d_powers @ self.coefficients / self.duration_s if s < 1.0 else np.zeros(2)
-        return powers @ self.coefficients, velocity
+        state = (s ** POWERS[:6]).dot(self.matrix)
+        return state[:2], (state[2:4] if s < 1.0 else np.zeros(2))
 
     def done(self, t_s: float) -> bool:
         return t_s >= self.start_s + self.duration_s
@@ -268,9 +276,8 @@ class GaitScheduler:
             StepAdjustmentParameters(self.parameters.step_adjustment, self.limits),
             landing_side=swing_side,
         )
-        if (
-            np.linalg.norm(adjustment.landing_world - self._swing.target_world[:2])
-            > RETARGET_THRESHOLD_M
+        if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
+            RETARGET_THRESHOLD_M
         ):
             self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment

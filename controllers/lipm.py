@@ -28,7 +28,7 @@ def as_vector2(value, name: str) -> np.ndarray:
     vec = np.asarray(value, dtype=float)
     if vec.shape != (2,):
         raise ValueError(f"{name} must be a horizontal 2-vector (x, y) in m, got shape {vec.shape}")
-    if not np.all(np.isfinite(vec)):
+    if not (math.isfinite(vec[0]) and math.isfinite(vec[1])):
         raise ValueError(f"{name} must be finite, got {vec}")
     return vec
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.qp_held import HeldInequalities
-from controllers.qp_level import LS_TOL, LevelSolver
+from controllers.qp_level import LS_TOL, LevelSolver, within
 from controllers.qp_nullspace import (
     consume,
     equality_rows_qr,
@@ -89,6 +89,10 @@ class CascadeLevel:
                 self._check_physical(k, C.dot(x), lo, hi, st)
             return "no freedom", None, 0
         h = held.count
+        if last and cfg.try_least_squares and level.identity_weight is not None:
+            rank = self._identity_level(level, st)
+            if rank is not None:
+                return "least squares", None, rank
         # The equality rows, unit norm, in z: their QR gives the exact solve and the null
         # space; None when no row can move z.
         eq_qr = None
@@ -158,6 +162,26 @@ class CascadeLevel:
             st.Z, held.G, rank = consume(Z, r, qr, G)
         st.r = r - rank
         return "least squares" if sol is None else sol.method, sol, rank
+
+    def _identity_level(self, level: Level, st: CascadeState) -> int | None:
+        """The last level when it is c ||x - b||^2 (``Level.identity_weight``): with Z
+        orthonormal, its eps-regularised least squares is z = c / (c + eps) Z^T (b - x), the
+        same point the generic path finds through H = (c + eps) I. Kept when it violates no
+        held row (returns the rank it consumes, all of r); None otherwise (the generic path
+        decides)."""
+        c = level.identity_weight
+        x, Z, held = st.x, st.Z, st.held
+        e = level.stacked[1] - x
+        z = (c / (c + self.settings.regularization)) * (e if Z is None else Z.T.dot(e))
+        if held.count:
+            v = held.G.dot(z)
+            lower, upper = held.relative_bounds()
+            if not within(v, lower, upper):
+                return None
+            held.moved(held.v + v)
+        st.x = x + (z if Z is None else Z.dot(z))
+        rank, st.r = st.r, 0
+        return rank
 
     def _qp(self, k, level, st: CascadeState, AZ, moving_eq: bool, G, lower, upper):
         """Level k through its LevelSolver (least squares of the equalities, then the QP);

@@ -266,6 +266,20 @@ class Level:
         )
 
     @cached_property
+    def identity_weight(self) -> float | None:
+        """c when this level is c ||x - b||^2 alone (one equality task, A = I, one weight for
+        every row, no inequality; e.g. a regularisation), else None. Only for a constructed
+        level: a persistent level's rows may change after it is built."""
+        if self.is_persistent or self.inequalities or len(self.equalities) != 1:
+            return None
+        task = self.equalities[0]
+        n = task.A.shape[1]
+        w = task.weight
+        if task.A.shape != (n, n) or not np.array_equal(task.A, np.eye(n)) or np.ptp(w) != 0:
+            return None
+        return float(w[0])
+
+    @cached_property
     def stacked(self) -> tuple[np.ndarray, ...]:
         """(A, b, weight, C, lower, upper, slack_weight), the rows of all tasks stacked."""
         eq, iq = self.equalities, self.inequalities

@@ -67,7 +67,7 @@ class EquationPattern:
         K /= norms[:, None]
         e /= norms
         qr, tau, _, info = lapack.dgeqrf(K.T)  # K^T = Q R, K^T F-ordered: no copy
-        if info != 0 or np.count_nonzero(np.abs(qr.diagonal()) < PIVOT_TOL):
+        if info != 0 or np.abs(qr.diagonal()).min() < PIVOT_TOL:
             return None
         y, info = lapack.dtrtrs(qr, e, lower=0, trans=1)  # R^T y = e
         if info != 0:

@@ -93,10 +93,10 @@ def sextic_apex_coefficients(z0: float, z1: float, z_mid: float, dz1_ds: float =
     return np.linalg.solve(np.array(rows, dtype=float), np.array([z0, 0, 0, z1, dz1_ds, 0, z_mid]))
 
 
-_POWERS = np.arange(7.0)
+POWERS = np.arange(7.0)
 
 
-def _derivative_matrix(coef: np.ndarray, duration_s: float) -> np.ndarray:
+def derivative_matrix(coef: np.ndarray, duration_s: float) -> np.ndarray:
     """Coefficients of position, velocity and acceleration side by side, shape (m, 3 k).
 
     ``coef`` (m, k) in normalised time s = t / D; the derivative blocks are
@@ -106,7 +106,7 @@ def _derivative_matrix(coef: np.ndarray, duration_s: float) -> np.ndarray:
     """
     coef = coef.reshape(len(coef), -1)
     m, k = coef.shape
-    n = _POWERS[:m]
+    n = POWERS[:m]
     out = np.zeros((m, 3 * k))
     out[:, :k] = coef
     out[:-1, k : 2 * k] = coef[1:] * (n[1:] / duration_s)[:, None]
@@ -120,7 +120,7 @@ class SwingTrajectory:
 
     The horizontal part is the quintic segment valid on [segment_start_s, T] (in time normalised
     over the segment), the vertical part the sextic over [0, T]; each ``*_matrix`` holds the
-    position, velocity and acceleration coefficients (see :func:`_derivative_matrix`). Build with
+    position, velocity and acceleration coefficients (see :func:`derivative_matrix`). Build with
     :meth:`plan`.
     """
 
@@ -159,8 +159,8 @@ class SwingTrajectory:
             parameters,
             target,
             0.0,
-            _derivative_matrix(horiz, step_duration_s),
-            _derivative_matrix(vert, step_duration_s),
+            derivative_matrix(horiz, step_duration_s),
+            derivative_matrix(vert, step_duration_s),
         )
 
     def evaluate(self, t_s: float) -> SwingState:
@@ -171,8 +171,8 @@ class SwingTrajectory:
         big_t = self.step_duration_s
         t = min(max(t_s, 0.0), big_t)
         s_h = (t - self.segment_start_s) / (big_t - self.segment_start_s)
-        horiz = ((s_h ** _POWERS[:6]) @ self.horizontal_matrix).reshape(3, 2)
-        vert = ((t / big_t) ** _POWERS) @ self.vertical_matrix
+        horiz = ((s_h ** POWERS[:6]) @ self.horizontal_matrix).reshape(3, 2)
+        vert = ((t / big_t) ** POWERS) @ self.vertical_matrix
         state = np.concatenate((horiz, vert[:, None]), axis=1)
         if not 0.0 <= t_s <= big_t:
             state[1:] = 0.0
@@ -209,6 +209,6 @@ class SwingTrajectory:
             self.parameters,
             target,
             t,
-            _derivative_matrix(horiz, remaining),
+            derivative_matrix(horiz, remaining),
             self.vertical_matrix,
         )

@@ -31,6 +31,10 @@ import mujoco
 import numpy as np
 
 BENCH_SCENARIOS = ("stand", "walk", "step-in-place")
+# The passive robot falls 1.9 s after its first lift-off without step adjustment (README,
+# experiment B); the bench times it stepping with step adjustment on, so that a run of any
+# length measures the steady loop and not a fall.
+BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": True}}
 PARTS = ("state", "dynamics", "gait", "assembly", "qp", "controller", "mj_step")
 DEFAULT_DURATION_S = 5.0
 
@@ -108,7 +112,7 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
     from demo.scenarios import build_simulation, scenario_config
     from demo.simulation import check_fall
 
-    config = scenario_config(name, duration_s=duration_s)
+    config = scenario_config(name, duration_s=duration_s, **BENCH_OVERRIDES.get(name, {}))
     sim = build_simulation(config)
     _use_qp_solver(sim, qp_solver)
     push = config.push()
@@ -158,6 +162,7 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
     physics = _physics_only(model, log, final_qpos)
     result = {
         "robot": config.robot,
+        "step_adjustment": config.step_adjustment,
         "qp_solver": qp_solver,
         "simulated_s": simulated,
         "ticks": len(parts["state"]),
@@ -294,7 +299,9 @@ def format_report(report: dict) -> str:
             fell = f"FELL ({r['fall_reason']})" if r["fell"] else "no fall"
             lines += [
                 "",
-                f"{name} [{r['robot']} ankles, qp solver {solver}]: {r['simulated_s']:.2f} s "
+                f"{name} [{r['robot']} ankles, step adjustment "
+                f"{'on' if r.get('step_adjustment', True) else 'off'}, qp solver {solver}]: "
+                f"{r['simulated_s']:.2f} s "
                 f"simulated, real-time factor {r['real_time_factor']:.2f} (physics alone "
                 f"{r['physics_only_real_time_factor']:.1f}, loop {r['slower_than_physics']:.1f}x "
                 f"slower), QP failures {r['qp_failures']}, {fell}",

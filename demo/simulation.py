@@ -8,6 +8,7 @@ draws or serves; the web app runs this loop in a thread and reads snapshots.
 from __future__ import annotations
 
 import logging
+import math
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -20,6 +21,7 @@ from robots.state import mujoco_to_pinocchio
 log = logging.getLogger(__name__)
 FALL_HEIGHT_FRACTION = 0.6
 FALL_TILT_RAD = np.deg2rad(45.0)
+COS_FALL_TILT = float(np.cos(FALL_TILT_RAD))
 
 
 class Controller(Protocol):
@@ -65,11 +67,17 @@ class FallCheck:
     unstable: bool = False
 
 
+NO_FALL = FallCheck(False, "")
+
+
 def check_state(data: mujoco.MjData) -> FallCheck:
-    """A non-finite position or velocity (checked before the controller sees the state)."""
-    if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+    """A non-finite position or velocity (checked before the controller sees the state).
+
+    One sum each: a NaN or inf anywhere makes it non-finite (a finite state whose sum
+    overflows, above 1e308, has blown up anyway)."""
+    if not math.isfinite(float(data.qpos.sum()) + float(data.qvel.sum())):
         return FallCheck(True, "non-finite state", unstable=True)
-    return FallCheck(False, "")
+    return NO_FALL
 
 
 def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.ndarray) -> FallCheck:
@@ -78,21 +86,26 @@ def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.nda
     state = check_state(data)
     if state.fell:
         return state
-    new_warnings = np.array(data.warning.number) - warnings_before
-    if np.any(new_warnings != 0):  # != : MuJoCo's reset clears the counts before it adds one
-        names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(new_warnings)]
+    number = data.warning.number
+    changed = number != warnings_before  # !=: MuJoCo's reset clears the counts, then adds one
+    if changed.any():
+        names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(changed)]
         return FallCheck(True, f"MuJoCo warning {', '.join(names)}", unstable=True)
     height = data.qpos[2]
     if height < FALL_HEIGHT_FRACTION * models.spec.nominal_base_height_m:
         return FallCheck(True, f"pelvis at {height:.2f} m, below 60 % of its nominal height")
-    w, x, y, _ = data.qpos[3:7] / np.linalg.norm(data.qpos[3:7])
-    # z axis of the base in the world: cos(tilt) = R[2, 2] = 1 - 2 (x^2 + y^2)
-    cos_tilt = 1.0 - 2.0 * (x * x + y * y)
-    if cos_tilt < np.cos(FALL_TILT_RAD):
+    w, x, y, z = data.qpos[3:7].tolist()
+    # z axis of the base in the world: cos(tilt) = R[2, 2] = 1 - 2 (x^2 + y^2) for a unit
+    # quaternion
+    norm2 = w * w + x * x + y * y + z * z
+    if not norm2 > 0.0:
+        return FallCheck(True, "zero base quaternion", unstable=True)
+    cos_tilt = 1.0 - 2.0 * (x * x + y * y) / norm2
+    if cos_tilt < COS_FALL_TILT:
         return FallCheck(
             True, f"torso tilted {np.degrees(np.arccos(np.clip(cos_tilt, -1, 1))):.0f} deg"
         )
-    return FallCheck(False, "")
+    return NO_FALL
 
 
 @dataclass(frozen=True)

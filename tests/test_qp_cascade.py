@@ -221,6 +221,38 @@ def test_least_squares_shortcut_agrees_with_osqp(seed):
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-5 * max(1.0, np.abs(slow.x).max()))
 
 
+@pytest.mark.parametrize("active_rows", [False, True])
+@pytest.mark.parametrize("seed", range(4))
+def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, active_rows):
+    """A closing c ||x - b||^2 level is solved in closed form (Level.identity_weight); the
+    same rows split into two tasks are not recognised and go the generic way."""
+    rng = np.random.default_rng(70 + seed)
+    n = 32  # freedom left after the random levels (14 equality, 11 inequality rows)
+    levels = random_hierarchy(rng, n)
+    x_above = QPCascade(n).solve(levels).x
+    if active_rows:  # a target far outside the held rows: the closed form violates them
+        b = 50.0 * rng.standard_normal(n)
+    else:  # a target near where the levels above left x
+        b = x_above + 1e-4 * rng.standard_normal(n)
+    closing = Level(equalities=(EqualityTask("reg", np.eye(n), b, 1e-4),))
+    split = Level(
+        equalities=(
+            EqualityTask("reg_a", np.eye(n)[:5], b[:5], 1e-4),
+            EqualityTask("reg_b", np.eye(n)[5:], b[5:], 1e-4),
+        )
+    )
+    assert closing.identity_weight == 1e-4 and split.identity_weight is None
+    fast = QPCascade(n).solve([*levels, closing])
+    slow = QPCascade(n).solve([*levels, split])
+    assert fast.solved and slow.solved
+    assert (fast.levels[-1].method == "least squares") == (not active_rows)
+    np.testing.assert_allclose(fast.x, slow.x, atol=1e-7 * max(1.0, np.abs(slow.x).max()))
+    for k in range(len(levels)):  # the closing level changes no higher residual
+        np.testing.assert_allclose(
+            weighted_residual(levels[k], fast.x), weighted_residual(levels[k], slow.x), atol=1e-6
+        )
+
+
 # --- infeasibility and failures -------------------------------------------------------------
 
 

@@ -8,7 +8,7 @@ from numpy.polynomial import polynomial as npp
 from controllers.swing import (
     SwingParameters,
     SwingTrajectory,
-    _derivative_matrix,
+    derivative_matrix,
     quintic_coefficients,
     sextic_apex_coefficients,
 )
@@ -123,14 +123,14 @@ def test_bad_parameters_are_reported():
         SwingParameters(min_replan_fraction=1.0)
 
 
-def test_derivative_matrix_equals_numpy_polyder():
+def testderivative_matrix_equals_numpy_polyder():
     d = 0.37
     for coef in (
         quintic_coefficients([0.1, 0.2], [1, 2], [3, 4], [5, 6], [0, 1], [2, 0], d),
         sextic_apex_coefficients(0.0, 0.02, 0.08)[:, None],
     ):
         m, k = coef.shape
-        mat = _derivative_matrix(coef, d)
+        mat = derivative_matrix(coef, d)
         for order in (1, 2):
             ref = npp.polyder(coef, order, scl=1 / d)
             np.testing.assert_allclose(
