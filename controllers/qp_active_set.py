@@ -12,6 +12,7 @@ point, exactly.
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg.lapack as lapack
 
 RESCUED_STATUSES = ("maximum iterations reached", "solved inaccurate")
 """OSQP statuses after which its last iterate's active set is tried (`active_set_rescue`)."""
@@ -19,8 +20,11 @@ RESCUED_STATUSES = ("maximum iterations reached", "solved inaccurate")
 
 def stacked_problem(H, g, slack_weights, G, slack_coefficients):
     """The level's QP over w = [z, s] as (P, f, A): cost 1/2 w'Pw + f'w, rows A w. The last
-    n_slack rows of G each own one slack, with coefficient ``slack_coefficients``."""
+    n_slack rows of G each own one slack, with coefficient ``slack_coefficients``. Without
+    slack, (H, g, G) themselves (not to be written to)."""
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
+    if not n_slack:
+        return H, g, G
     n_w = n_z + n_slack
     P = np.zeros((n_w, n_w))
     P[:n_z, :n_z] = H
@@ -57,14 +61,11 @@ def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         m = active.size
         K = np.zeros((n_w + m, n_w + m))
         K[:n_w, :n_w] = P
-        K[:n_w, n_w:] = A[active].T
-        K[n_w:, :n_w] = A[active]
-        rhs = np.concatenate([-f, target])
-        try:
-            sol = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
-        if not np.isfinite(sol).all():
+        rows = A[active]
+        K[:n_w, n_w:] = rows.T
+        K[n_w:, :n_w] = rows
+        sol = _solve_kkt(K, np.concatenate([-f, target]))
+        if sol is None:
             return None
         w, nu = sol[:n_w], sol[n_w:]
         v = A @ w
@@ -83,6 +84,15 @@ def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, 
             y[active] = nu
             return w, y, iteration
     return None
+
+
+def _solve_kkt(K: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """K^-1 rhs by LU (least squares when K is singular: a dependent active row), or None
+    when the result is not finite."""
+    _, _, sol, info = lapack.dgesv(K, rhs)
+    if info != 0:
+        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    return sol if np.isfinite(sol).all() else None
 
 
 def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=None):
@@ -124,11 +134,8 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         rhs[:n_w] = -(P @ w + f)
         target = np.where(side[active] > 0, upper[active], lower[active])
         rhs[n_w:] = target - A[active] @ w  # 0 on the working set, but keeps it exact
-        try:
-            sol = np.linalg.solve(K, rhs)
-        except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
-        if not np.isfinite(sol).all():
+        sol = _solve_kkt(K, rhs)
+        if sol is None:
             return None
         p, nu = sol[:n_w], sol[n_w:]
         if np.abs(p).max(initial=0.0) <= 1e-12 * (1.0 + np.abs(w).max(initial=0.0)):

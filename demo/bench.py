@@ -70,7 +70,9 @@ class _Log:
     failures: int = 0
 
     def add_levels(self, cascade) -> None:
-        levels = () if cascade is None else cascade.levels
+        # the cascade's own cheap records, not its LevelResults (built on demand, with
+        # residual norms: the bench's bookkeeping must not slow the loop it times)
+        levels = () if cascade is None else cascade.level_records
         while len(self.levels) < len(levels):
             self.levels.append([])
             self.iterations.append([])

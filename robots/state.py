@@ -13,7 +13,7 @@ import pinocchio as pin
 
 
 def _rotation_from_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
-    w, x, y, z = quat_wxyz
+    w, x, y, z = quat_wxyz.tolist()
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
 
 
@@ -21,9 +21,10 @@ def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray,
     """(q, v) in Pinocchio's convention from MuJoCo's (qpos, qvel)."""
     q = np.array(qpos, dtype=float)
     v = np.array(qvel, dtype=float)
-    q[3:7] = qpos[[4, 5, 6, 3]]
-    rotation_world_base = _rotation_from_wxyz(qpos[3:7])
-    v[0:3] = rotation_world_base.T @ qvel[0:3]
+    w, x, y, z = q[3:7].tolist()
+    q[3:7] = (x, y, z, w)
+    rotation_world_base = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
+    v[0:3] = qvel[0:3] @ rotation_world_base  # R^T v
     return q, v
 
 

@@ -221,16 +221,18 @@ def test_least_squares_shortcut_agrees_with_osqp(seed):
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-5 * max(1.0, np.abs(slow.x).max()))
 
 
-@pytest.mark.parametrize("active_rows", [False, True])
+@pytest.mark.parametrize("case", ["no held rows", "held rows", "active held rows"])
 @pytest.mark.parametrize("seed", range(4))
-def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, active_rows):
+def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, case):
     """A closing c ||x - b||^2 level is solved in closed form (Level.identity_weight); the
     same rows split into two tasks are not recognised and go the generic way."""
     rng = np.random.default_rng(70 + seed)
     n = 32  # freedom left after the random levels (14 equality, 11 inequality rows)
     levels = random_hierarchy(rng, n)
+    if case == "no held rows":
+        levels = [Level(level.equalities) for level in levels]
     x_above = QPCascade(n).solve(levels).x
-    if active_rows:  # a target far outside the held rows: the closed form violates them
+    if case == "active held rows":  # a target far outside the held rows
         b = 50.0 * rng.standard_normal(n)
     else:  # a target near where the levels above left x
         b = x_above + 1e-4 * rng.standard_normal(n)
@@ -245,7 +247,10 @@ def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, active_
     fast = QPCascade(n).solve([*levels, closing])
     slow = QPCascade(n).solve([*levels, split])
     assert fast.solved and slow.solved
-    assert (fast.levels[-1].method == "least squares") == (not active_rows)
+    if case == "no held rows":  # nothing to violate: the closed form is the answer
+        assert fast.levels[-1].method == "least squares"
+    if case == "active held rows":  # it violates a held row: the generic path decides
+        assert fast.levels[-1].method != "least squares"
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-7 * max(1.0, np.abs(slow.x).max()))
     for k in range(len(levels)):  # the closing level changes no higher residual
         np.testing.assert_allclose(
