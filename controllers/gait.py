@@ -21,7 +21,7 @@ and step adjustment at once (the next tick).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -105,6 +105,7 @@ class GaitScheduler:
         n_preview_steps: int = 5,
         limits: ReachabilityLimits | None = None,
         swing_landing_speed_m_s: float = 0.0,
+        swing_freeze_fraction: float = SwingParameters.min_replan_fraction,
     ) -> None:
         if n_preview_steps < 2:
             raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
@@ -114,8 +115,9 @@ class GaitScheduler:
         self.parameters = parameters if parameters is not None else GaitParameters()
         self.n_preview_steps = n_preview_steps
         self.limits = limits if limits is not None else ReachabilityLimits()
-        SwingParameters(landing_speed_m_s=swing_landing_speed_m_s)  # validates
-        self.swing_landing_speed_m_s = swing_landing_speed_m_s
+        self._swing_parameters = SwingParameters(  # validates; the apex comes per step
+            landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
+        )
 
     # -- phases ---------------------------------------------------------------------------
     def reset(self, t_s: float, p_feet_world: dict[str, np.ndarray]) -> None:
@@ -209,7 +211,7 @@ class GaitScheduler:
             start,
             target,
             p.step_duration_s,
-            SwingParameters(p.swing_apex_m, landing_speed_m_s=self.swing_landing_speed_m_s),
+            replace(self._swing_parameters, apex_height_m=p.swing_apex_m),
         )
         self._last_adjustment = None
         self.phase, self.phase_start_s = "single_support", t_s

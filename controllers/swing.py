@@ -13,6 +13,9 @@ Below ``min_replan_fraction * T`` of remaining time the target is frozen (a quin
 interval would ask for huge accelerations just before touch-down); the foot lands on the last
 accepted target. The vertical polynomial is never changed, as in the paper.
 
+The freeze is 5 % of T by default; the walking controller freezes 10 % for feet on active
+ankles (`controllers.walking`, where the measurements are).
+
 ``landing_speed_m_s`` > 0 makes the sole arrive moving down at that speed instead of at rest. With
 zero speed and acceleration at T the sextic creeps the last centimetre for a sixth of the step; a
 foot that cannot be oriented (passive ankles) dangles a little and then touches down 40-100 ms

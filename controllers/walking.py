@@ -38,12 +38,22 @@ from controllers.hierarchy import Hierarchy, get_preset
 from controllers.lipm import natural_frequency
 from controllers.references import TaskGains, TaskReferences
 from controllers.step_adjustment import ReachabilityLimits
+from controllers.swing import SwingParameters
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
 # Feet on passive ankles arrive moving down at this speed (controllers.swing: at rest they would
 # touch down 40-100 ms early, still treated as swinging, and the support switch would then kick).
 PASSIVE_LANDING_SPEED_M_S = 0.2
+# Feet on active ankles stop re-planning their landing point in the last 10 % of the step
+# (50 ms at T = 0.5 s; controllers.swing). With 5 %, a lateral push of 9-10 % of body weight
+# often moved the target inwards by several centimetres in the last 100 ms: the foot followed
+# at about 0.8 m/s sideways, hit the ground with a 530 N lateral impact, the stance foot slid
+# and the robot fell. `walk-push` pushed from 6 moments of step 7 at 9 % and 10 %: 2 of 12
+# fell with 5 % (more nearly did, while 11-12 % pushes recovered), none with 10 % (DCM error
+# 2 mm two steps later). The passive robot keeps 5 %: its landing point is its only means
+# of balance, and with 10 % its DCM error grew to 0.28 m within 12 s of step-in-place-slow.
+ACTIVE_SWING_FREEZE_FRACTION = 0.1
 COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
 # the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
 
@@ -102,6 +112,11 @@ class WalkingController:
             parameters=parameters,
             limits=limits,
             swing_landing_speed_m_s=0.0 if spec.has_ankle_torque else PASSIVE_LANDING_SPEED_M_S,
+            swing_freeze_fraction=(
+                ACTIVE_SWING_FREEZE_FRACTION
+                if spec.has_ankle_torque
+                else SwingParameters.min_replan_fraction
+            ),
         )
         self.hid = HierarchicalInverseDynamics(
             self.model, hierarchy or get_preset(spec.default_hierarchy), gains

@@ -71,3 +71,15 @@ def test_walking_push_is_recovered_by_step_adjustment():
     assert not m["fell"], m["fall_reason"]
     assert m["max_modification_after_push_m"] > 0.03
     assert m["dcm_error_two_steps_after_push_m"] < 0.02
+
+
+@pytest.mark.parametrize(("force_fraction", "push_phase"), [(0.09, 0.1), (0.1, 0.3)])
+def test_smaller_pushes_at_other_moments_are_recovered_too(force_fraction, push_phase):
+    """Two pushes at or below walk-push's that fell while the swing target was still re-planned
+    in the last 25 ms of the step (the foot landed sliding sideways; swing.py's notes)."""
+    config = scenario_config(
+        "walk-push", duration_s=7.5, push_force_fraction=force_fraction, push_phase=push_phase
+    )
+    m = scenario_metrics(run_scenario(config))
+    assert not m["fell"], m["fall_reason"]
+    assert m["dcm_error_two_steps_after_push_m"] < 0.02
