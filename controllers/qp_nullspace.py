@@ -19,6 +19,8 @@ set it happens to use.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg.lapack as lapack
 
@@ -94,14 +96,20 @@ def equality_rows_qr(A: np.ndarray, AZ: np.ndarray, rank_tol: float) -> RowsQR |
     yields 0 = 0 rows) or every pivot below ``rank_tol``.
     """
     norms = row_norms(A)
+    keep = None
     if np.count_nonzero(norms) == norms.shape[0]:
-        qr = rows_qr(AZ / norms[:, None], rank_tol, None, norms)
+        rows = AZ / norms[:, None]
     else:
         keep = norms > 0.0
         if not keep.any():
             return None
         norms = norms[keep]
-        qr = rows_qr(AZ[keep] / norms[:, None], rank_tol, keep, norms)
+        rows = AZ[keep] / norms[:, None]
+    # every pivot of the QR is at most the largest row norm, at most sqrt(r) times the largest
+    # entry: rows that all but vanish in z (a task the levels above left no say) need no QR
+    if abs(rows).max() * math.sqrt(rows.shape[1]) <= rank_tol:
+        return None
+    qr = rows_qr(rows, rank_tol, keep, norms)
     return qr if qr is not None and qr.rank else None
 
 
