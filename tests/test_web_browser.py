@@ -237,33 +237,56 @@ def test_a_fall_is_announced_on_the_page_and_the_robot_reset(app, page):
     page.page.get_by_text("the robot fell at", exact=False).first.wait_for(timeout=UI_TIMEOUT_MS)
 
 
-def torso_on_screen(page, timeout_s: float = 10.0) -> tuple[float, float]:
+def torso_on_screen(page, save_to: Path, timeout_s: float = 10.0) -> tuple[float, float] | None:
     """Pixel of the robot's torso in a screenshot: the torso box's blue, between the
     notifications (left) and the panel (right); the camera keeps the robot there. Software
     WebGL may show a frame from before the camera settled: screenshots are retaken until the
-    torso shows or `timeout_s` has passed."""
+    torso shows or `timeout_s` has passed. None when it does not show (the last screenshot is
+    saved to `save_to`)."""
     from io import BytesIO
 
     from PIL import Image
 
     # the torso box is the only clearly blue thing there (geom_rgba 0.20 0.45 0.75); its shade
-    # depends on the light and the camera angle, so it is found by hue, not by exact colour
+    # depends on the light and the camera angle (lit face seen as 114 150 173), so it is found
+    # by hue, not by exact colour
     deadline = time.monotonic() + timeout_s
     while True:
-        image = np.asarray(Image.open(BytesIO(page.screenshot())).convert("RGB")).astype(int)
+        shot = page.screenshot()
+        image = np.asarray(Image.open(BytesIO(shot)).convert("RGB")).astype(int)
         r, g, b = image[..., 0], image[..., 1], image[..., 2]
-        mask = (b - r > 35) & (b - g > 10) & (b > 120)
+        mask = (b - r > 30) & (b - g > 8) & (b > 90)
         mask[:, int(0.62 * image.shape[1]) :] = False  # not the blue buttons of the panel ...
         mask[:, : int(0.33 * image.shape[1])] = False  # ... nor the notifications' blue stripes
         ys, xs = np.nonzero(mask)
-        if len(xs) > 200 or time.monotonic() > deadline:
-            break
+        if len(xs) > 200:
+            return float(np.median(xs)), float(np.median(ys))
+        if time.monotonic() > deadline:
+            save_to.write_bytes(shot)
+            return None
         page.wait_for_timeout(250)
-    assert len(xs) > 200, "the robot's torso is not in view"
-    return float(np.median(xs)), float(np.median(ys))
 
 
-def test_dragging_on_the_robot_pushes_it(app, page):
+def centre_camera_on_robot(app, client, timeout_s: float = 20.0) -> None:
+    """Camera following on until the page's look-at point is where the app puts it beside the
+    robot, then off (the view stays while the test drags)."""
+    from demo.app import CAMERA_LOOK_AT_M
+
+    app.controls.follow.value = True
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        snapshot = app.sim.latest()
+        target = np.array([*snapshot.push_point_world[:2], 0.0]) + CAMERA_LOOK_AT_M
+        if np.linalg.norm(np.asarray(client.camera.look_at) - target) < 0.05:
+            break
+        time.sleep(0.1)
+    app.controls.follow.value = False
+    deadline = time.monotonic() + timeout_s
+    while time.time() - client.camera.update_timestamp < 0.5 and time.monotonic() < deadline:
+        time.sleep(0.1)  # until the page's camera has settled
+
+
+def test_dragging_on_the_robot_pushes_it(app, page, tmp_path):
     assert app.sim.submit(cmd.LoadScenario("stand")).accepted
     wait(app, lambda s: s.scenario == "stand")
     p = page.page
@@ -271,14 +294,20 @@ def test_dragging_on_the_robot_pushes_it(app, page):
     drags = []  # what the server hears of the gesture, for the failure message
     for mesh in app.scene.robot.meshes:
         mesh.on_drag("left")(lambda event: drags.append(event.phase))
-    p.wait_for_timeout(1500)  # the camera follows the reset robot ...
-    app.controls.follow.value = False  # ... then stays where it is during the drag
     try:
         client = min(app.server.get_clients().items())[1]  # the first page's client
-        deadline = time.monotonic() + 20
-        while time.time() - client.camera.update_timestamp < 0.5 and time.monotonic() < deadline:
-            p.wait_for_timeout(100)  # until the page's camera has settled
-        x, y = torso_on_screen(p)
+        p.wait_for_timeout(1500)  # the reset robot settles
+        centre_camera_on_robot(app, client)
+        spot = torso_on_screen(p, tmp_path / "no_torso.png")
+        if spot is None:  # a view from before the camera arrived: once more
+            centre_camera_on_robot(app, client)
+            spot = torso_on_screen(p, tmp_path / "no_torso.png")
+        assert spot is not None, (
+            f"the robot's torso is not in view (screenshot {tmp_path / 'no_torso.png'}; camera "
+            f"at {client.camera.position}, looking at {client.camera.look_at}; robot at "
+            f"{app.sim.latest().push_point_world})"
+        )
+        x, y = spot
         before = app.sim.latest().counters.pushes
 
         def drag() -> None:
