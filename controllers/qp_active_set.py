@@ -1,4 +1,7 @@
-"""Active-set steps that finish an unfinished OSQP solve of one cascade level.
+"""Active-set steps that solve or finish small QPs of one cascade level.
+
+:func:`nearest_point` solves a feasibility-only level (the nearest point that meets every row,
+a strictly convex projection with one optimum) exactly, without OSQP.
 
 ADMM converges slowly on a level whose objective is flat in some directions (in double support
 the internal contact forces are left to the regularisation level) while rows that involve
@@ -162,4 +165,67 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         w = w + alpha * p
         if blocking >= 0:
             side[blocking] = block_side
+    return None
+
+
+def nearest_point(G, lower, upper, side=None, max_steps=None):
+    """min 1/2 ||z||^2 s.t. lower <= G z <= upper, exactly, by a dual active-set method.
+
+    The projection of z = 0 onto the rows' polytope: strictly convex, so its optimum is
+    unique and a checked result is the same point any solver converges to. From the working
+    set `side` (+1: the row at its upper bound, -1: at its lower, 0: free; e.g. the last
+    tick's), z = G_W^T mu with G_W G_W^T mu = the bounds of the working rows; the row whose
+    multiplier y = -mu has the wrong sign leaves the set, else the most violated row joins
+    it, until both KKT checks pass. The rows need not have unit norm. Returns (z, y, v = G z,
+    side, steps), or None: (nearly) dependent working rows, which is also where an empty
+    polytope leads, crossed bounds, or no convergence within `max_steps`.
+    """
+    n_rows, n_z = G.shape
+    if (lower > upper).any():  # not a QP: the back end says why
+        return None
+    side = np.zeros(n_rows, dtype=np.int8) if side is None else side.copy()
+    equal = lower == upper
+    if equal.any():
+        equal &= np.isfinite(lower)
+        side[equal] = 1
+    else:
+        equal = None
+    for step in range(1, (max_steps or 2 * n_rows + 4) + 1):
+        active = np.flatnonzero(side)
+        m = active.size
+        if m > n_z:
+            return None
+        if m:
+            rows = G[active]
+            target = np.where(side > 0, upper, lower)[active]
+            gram = rows.dot(rows.T)
+            factor, info = lapack.dpotrf(gram)
+            # R_ii: how far row i is from the span of the rows before it, against its norm
+            if info != 0 or (factor.diagonal() ** 2 < 1e-12 * gram.diagonal()).any():
+                return None
+            mu = lapack.dpotrs(factor, target)[0]
+            wrong = mu * side[active]  # > 0: y = -mu of the wrong sign
+            if equal is not None:
+                wrong[equal[active]] = 0.0
+            j = int(wrong.argmax())
+            if wrong[j] > 1e-9 * (1.0 + np.abs(target).max()):
+                side[active[j]] = 0
+                continue
+            z = rows.T.dot(mu)
+            v = G.dot(z)
+        else:
+            mu = z = np.zeros(n_z)
+            v = np.zeros(n_rows)
+        tol = 1e-9 * (1.0 + np.abs(v))
+        below, above = lower - v, v - upper
+        violation = np.maximum(below, above) - tol
+        if m:
+            violation[active] = -np.inf
+        j = int(violation.argmax())
+        if violation[j] <= 0.0:
+            y = np.zeros(n_rows)
+            if m:
+                y[active] = -mu
+            return z, y, v, side, step
+        side[j] = 1 if above[j] > below[j] else -1
     return None

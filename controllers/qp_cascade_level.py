@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.qp_active_set import nearest_point
 from controllers.qp_held import HeldInequalities
 from controllers.qp_level import LS_TOL, LevelSolver, within
 from controllers.qp_nullspace import (
@@ -72,6 +73,7 @@ class CascadeLevel:
         # (x after it, slacks, row multipliers) of the last QP-solver solve
         self.warm: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._eps_eye: dict[int, np.ndarray] = {}
+        self._sides: dict[tuple[int, int], np.ndarray] = {}  # nearest_point's working sets
 
     def solve(
         self, k: int, level: Level, st: CascadeState, last: bool
@@ -90,9 +92,9 @@ class CascadeLevel:
             return "no freedom", None, 0
         h = held.count
         if last and cfg.try_least_squares and level.identity_weight is not None:
-            rank = self._identity_level(level, st)
-            if rank is not None:
-                return "least squares", None, rank
+            closed_form = self._identity_level(level, st)
+            if closed_form is not None:
+                return closed_form[1], None, closed_form[0]
         # The equality rows, unit norm, in z: their QR gives the exact solve and the null
         # space; None when no row can move z.
         eq_qr = None
@@ -166,22 +168,31 @@ class CascadeLevel:
     def _identity_level(self, level: Level, st: CascadeState) -> int | None:
         """The last level when it is c ||x - b||^2 (``Level.identity_weight``): with Z
         orthonormal, its eps-regularised least squares is z = c / (c + eps) Z^T (b - x), the
-        same point the generic path finds through H = (c + eps) I. Kept when it violates no
-        held row (returns the rank it consumes, all of r); None otherwise (the generic path
-        decides)."""
+        same point the generic path finds through H = (c + eps) I. When it violates a held
+        row, the level's optimum is that point's projection on the held rows' polytope
+        (H is a multiple of I: min ||z - z*||^2 over them), found exactly by the dual active set
+        of :func:`controllers.qp_active_set.nearest_point`. Returns (the rank it consumes, all
+        of r; the method), or None when the projection gives up (the generic path decides)."""
         c = level.identity_weight
         x, Z, held = st.x, st.Z, st.held
         e = level.stacked[1] - x
         z = (c / (c + self.settings.regularization)) * (e if Z is None else Z.T.dot(e))
+        method = "least squares"
         if held.count:
             v = held.G.dot(z)
             lower, upper = held.relative_bounds()
             if not within(v, lower, upper):
-                return None
+                shape = held.G.shape
+                found = nearest_point(held.G, lower - v, upper - v, self._sides.get(shape))
+                if found is None:
+                    self._sides.pop(shape, None)
+                    return None
+                u, _, v_u, self._sides[shape], _ = found
+                z, v, method = z + u, v + v_u, "nearest point"
             held.moved(held.v + v)
         st.x = x + (z if Z is None else Z.dot(z))
         rank, st.r = st.r, 0
-        return rank
+        return rank, method
 
     def _qp(self, k, level, st: CascadeState, AZ, moving_eq: bool, G, lower, upper):
         """Level k through its LevelSolver (least squares of the equalities, then the QP);

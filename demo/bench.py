@@ -7,6 +7,9 @@ runs headless (MuJoCo at 1 ms, the controller every tick) with the lines of
 (MuJoCo -> Pinocchio), the Pinocchio terms, the gait, the task assembly, the QP cascade (all
 levels, and each level with its iterations), the controller in total (everything but the
 physics) and ``mj_step``; the report gives median, p99 and max of each, in microseconds.
+The real-time factor is the simulated time over the summed wall time of the ticks (state,
+controller, push, ``mj_step`` and the fall check: what :meth:`Simulation.step` runs); the
+bench's own bookkeeping between ticks is left out (``wall_s`` keeps the loop with it).
 
 The physics floor: the same model, from the same keyframe, stepped by MuJoCo alone with the
 torques (and pushes) the closed loop applied, replayed open loop. MuJoCo is deterministic, so
@@ -59,14 +62,13 @@ _NO_QP_SOLVER = ("least squares", "eliminated", "no freedom", "empty")  # LevelR
 
 @dataclass
 class _Log:
-    """Per-tick wall times (s) of one closed-loop run."""
+    """Per-level times and QP records, the applied controls and pushes of one closed-loop run."""
 
-    parts: dict[str, list[float]] = field(default_factory=lambda: {p: [] for p in PARTS})
     levels: list[list[float]] = field(default_factory=list)
     iterations: list[list[int]] = field(default_factory=list)
     used_qp: list[list[bool]] = field(default_factory=list)  # the level called the QP solver
-    ctrl: list[np.ndarray] = field(default_factory=list)
-    xfrc: list[np.ndarray] = field(default_factory=list)
+    ctrl: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (ticks, nu)
+    xfrc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))  # (ticks, nbody, 6)
     failures: int = 0
 
     def add_levels(self, cascade) -> None:
@@ -124,11 +126,15 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
     actuators, pelvis = sim.models.actuator_of_joint, sim.pelvis_id
     n_ticks = int(round(duration_s / sim.dt_s))
     log = _Log()
-    parts = log.parts
-    fell, reason = False, ""
+    # per tick: t0 state t1 controller t2 mj_step t3 fall check t4 (wall clock, s)
+    clocks = np.zeros((n_ticks, 5))
+    inner = np.zeros((n_ticks, 4))  # the controller's own dynamics, gait, assembly, qp
+    ctrl_log = np.zeros((n_ticks, model.nu))
+    xfrc_log = np.zeros((n_ticks,) + data.xfrc_applied.shape)
+    ticks, fell, reason = 0, False, ""
     perf = time.perf_counter
     wall_start = perf()
-    for _ in range(n_ticks):
+    for k in range(n_ticks):
         # Simulation.step, line by line, with clocks in between.
         t0 = perf()
         t_s = float(data.time)
@@ -143,23 +149,33 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
         t3 = perf()
         fall = check_fall(sim.models, data, sim._warnings)
         sim._warnings = np.array(data.warning.number)
+        t4 = perf()
+        # the bench's own bookkeeping, outside the clocks
+        clocks[k] = (t0, t1, t2, t3, t4)
         timing, hid = output.timing, output.hid
-        parts["state"].append(t1 - t0)
-        parts["dynamics"].append(timing.dynamics_s)
-        parts["gait"].append(timing.gait_s)
-        parts["assembly"].append(timing.assembly_s)
-        parts["qp"].append(timing.qp_s)
-        parts["controller"].append(t2 - t0)
-        parts["mj_step"].append(t3 - t2)
+        inner[k] = (timing.dynamics_s, timing.gait_s, timing.assembly_s, timing.qp_s)
         log.add_levels(hid.cascade)
         log.failures += 0 if hid.solved else 1
-        log.ctrl.append(data.ctrl.copy())
-        log.xfrc.append(data.xfrc_applied.copy())
+        ctrl_log[k] = data.ctrl
+        xfrc_log[k] = data.xfrc_applied
+        ticks = k + 1
         if fall.fell:
             fell, reason = True, fall.reason
             break
     wall = perf() - wall_start
-    simulated = len(parts["state"]) * sim.dt_s
+    clocks, inner = clocks[:ticks], inner[:ticks]
+    log.ctrl, log.xfrc = ctrl_log[:ticks], xfrc_log[:ticks]
+    parts = {
+        "state": clocks[:, 1] - clocks[:, 0],
+        "dynamics": inner[:, 0],
+        "gait": inner[:, 1],
+        "assembly": inner[:, 2],
+        "qp": inner[:, 3],
+        "controller": clocks[:, 2] - clocks[:, 0],
+        "mj_step": clocks[:, 3] - clocks[:, 2],
+    }
+    loop = float((clocks[:, 4] - clocks[:, 0]).sum())  # the closed loop, without the bench
+    simulated = ticks * sim.dt_s
     final_qpos = data.qpos.copy()
     physics = _physics_only(model, log, final_qpos)
     result = {
@@ -167,11 +183,12 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
         "step_adjustment": config.step_adjustment,
         "qp_solver": qp_solver,
         "simulated_s": simulated,
-        "ticks": len(parts["state"]),
+        "ticks": ticks,
+        "loop_s": loop,
         "wall_s": wall,
-        "real_time_factor": simulated / wall,
+        "real_time_factor": simulated / loop,
         "physics_only_real_time_factor": simulated / physics["wall_s"],
-        "slower_than_physics": wall / physics["wall_s"],
+        "slower_than_physics": loop / physics["wall_s"],
         "physics_replay_exact": physics["exact"],
         "fell": fell,
         "fall_reason": reason or None,

@@ -249,8 +249,9 @@ def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, case):
     assert fast.solved and slow.solved
     if case == "no held rows":  # nothing to violate: the closed form is the answer
         assert fast.levels[-1].method == "least squares"
-    if case == "active held rows":  # it violates a held row: the generic path decides
-        assert fast.levels[-1].method != "least squares"
+    if case == "active held rows":  # it violates a held row: projected on them, exactly
+        assert fast.levels[-1].method == "nearest point"
+        assert slow.levels[-1].method.startswith("osqp")
     np.testing.assert_allclose(fast.x, slow.x, atol=1e-7 * max(1.0, np.abs(slow.x).max()))
     for k in range(len(levels)):  # the closing level changes no higher residual
         np.testing.assert_allclose(

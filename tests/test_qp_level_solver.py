@@ -131,3 +131,55 @@ def test_nan_and_bad_bounds_are_refused_with_task_name():
 
 
 # --- a first level eliminated by its caller, frozen rows, result snapshots -----------------
+
+
+def _random_projection(rng, n_z: int, n_rows: int):
+    """Rows of unit norm whose polytope contains a random point away from the origin."""
+    G = rng.normal(size=(n_rows, n_z))
+    G /= np.linalg.norm(G, axis=1)[:, None]
+    inside = G @ rng.normal(scale=2.0, size=n_z)
+    lower = inside - rng.uniform(0.0, 1.0, n_rows)
+    upper = inside + rng.uniform(0.0, 1.0, n_rows)
+    lower[rng.random(n_rows) < 0.3] = -np.inf
+    return G, lower, upper
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_nearest_point_meets_the_kkt_conditions_and_agrees_with_osqp(seed):
+    from controllers.qp_active_set import nearest_point
+    from controllers.qp_level import LevelSolver
+    from controllers.qp_settings import OsqpSettings
+
+    rng = np.random.default_rng(seed)
+    G, lower, upper = _random_projection(rng, 12, 34)
+    found = nearest_point(G, lower, upper)
+    assert found is not None
+    z, y, v, side, steps = found
+    np.testing.assert_allclose(v, G @ z, atol=1e-12)
+    assert np.all(v >= lower - 1e-9) and np.all(v <= upper + 1e-9)
+    np.testing.assert_allclose(z, -G.T @ y, atol=1e-10)  # stationarity of 1/2 ||z||^2
+    assert np.all(y[side > 0] >= -1e-9) and np.all(y[side < 0] <= 1e-9)  # dual feasibility
+    np.testing.assert_allclose(y[side == 0], 0.0)
+    at_upper, at_lower = side > 0, side < 0
+    np.testing.assert_allclose(v[at_upper], upper[at_upper], atol=1e-9)  # complementarity
+    np.testing.assert_allclose(v[at_lower], lower[at_lower], atol=1e-9)
+    assert np.count_nonzero(side) >= 1  # the origin was outside: a row is active
+    # OSQP (slack-free, tight tolerances) finds the same unique point
+    tight = OsqpSettings(eps_abs=1e-10, eps_rel=1e-10, max_iter=100000, rescue_after_iter=0)
+    problem = LevelSolver(tight)._problem((12, 0, 34))
+    osqp_solution = problem.solve(
+        np.eye(12), np.zeros(12), np.zeros(0), G, lower, upper, None, np.zeros(0)
+    )
+    np.testing.assert_allclose(osqp_solution.w, z, atol=1e-6)
+    # from its own working set, one step
+    again = nearest_point(G, lower, upper, side)
+    assert again[4] == 1
+    np.testing.assert_allclose(again[0], z, atol=1e-12)
+
+
+def test_nearest_point_gives_up_on_an_empty_polytope():
+    from controllers.qp_active_set import nearest_point
+
+    G = np.array([[1.0, 0.0], [-1.0, 0.0]])
+    assert nearest_point(G, np.array([1.0, 1.0]), np.array([np.inf, np.inf])) is None
+    assert nearest_point(np.eye(2), np.array([1.0, 0.0]), np.array([0.5, 1.0])) is None  # crossed
