@@ -75,9 +75,12 @@ class OsqpProblem:
         np.copyto(self._ax_z, G.T)
         self._ax[self._nz_a : self._nz_a + n_slack] = slack_coefficients
         self._q[:n_z] = g
-        np.clip(lower, -OSQP_INFTY, OSQP_INFTY, out=self._lower[:n_rows])
-        np.clip(upper, -OSQP_INFTY, OSQP_INFTY, out=self._upper[:n_rows])
-        crossed = np.flatnonzero(self._lower[:n_rows] > self._upper[:n_rows])
+        lo, hi = self._lower[:n_rows], self._upper[:n_rows]
+        np.maximum(lower, -OSQP_INFTY, out=lo)  # clipped to OSQP's infinity (np.clip is slower)
+        np.minimum(lo, OSQP_INFTY, out=lo)
+        np.minimum(upper, OSQP_INFTY, out=hi)
+        np.maximum(hi, -OSQP_INFTY, out=hi)
+        crossed = np.flatnonzero(lo > hi)
         if crossed.size:  # OSQP would refuse it in its own words; say it in ours
             k = int(crossed[0])
             raise QPProblemError(

@@ -90,14 +90,17 @@ def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
         # above the sole (world frame), and it is sent to the ankle of a level foot on the
         # desired sole position. v_a = v + w x r, J_a = J_v - [r]x J_w and
         # drift_a = drift_v + drift_w x r + w x (w x r).
+        # (Cross products as skew matrices: np.cross costs ~20 us a call, pin.skew ~1 us.)
         height = model.spec.feet[0].ankle_height_m
         r = foot.rotation_world_sole[:, 2] * height
         omega = twist[3:]
+        r_cross = pin.skew(r)  # r_cross @ u = r x u = -(u x r)
+        omega_x_r = -r_cross @ omega
         p_world = foot.p_sole_world + r
-        v_world = twist[:3] + np.cross(omega, r)
+        v_world = twist[:3] + omega_x_r
         p_desired = refs.p_swing_world + np.array([0.0, 0.0, height])
-        a[:3, :nv] = foot.jacobian[:3] - pin.skew(r) @ foot.jacobian[3:]
-        drift_lin = drift[:3] + np.cross(drift[3:], r) + np.cross(omega, np.cross(omega, r))
+        a[:3, :nv] = foot.jacobian[:3] - r_cross @ foot.jacobian[3:]
+        drift_lin = drift[:3] - r_cross @ drift[3:] + pin.skew(omega) @ omega_x_r
     a_lin_ref = (
         refs.a_swing_world
         + gains.swing_kd * (refs.v_swing_world - v_world)
