@@ -47,13 +47,16 @@ class EquationPattern:
     outside `cols` to 0.
     """
 
-    __slots__ = ("rows", "cols", "flat", "n")
+    __slots__ = ("rows", "cols", "flat", "n", "prefix")
 
     def __init__(self, rows: np.ndarray, cols: np.ndarray, n: int) -> None:
         self.rows = np.asarray(rows, dtype=np.intp)
         self.cols = np.asarray(cols, dtype=np.intp)
         self.flat = (self.rows[:, None] * n + self.cols[None, :]).astype(np.intp)
         self.n = n
+        # the columns are x[:k] (one stance sole first, or both): slices, no scatter
+        k = len(self.cols)
+        self.prefix = k if np.array_equal(self.cols, np.arange(k)) else None
 
     def eliminate(self, A: np.ndarray, b: np.ndarray) -> NullSpaceStart | None:
         """x0 and Z of A x = b (A: the level's C-contiguous rows, n columns), or None when
@@ -62,12 +65,11 @@ class EquationPattern:
         e = b.take(self.rows)
         m0, n_sub = K.shape
         norms = row_norms(K)
-        if np.count_nonzero(norms) != m0:
-            return None
-        K /= norms[:, None]
-        e /= norms
-        qr, tau, _, info = lapack.dgeqrf(K.T)  # K^T = Q R, K^T F-ordered: no copy
-        if info != 0 or np.abs(qr.diagonal()).min() < PIVOT_TOL:
+        # K^T = Q R (K^T is F-ordered: no copy). The rows at unit norm would have the same Q
+        # and R's columns over the row norms: the pivot test is |R_ii| against PIVOT_TOL
+        # times the norm of row i, and x0 = Q_1 R^-T e is the same point.
+        qr, tau, _, info = lapack.dgeqrf(K.T, overwrite_a=1)
+        if info != 0 or not (np.abs(qr.diagonal()) > PIVOT_TOL * norms).all():
             return None
         y, info = lapack.dtrtrs(qr, e, lower=0, trans=1)  # R^T y = e
         if info != 0:
@@ -75,8 +77,14 @@ class EquationPattern:
         full = np.empty((n_sub, n_sub), order="F")
         full[:, :m0] = qr
         q = lapack.dorgqr(full, tau, overwrite_a=1)[0]
+        x0 = q[:, :m0].dot(y)
+        k = self.prefix
+        if k == self.n:
+            return frozen_record(NullSpaceStart, x=x0, Z=q[:, m0:])
         x = np.zeros(self.n)
-        x[self.cols] = q[:, :m0].dot(y)
         Z = np.zeros((self.n, n_sub - m0))
-        Z[self.cols] = q[:, m0:]
+        if k is not None:
+            x[:k], Z[:k] = x0, q[:, m0:]
+        else:
+            x[self.cols], Z[self.cols] = x0, q[:, m0:]
         return frozen_record(NullSpaceStart, x=x, Z=Z)
