@@ -24,6 +24,7 @@ from typing import Protocol
 import numpy as np
 
 from controllers.lipm import as_vector2, check_omega
+from controllers.records import frozen_record
 
 
 class SupportRegion(Protocol):
@@ -176,7 +177,10 @@ def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
     """Project a desired CoP onto the support region (Sec. IV-C's CoP constraint)."""
     u_des = as_vector2(cop_desired_world, "cop_desired_world")
     u = support.project(u_des)
-    return CopCommand(u_des, u, float(math.hypot(*(u_des - u))))
+    distance = float(math.hypot(*(u_des - u)))
+    return frozen_record(
+        CopCommand, cop_desired_world=u_des, cop_world=u, projection_distance_m=distance
+    )
 
 
 def dcm_control(

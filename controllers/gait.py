@@ -29,6 +29,7 @@ from controllers.dcm_control import PointSupport, PolygonSupport, RectangleSuppo
 from controllers.dcm_planner import DcmPlan, plan_dcm
 from controllers.footsteps import other_side
 from controllers.gait_parameters import GaitParameters
+from controllers.records import frozen_record
 from controllers.step_adjustment import (
     ReachabilityLimits,
     StepAdjustmentParameters,
@@ -246,7 +247,8 @@ class GaitScheduler:
     # -- references -----------------------------------------------------------------------
     def _double_support_reference(self, t_s: float, p_feet_world) -> GaitReference:
         xi_d, xi_d_dot = self._move.at(t_s)
-        return GaitReference(
+        return frozen_record(
+            GaitReference,
             phase=self.phase,
             step_index=self.steps_completed,
             time_in_phase_s=t_s - self.phase_start_s,
@@ -254,6 +256,10 @@ class GaitScheduler:
             dcm_desired_world=xi_d,
             dcm_desired_velocity_world=xi_d_dot,
             support=self._double_support(p_feet_world),
+            swing_side=None,
+            swing=None,
+            footprints_world=None,
+            adjustment=None,
         )
 
     def _double_support(self, p_feet_world) -> PolygonSupport:
@@ -284,7 +290,8 @@ class GaitScheduler:
             self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
-        return GaitReference(
+        return frozen_record(
+            GaitReference,
             phase=self.phase,
             step_index=self.steps_completed,
             time_in_phase_s=t_step,

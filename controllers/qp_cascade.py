@@ -32,7 +32,14 @@ Scheme, for level k = 0, 1, ... with x*_{-1} = 0 and Z_{-1} = I:
 
 Each level first tries its unconstrained optimum: with independent, well-conditioned equality
 rows the min-norm z that meets them all (from their QR, which also gives the null space);
-when it violates no row it is exact and no QP solver is called. Otherwise the level's
+when it violates no row it is exact and no QP solver is called. When it violates a held row
+and the level has no inequalities of its own, the level's optimum (eps -> 0) is the shortest z
+that still meets every equality row within the held rows: a projection, solved exactly by
+:func:`controllers.qp_active_set.nearest_point` (in double support the CoP rows of the soles
+are often active while the CoM and base tasks can still be met exactly). The closing
+regularisation level is solved the same way (closed form, projected when it must be). Only
+when none of this applies (equalities that cannot all be met within the held rows, a level
+with its own inequalities, dependent rows) does the level's
 :class:`controllers.qp_level.LevelSolver` (OSQP by default; one problem per shape, set up once,
 then only updated and warm started) solves it. A level left no freedom by the levels above is
 not solved at all. A level whose solver status is not "solved" stops the cascade with

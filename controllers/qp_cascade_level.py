@@ -9,8 +9,10 @@ left, the held inequalities) and hands it on:
 1. its equality rows through Z, and their rank-revealing QR (:mod:`controllers.qp_nullspace`);
 2. its inequality rows stacked under the held ones (:mod:`controllers.qp_held`);
 3. the unconstrained optimum when it is exact and cheap (z = 0 without equalities that can
-   move z, else the min-norm z meeting every equality row), kept if it violates no row;
-   otherwise the level's QP (:class:`controllers.qp_level.LevelSolver`);
+   move z, else the min-norm z meeting every equality row), kept if it violates no row; if it
+   violates only held rows, the nearest point that meets the equalities within them (exact,
+   :func:`controllers.qp_active_set.nearest_point`); otherwise the level's QP
+   (:class:`controllers.qp_level.LevelSolver`);
 4. x moved, the inequalities held with what they needed, rank 0's slack checked, and the rows
    consumed: Z shrunk to the null space of the equality rows and strictly active rows.
 """
@@ -73,7 +75,7 @@ class CascadeLevel:
         # (x after it, slacks, row multipliers) of the last QP-solver solve
         self.warm: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._eps_eye: dict[int, np.ndarray] = {}
-        self._sides: dict[tuple[int, int], np.ndarray] = {}  # nearest_point's working sets
+        self._sides: dict[tuple, np.ndarray] = {}  # nearest_point's working sets
 
     def solve(
         self, k: int, level: Level, st: CascadeState, last: bool
@@ -115,6 +117,7 @@ class CascadeLevel:
 
         # The unconstrained optimum, if exact and cheap and it violates no row.
         z = v = None
+        method = "least squares"
         if cfg.try_least_squares:
             if not moving_eq:
                 if not n_rows or (max(lower.tolist()) <= LS_TOL and min(upper.tolist()) >= -LS_TOL):
@@ -124,7 +127,10 @@ class CascadeLevel:
                 if z is not None and n_rows:
                     v = G.dot(z)
                     if max(np.maximum(lower - v, v - upper).tolist()) > LS_TOL:
-                        z = None
+                        # only held rows: the equalities met exactly within them, if they can be
+                        z, v = self._within_held(eq_qr, z, v, G, lower, upper, r, m_in)
+                        if z is not None:
+                            method = "nearest point"
         sol = g = None
         if z is None:
             sol, g = self._qp(k, level, st, AZ if m_eq else None, moving_eq, G, lower, upper)
@@ -163,7 +169,29 @@ class CascadeLevel:
         else:
             st.Z, held.G, rank = consume(Z, r, qr, G)
         st.r = r - rank
-        return "least squares" if sol is None else sol.method, sol, rank
+        return method if sol is None else sol.method, sol, rank
+
+    def _within_held(self, eq_qr, z, v, G, lower, upper, r: int, m_in: int):
+        """A level whose equality rows can all be met (min-norm z, independent rows) but whose
+        z violates a held row, and that has no inequalities of its own: the point nearest to z
+        among those that still meet every equality row and every held row. As eps -> 0 this
+        is the level's optimum (residual 0 and the smallest ||z||: z is orthogonal to the
+        equalities' null space N, so ||z + N u||^2 = ||z||^2 + ||u||^2), and it has one; found
+        exactly by :func:`controllers.qp_active_set.nearest_point` over u. Returns (z, G z),
+        or (None, None) when there is no such point (the QP weighs residual against the held
+        rows) or the level has inequalities of its own."""
+        m = eq_qr.rows.shape[0]
+        if m_in or m >= r:
+            return None, None
+        N = eq_qr.q_full(r)[:, m:]
+        GN = G.dot(N)
+        key = ("held",) + GN.shape
+        found = nearest_point(GN, lower - v, upper - v, self._sides.get(key))
+        if found is None:
+            self._sides.pop(key, None)
+            return None, None
+        u, _, v_u, self._sides[key], _ = found
+        return z + N.dot(u), v + v_u
 
     def _identity_level(self, level: Level, st: CascadeState) -> int | None:
         """The last level when it is c ||x - b||^2 (``Level.identity_weight``): with Z

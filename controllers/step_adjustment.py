@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.dcm_planner import DcmPlan
+from controllers.records import frozen_record
 
 
 @dataclass(frozen=True)
@@ -157,7 +158,8 @@ def adjust_step(
     else:
         landing = nominal.copy()
         clip_distance = 0.0
-    return StepAdjustmentResult(
+    return frozen_record(
+        StepAdjustmentResult,
         predicted_end_dcm_world=predicted,
         nominal_landing_world=nominal,
         landing_unclipped_world=unclipped,

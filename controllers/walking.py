@@ -36,6 +36,7 @@ from controllers.gait_parameters import GaitParameters
 from controllers.hid import HidResult, HierarchicalInverseDynamics
 from controllers.hierarchy import Hierarchy, get_preset
 from controllers.lipm import natural_frequency
+from controllers.records import frozen_record
 from controllers.references import TaskGains, TaskReferences
 from controllers.step_adjustment import ReachabilityLimits
 from controllers.swing import SwingParameters
@@ -171,7 +172,8 @@ class WalkingController:
             gait.support,
         )
         swing = gait.swing
-        refs = TaskReferences(
+        refs = frozen_record(  # the gait's stance and swing agree: no checks needed
+            TaskReferences,
             stance_sides=gait.stance_sides,
             cop_desired_world=cop.cop_desired_world,
             com_height_m=self.spec.com_height_m,
@@ -180,6 +182,8 @@ class WalkingController:
             p_swing_world=None if swing is None else swing.position_world,
             v_swing_world=None if swing is None else swing.velocity_world,
             a_swing_world=None if swing is None else swing.acceleration_world,
+            rotation_world_base=None,
+            rotation_world_swing=None,
         )
         self.hid.hierarchy = (
             self._hierarchy if swing is not None else self._double_support_hierarchy
@@ -187,5 +191,23 @@ class WalkingController:
         t2 = time.perf_counter()
         result = self.hid.solve(terms, refs)
         t3 = time.perf_counter()
-        timing = TickTiming(t1 - t0, t2 - t1, result.assembly_time_s, result.solve_time_s, t3 - t0)
-        return ControlOutput(result.tau, t_s, gait, dcm, p_com, cop, p_feet, result, timing)
+        timing = frozen_record(
+            TickTiming,
+            dynamics_s=t1 - t0,
+            gait_s=t2 - t1,
+            assembly_s=result.assembly_time_s,
+            qp_s=result.solve_time_s,
+            total_s=t3 - t0,
+        )
+        return frozen_record(
+            ControlOutput,
+            tau=result.tau,
+            t_s=t_s,
+            gait=gait,
+            dcm_world=dcm,
+            p_com_world=p_com,
+            cop=cop,
+            p_feet_world=p_feet,
+            hid=result,
+            timing=timing,
+        )

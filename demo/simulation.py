@@ -15,6 +15,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from controllers.records import frozen_record
 from robots.model import RobotModels
 from robots.state import mujoco_to_pinocchio
 
@@ -182,4 +183,4 @@ class Simulation:
         if not fall.fell and self.data.time < t_s:  # MuJoCo reset its data without a warning
             fall = FallCheck(True, "MuJoCo reset the simulation (its clock went back)", True)
         self._warnings = np.array(self.data.warning.number)
-        return StepReport(t_s, output, force, fall)
+        return frozen_record(StepReport, t_s=t_s, output=output, push_force_world=force, fall=fall)

@@ -293,3 +293,26 @@ def test_per_tick_records_have_every_field(model):
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(record, next(iter(names)), None)
     assert result.cascade.levels[0].method == "eliminated"
+
+
+@pytest.mark.parametrize("stance_feet", [2, 1])  # standing first, then the first step
+def test_walking_tick_records_have_every_field(stance_feet):
+    """The walking loop's per-tick records (frozen_record) are whole and immutable too."""
+    from demo.scenarios import build_simulation, scenario_config
+
+    sim = build_simulation(scenario_config("walk", duration_s=3.0))
+    for _ in range(3000):
+        report = sim.step()
+        if len(report.output.gait.stance_sides) == stance_feet:
+            break
+    out = report.output
+    assert len(out.gait.stance_sides) == stance_feet
+    records = [report, out, out.timing, out.cop, out.gait, out.hid]
+    if out.gait.adjustment is not None:
+        records.append(out.gait.adjustment)
+    assert (out.gait.adjustment is not None) == (len(out.gait.stance_sides) == 1)
+    for record in records:
+        names = {f.name for f in dataclasses.fields(record)}
+        assert names == set(vars(record)), type(record).__name__
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(record, next(iter(names)), None)

@@ -252,11 +252,40 @@ def test_identity_last_level_shortcut_agrees_with_the_generic_path(seed, case):
     if case == "active held rows":  # it violates a held row: projected on them, exactly
         assert fast.levels[-1].method == "nearest point"
         assert slow.levels[-1].method.startswith("osqp")
-    np.testing.assert_allclose(fast.x, slow.x, atol=1e-7 * max(1.0, np.abs(slow.x).max()))
-    for k in range(len(levels)):  # the closing level changes no higher residual
+    # the closed form (or its exact projection) is at least as good as OSQP's answer, and
+    # agrees with it to OSQP's accuracy on a level of weight 1e-4
+    cost_fast, cost_slow = (float(np.sum((r.x - b) ** 2)) for r in (fast, slow))
+    assert cost_fast <= cost_slow * (1.0 + 1e-9) + 1e-15
+    np.testing.assert_allclose(fast.x, slow.x, atol=2e-4 * max(1.0, np.abs(slow.x).max()))
+    for k in range(len(levels)):  # the closing level changes no higher residual or slack
         np.testing.assert_allclose(
             weighted_residual(levels[k], fast.x), weighted_residual(levels[k], slow.x), atol=1e-6
         )
+        assert np.all(violation(levels[k], fast.x) <= violation(levels[k], slow.x) + 2e-7)
+
+
+def test_equalities_met_within_held_rows_by_the_nearest_point():
+    """x0 - x1 = 2 at level 1 has the min-norm solution (1, -1, 0), which breaks level 0's
+    x1 >= 0: the level's optimum (eps -> 0) meets the equality within the held row and is
+    otherwise as short as can be, (2, 0, 0); OSQP on the same level agrees."""
+    held = Level(inequalities=(InequalityTask("x1>=0", [[0.0, 1.0, 0.0]], [0.0], [np.inf]),))
+    task = Level(equalities=(EqualityTask("x0-x1", [[1.0, -1.0, 0.0]], [2.0]),))
+    fast = QPCascade(3).solve([held, task])
+    slow = QPCascade(3, CascadeSettings(try_least_squares=False)).solve([held, task])
+    assert fast.solved and slow.solved
+    assert fast.levels[1].method == "nearest point"
+    np.testing.assert_allclose(fast.x, [2.0, 0.0, 0.0], atol=2e-7)  # held rows: hold_tol
+    np.testing.assert_allclose(slow.x, fast.x, atol=1e-4)
+    # no such point (x0 - x1 = 2 with x0 <= 1 and x1 >= 0): the QP weighs it instead
+    boxed = Level(
+        inequalities=(
+            InequalityTask("x1>=0", [[0.0, 1.0, 0.0]], [0.0], [np.inf]),
+            InequalityTask("x0<=1", [[1.0, 0.0, 0.0]], [-np.inf], [1.0]),
+        )
+    )
+    result = QPCascade(3).solve([boxed, task])
+    assert result.solved and result.levels[1].method.startswith("osqp")
+    np.testing.assert_allclose(result.x, [1.0, 0.0, 0.0], atol=1e-5)
 
 
 # --- infeasibility and failures -------------------------------------------------------------
