@@ -198,6 +198,10 @@ def nearest_point(G, lower, upper, side=None, max_steps=None):
         if m:
             rows = G[active]
             target = np.where(side > 0, upper, lower)[active]
+            infinite = ~np.isfinite(target)
+            if infinite.any():  # a (warm) working row whose bound is now infinite leaves
+                side[active[infinite]] = 0
+                continue
             gram = rows.dot(rows.T)
             factor, info = lapack.dpotrf(gram)
             # R_ii: how far row i is from the span of the rows before it, against its norm

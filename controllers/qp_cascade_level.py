@@ -23,7 +23,7 @@ import numpy as np
 
 from controllers.qp_active_set import nearest_point
 from controllers.qp_held import HeldInequalities
-from controllers.qp_level import LS_TOL, LevelSolver, within
+from controllers.qp_level import LS_TOL, LevelSolver, movable_bounds, within
 from controllers.qp_nullspace import (
     consume,
     equality_rows_qr,
@@ -128,7 +128,7 @@ class CascadeLevel:
                     v = G.dot(z)
                     if max(np.maximum(lower - v, v - upper).tolist()) > LS_TOL:
                         # only held rows: the equalities met exactly within them, if they can be
-                        z, v = self._within_held(eq_qr, z, v, G, lower, upper, r, m_in)
+                        z, v = self._within_held(eq_qr, z, v, G, lower, upper, r, m_in, held)
                         if z is not None:
                             method = "nearest point"
         sol = g = None
@@ -171,7 +171,7 @@ class CascadeLevel:
         st.r = r - rank
         return method if sol is None else sol.method, sol, rank
 
-    def _within_held(self, eq_qr, z, v, G, lower, upper, r: int, m_in: int):
+    def _within_held(self, eq_qr, z, v, G, lower, upper, r: int, m_in: int, held):
         """A level whose equality rows can all be met (min-norm z, independent rows) but whose
         z violates a held row, and that has no inequalities of its own: the point nearest to z
         among those that still meet every equality row and every held row. As eps -> 0 this
@@ -179,21 +179,25 @@ class CascadeLevel:
         equalities' null space N, so ||z + N u||^2 = ||z||^2 + ||u||^2), and it has one; found
         exactly by :func:`controllers.qp_active_set.nearest_point` over u. Returns (z, G z),
         or (None, None) when there is no such point (the QP weighs residual against the held
-        rows) or the level has inequalities of its own."""
+        rows) or the level has inequalities of its own. Held rows that cannot move in z are
+        left out, as the QP back ends leave them out (``movable_bounds``)."""
         m = eq_qr.rows.shape[0]
         if m_in or m >= r:
             return None, None
         N = eq_qr.q_full(r)[:, m:]
         GN = G.dot(N)
         key = ("held",) + GN.shape
-        found = nearest_point(GN, lower - v, upper - v, self._sides.get(key))
+        # rows that cannot move at this level at all are left out; a row that only the
+        # equalities pin (zero in G N) stays: violated, it leaves no such point
+        lower, upper = movable_bounds(G, lower - v, upper - v, held.norms())
+        found = nearest_point(GN, lower, upper, self._sides.get(key))
         if found is None:
             self._sides.pop(key, None)
             return None, None
         u, _, v_u, self._sides[key], _ = found
         return z + N.dot(u), v + v_u
 
-    def _identity_level(self, level: Level, st: CascadeState) -> int | None:
+    def _identity_level(self, level: Level, st: CascadeState) -> tuple[int, str] | None:
         """The last level when it is c ||x - b||^2 (``Level.identity_weight``): with Z
         orthonormal, its eps-regularised least squares is z = c / (c + eps) Z^T (b - x), the
         same point the generic path finds through H = (c + eps) I. When it violates a held
@@ -211,7 +215,8 @@ class CascadeLevel:
             lower, upper = held.relative_bounds()
             if not within(v, lower, upper):
                 shape = held.G.shape
-                found = nearest_point(held.G, lower - v, upper - v, self._sides.get(shape))
+                lower, upper = movable_bounds(held.G, lower - v, upper - v, held.norms())
+                found = nearest_point(held.G, lower, upper, self._sides.get(shape))
                 if found is None:
                     self._sides.pop(shape, None)
                     return None

@@ -13,11 +13,9 @@ the levels above (n_z = its dimension), so these QPs are small and dense.
 
 First the unconstrained optimum z = -H^-1 g, s = 0 (a Cholesky solve) is checked against every
 row: if it satisfies them all it is the exact optimum (KKT with zero multipliers) and no QP
-solver is called. A level without equality rows (only held and own inequalities) first looks
-for the nearest point that meets every row, a projection solved exactly by the dual active set
-of :mod:`controllers.qp_active_set`. Otherwise a back end (:mod:`controllers.qp_backends`; OSQP
-by default) solves the QP, and an unfinished OSQP solve is finished by the checked active-set
-step of :mod:`controllers.qp_active_set`.
+solver is called. Otherwise a back end (:mod:`controllers.qp_backends`; OSQP by default)
+solves the QP, and an unfinished OSQP solve is finished by the checked active-set step of
+:mod:`controllers.qp_active_set`.
 """
 
 from __future__ import annotations
@@ -30,10 +28,10 @@ import scipy.linalg.lapack as lapack
 from controllers.qp_active_set import (
     RESCUED_STATUSES,
     active_set_rescue,
-    nearest_point,
     primal_active_set,
 )
 from controllers.qp_backends import available_backends, check_backend, problem_class
+from controllers.qp_nullspace import row_norms as _row_norms
 from controllers.qp_results import LevelSolution
 from controllers.qp_settings import OsqpSettings
 
@@ -54,6 +52,17 @@ FROZEN_ROW_TOL = 1e-9
 """A row whose norm in z is below this fraction of its norm in x cannot move at this level."""
 
 _EMPTY = np.zeros(0)
+
+
+def movable_bounds(G, lower, upper, norms_x) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) with the rows that cannot move in z left out (bounds -inf, inf): a row
+    whose norm in z is below ``FROZEN_ROW_TOL`` times its norm in x, `norms_x` (its bounds
+    contain the current value, 0, by construction; held to them, a tiny row would demand a
+    huge z). The bounds themselves when every row can move."""
+    frozen = _row_norms(G) <= FROZEN_ROW_TOL * norms_x
+    if not frozen.any():
+        return lower, upper
+    return np.where(frozen, -np.inf, lower), np.where(frozen, np.inf, upper)
 
 
 def within(v: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
@@ -102,7 +111,6 @@ class LevelSolver:
         self.shape: tuple[int, int, int] | None = None
         self._problems: dict[tuple[int, int, int], object] = {}
         self._eye: dict[int, np.ndarray] = {}
-        self._nearest_sides: dict[tuple[int, int], np.ndarray] = {}
 
     def solve(
         self,
@@ -124,20 +132,20 @@ class LevelSolver:
             a row whose reduced norm is below ``FROZEN_ROW_TOL`` times it cannot move in z and
             is left out (its bounds contain the current value, 0, by construction).
         feasibility_first: the level has no equality rows (H and g are only the tie-breaker
-            eps ||z||^2), so any point without slack is an optimum. First the nearest such
-            point (||z||^2, hard rows: a strictly convex projection, no multiplier that any
-            row could owe to the level's objective, so y = 0) is looked for: exactly by a dual
-            active set (``try_least_squares``), else (or when that gives up) by the back end;
-            only when there is none does the back end solve the slack problem.
+            eps ||z||^2), so any point without slack is an optimum. The back end first looks
+            for the nearest such point (||z||^2, hard rows: a well-conditioned projection, no
+            multiplier that any row could owe to the level's objective, so y = 0); only when
+            there is none (or it does not converge within ``rescue_after_iter``) does it solve
+            the slack problem. (Solved exactly instead, by
+            :func:`controllers.qp_active_set.nearest_point`, rank 0's inequality level lowered
+            the push-recovery map, at 330 deg from 0.24 to 0.08 of body weight: in the ticks
+            that decide, the 50-iteration attempt does not converge and the slack problem's
+            answer, warm started and with multipliers, acts. Why that recovers better is open.)
 
         The rows are scaled to unit norm before the back end sees them (the multipliers
         returned are those of the unscaled rows): a level's rows mix N m, N and m/s^2.
         """
         n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
-        if feasibility_first and self.try_least_squares:
-            sol = self._nearest_point(G, lower, upper, n_slack)
-            if sol is not None:
-                return sol
         if self.try_least_squares:
             z = self._least_squares(H, g)
             if z is not None and (n_rows == 0 or within(G @ z, lower, upper)):
@@ -185,19 +193,6 @@ class LevelSolver:
         return LevelSolution(
             sol.w, sol.y * scale, sol.ok, sol.status, sol.method, sol.iterations, sol.osqp_time_s
         )
-
-    def _nearest_point(self, G, lower, upper, n_slack) -> LevelSolution | None:
-        """A feasibility-only level's nearest point without slack by the exact dual active
-        set (:func:`controllers.qp_active_set.nearest_point`), from the last working set of
-        this shape; None when it gives up (the back end decides)."""
-        shape = G.shape
-        exact = nearest_point(G, lower, upper, self._nearest_sides.get(shape))
-        if exact is None:
-            self._nearest_sides.pop(shape, None)
-            return None
-        z, _, _, self._nearest_sides[shape], steps = exact
-        w = np.concatenate([z, np.zeros(n_slack)]) if n_slack else z
-        return LevelSolution(w, np.zeros(G.shape[0]), True, "solved", "nearest point", steps, 0.0)
 
     def _nearest_feasible(self, n_z, n_rows, Gs, lo_s, hi_s, warm, y_warm):
         """min ||z||^2 with every row hard (no slack), or None when no such z exists."""

@@ -97,6 +97,10 @@ class CascadeSettings:
         infeasible.
     try_least_squares: first try each level's unconstrained optimum (one QR or Cholesky
         solve); when it violates no row it is the exact optimum and the QP solver is skipped.
+        Where the level's optimum is then a projection (a feasibility-only level, equalities
+        that can be met within the held rows, the closing regularisation), it is found exactly
+        by :func:`controllers.qp_active_set.nearest_point` before any QP solver is asked.
+        False: every level through the QP back end (for tests and comparisons).
     qp_solver: the back end of every level, "osqp" (default) or an optional extra ("daqp",
         "proxsuite"; see :func:`controllers.qp_backends.available_backends`).
     """

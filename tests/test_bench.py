@@ -29,6 +29,9 @@ def test_bench_json_has_every_scenario_and_part(report):
         # the controller is slower than MuJoCo alone: the loop is slower than the physics
         assert run["slower_than_physics"] > 1.0, name
         assert run["ticks"] == 300 and run["simulated_s"] == pytest.approx(0.3)
+        # the loop's ticks, without the bench's own logging between them
+        assert 0.0 < run["loop_s"] <= run["wall_s"], name
+        assert run["real_time_factor"] == pytest.approx(run["simulated_s"] / run["loop_s"])
         assert run["physics_replay_exact"], name  # MuJoCo replays the loop bit for bit
         assert not run["fell"], name
         assert isinstance(run["qp_failures"], int) and run["qp_failures"] >= 0, name

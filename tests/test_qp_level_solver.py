@@ -183,3 +183,14 @@ def test_nearest_point_gives_up_on_an_empty_polytope():
     G = np.array([[1.0, 0.0], [-1.0, 0.0]])
     assert nearest_point(G, np.array([1.0, 1.0]), np.array([np.inf, np.inf])) is None
     assert nearest_point(np.eye(2), np.array([1.0, 0.0]), np.array([0.5, 1.0])) is None  # crossed
+
+
+def test_nearest_point_drops_a_warm_row_whose_bound_became_infinite():
+    from controllers.qp_active_set import nearest_point
+
+    G = np.eye(2)
+    lower, upper = np.array([1.0, -np.inf]), np.array([np.inf, np.inf])
+    warm = np.array([1, 1], dtype=np.int8)  # last tick: both rows at their upper bounds
+    z, y, v, side, steps = nearest_point(G, lower, upper, warm)
+    np.testing.assert_allclose(z, [1.0, 0.0])
+    assert side.tolist() == [-1, 0] and np.isfinite(y).all()
