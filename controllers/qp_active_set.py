@@ -1,7 +1,8 @@
 """Active-set steps that solve or finish small QPs of one cascade level.
 
-:func:`nearest_point` solves a feasibility-only level (the nearest point that meets every row,
-a strictly convex projection with one optimum) exactly, without OSQP.
+:func:`nearest_point` projects a point onto a polytope of rows exactly (strictly convex, one
+optimum): the cascade's task levels whose optimum is such a projection
+(:mod:`controllers.qp_cascade_level`) take it instead of OSQP.
 
 ADMM converges slowly on a level whose objective is flat in some directions (in double support
 the internal contact forces are left to the regularisation level) while rows that involve

@@ -179,23 +179,32 @@ class CascadeLevel:
         equalities' null space N, so ||z + N u||^2 = ||z||^2 + ||u||^2), and it has one; found
         exactly by :func:`controllers.qp_active_set.nearest_point` over u. Returns (z, G z),
         or (None, None) when there is no such point (the QP weighs residual against the held
-        rows) or the level has inequalities of its own. Held rows that cannot move in z are
-        left out, as the QP back ends leave them out (``movable_bounds``)."""
+        rows) or the level has inequalities of its own."""
         m = eq_qr.rows.shape[0]
         if m_in or m >= r:
             return None, None
         N = eq_qr.q_full(r)[:, m:]
         GN = G.dot(N)
-        key = ("held",) + GN.shape
-        # rows that cannot move at this level at all are left out; a row that only the
+        # rows that cannot move at this level at all (in G) are left out; a row that only the
         # equalities pin (zero in G N) stays: violated, it leaves no such point
-        lower, upper = movable_bounds(G, lower - v, upper - v, held.norms())
-        found = nearest_point(GN, lower, upper, self._sides.get(key))
+        found = self._project(("held",) + GN.shape, GN, G, lower - v, upper - v, held)
+        if found is None:
+            return None, None
+        u, v_u = found
+        return z + N.dot(u), v + v_u
+
+    def _project(self, key, P, G, lower, upper, held):
+        """u nearest to 0 with lower <= P u <= upper, the held rows that cannot move in z (their
+        rows G in z tiny against their norms in x) left out, as the QP back ends leave them
+        out; warm started from the working set last kept under `key`. Returns (u, P u) or
+        None (:func:`controllers.qp_active_set.nearest_point` gave up)."""
+        lower, upper = movable_bounds(G, lower, upper, held.norms())
+        found = nearest_point(P, lower, upper, self._sides.get(key))
         if found is None:
             self._sides.pop(key, None)
-            return None, None
+            return None
         u, _, v_u, self._sides[key], _ = found
-        return z + N.dot(u), v + v_u
+        return u, v_u
 
     def _identity_level(self, level: Level, st: CascadeState) -> tuple[int, str] | None:
         """The last level when it is c ||x - b||^2 (``Level.identity_weight``): with Z
@@ -214,14 +223,10 @@ class CascadeLevel:
             v = held.G.dot(z)
             lower, upper = held.relative_bounds()
             if not within(v, lower, upper):
-                shape = held.G.shape
-                lower, upper = movable_bounds(held.G, lower - v, upper - v, held.norms())
-                found = nearest_point(held.G, lower, upper, self._sides.get(shape))
+                found = self._project(held.G.shape, held.G, held.G, lower - v, upper - v, held)
                 if found is None:
-                    self._sides.pop(shape, None)
                     return None
-                u, _, v_u, self._sides[shape], _ = found
-                z, v, method = z + u, v + v_u, "nearest point"
+                z, v, method = z + found[0], v + found[1], "nearest point"
             held.moved(held.v + v)
         st.x = x + (z if Z is None else Z.dot(z))
         rank, st.r = st.r, 0

@@ -25,11 +25,7 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg.lapack as lapack
 
-from controllers.qp_active_set import (
-    RESCUED_STATUSES,
-    active_set_rescue,
-    primal_active_set,
-)
+from controllers.qp_active_set import RESCUED_STATUSES, active_set_rescue, primal_active_set
 from controllers.qp_backends import available_backends, check_backend, problem_class
 from controllers.qp_nullspace import row_norms as _row_norms
 from controllers.qp_results import LevelSolution
