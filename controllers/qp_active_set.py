@@ -1,8 +1,9 @@
 """Active-set steps that solve or finish small QPs of one cascade level.
 
 :func:`nearest_point` projects a point onto a polytope of rows exactly (strictly convex, one
-optimum): the cascade's task levels whose optimum is such a projection
-(:mod:`controllers.qp_cascade_level`) take it instead of OSQP.
+optimum), rows with a compliance giving way at a quadratic cost: the cascade's levels whose
+optimum is such a projection (task levels, :mod:`controllers.qp_cascade_level`; rank 0's
+inequality level with its slack, :mod:`controllers.qp_level`) take it instead of OSQP.
 
 ADMM converges slowly on a level whose objective is flat in some directions (in double support
 the internal contact forces are left to the regularisation level) while rows that involve
@@ -169,17 +170,21 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
     return None
 
 
-def nearest_point(G, lower, upper, side=None, max_steps=None):
-    """min 1/2 ||z||^2 s.t. lower <= G z <= upper, exactly, by a dual active-set method.
+def nearest_point(G, lower, upper, side=None, max_steps=None, compliance=None):
+    """min 1/2 ||z||^2 + 1/2 ||t||^2 s.t. lower <= G z + D t <= upper, exactly, by a dual
+    active-set method; D = diag(sqrt(compliance)), t = 0 without `compliance` (then the
+    projection of z = 0 onto the rows' polytope).
 
-    The projection of z = 0 onto the rows' polytope: strictly convex, so its optimum is
-    unique and a checked result is the same point any solver converges to. From the working
-    set `side` (+1: the row at its upper bound, -1: at its lower, 0: free; e.g. the last
-    tick's), z = G_W^T mu with G_W G_W^T mu = the bounds of the working rows; the row whose
-    multiplier y = -mu has the wrong sign leaves the set, else the most violated row joins
-    it, until both KKT checks pass. The rows need not have unit norm. Returns (z, y, v = G z,
-    side, steps), or None: (nearly) dependent working rows, which is also where an empty
-    polytope leads, crossed bounds, or no convergence within `max_steps`.
+    Strictly convex, so its optimum is unique and a checked result is the same point any
+    solver converges to. From the working set `side` (+1: the row at its upper bound, -1: at
+    its lower, 0: free; e.g. the last tick's), z = G_W^T mu and t_W = D_W mu with
+    (G_W G_W^T + D_W^2) mu = the bounds of the working rows; the row whose multiplier y = -mu
+    has the wrong sign leaves the set, else the most violated row joins it, until both KKT
+    checks pass. A row's compliance lets it give (t = -D y, the slack of a soft row at cost
+    1/2 t^2) and keeps dependent working rows apart. The rows need not have unit norm.
+    Returns (z, y, v = G z + D t, side, steps), or None: (nearly) dependent working rows
+    without compliance, which is also where an empty polytope leads, crossed bounds, or no
+    convergence within `max_steps`.
     """
     n_rows, n_z = G.shape
     if (lower > upper).any():  # not a QP: the back end says why
@@ -194,7 +199,7 @@ def nearest_point(G, lower, upper, side=None, max_steps=None):
     for step in range(1, (max_steps or 2 * n_rows + 4) + 1):
         active = np.flatnonzero(side)
         m = active.size
-        if m > n_z:
+        if m > n_z and compliance is None:
             return None
         if m:
             rows = G[active]
@@ -204,6 +209,8 @@ def nearest_point(G, lower, upper, side=None, max_steps=None):
                 side[active[infinite]] = 0
                 continue
             gram = rows.dot(rows.T)
+            if compliance is not None:
+                gram.flat[:: m + 1] += compliance[active]
             factor, info = lapack.dpotrf(gram)
             # R_ii: how far row i is from the span of the rows before it, against its norm
             if info != 0 or (factor.diagonal() ** 2 < 1e-12 * gram.diagonal()).any():
@@ -213,11 +220,13 @@ def nearest_point(G, lower, upper, side=None, max_steps=None):
             if equal is not None:
                 wrong[equal[active]] = 0.0
             j = int(wrong.argmax())
-            if wrong[j] > 1e-9 * (1.0 + np.abs(target).max()):
+            if wrong[j] > 1e-9 * float(np.abs(mu).max()):  # relative: rows may be scaled
                 side[active[j]] = 0
                 continue
             z = rows.T.dot(mu)
             v = G.dot(z)
+            if compliance is not None:
+                v[active] += compliance[active] * mu
         else:
             mu = z = np.zeros(n_z)
             v = np.zeros(n_rows)

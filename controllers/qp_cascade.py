@@ -37,7 +37,9 @@ and the level has no inequalities of its own, the level's optimum (eps -> 0) is 
 that still meets every equality row within the held rows: a projection, solved exactly by
 :func:`controllers.qp_active_set.nearest_point` (in double support the CoP rows of the soles
 are often active while the CoM and base tasks can still be met exactly). The closing
-regularisation level is solved the same way (closed form, projected when it must be). Only
+regularisation level is solved the same way (closed form, projected when it must be), and
+so is a level of inequalities alone (rank 0's: its QP, eps ||z||^2 and the squared slack of
+its rows, is a projection too; :class:`controllers.qp_level.LevelSolver`). Only
 when none of this applies (equalities that cannot all be met within the held rows, a level
 with its own inequalities, dependent rows) does the level's
 :class:`controllers.qp_level.LevelSolver` (OSQP by default; one problem per shape, set up once,

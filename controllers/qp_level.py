@@ -13,9 +13,11 @@ the levels above (n_z = its dimension), so these QPs are small and dense.
 
 First the unconstrained optimum z = -H^-1 g, s = 0 (a Cholesky solve) is checked against every
 row: if it satisfies them all it is the exact optimum (KKT with zero multipliers) and no QP
-solver is called. Otherwise a back end (:mod:`controllers.qp_backends`; OSQP by default)
-solves the QP, and an unfinished OSQP solve is finished by the checked active-set step of
-:mod:`controllers.qp_active_set`.
+solver is called. A level without equality rows (rank 0's inequalities: H = eps I, g = 0) has
+a QP that is a projection with soft rows, solved exactly by
+:func:`controllers.qp_active_set.nearest_point`. Otherwise a back end
+(:mod:`controllers.qp_backends`; OSQP by default) solves the QP, and an unfinished OSQP solve
+is finished by the checked active-set step of :mod:`controllers.qp_active_set`.
 """
 
 from __future__ import annotations
@@ -25,7 +27,12 @@ from collections.abc import Callable
 import numpy as np
 import scipy.linalg.lapack as lapack
 
-from controllers.qp_active_set import RESCUED_STATUSES, active_set_rescue, primal_active_set
+from controllers.qp_active_set import (
+    RESCUED_STATUSES,
+    active_set_rescue,
+    nearest_point,
+    primal_active_set,
+)
 from controllers.qp_backends import available_backends, check_backend, problem_class
 from controllers.qp_nullspace import row_norms as _row_norms
 from controllers.qp_results import LevelSolution
@@ -107,6 +114,7 @@ class LevelSolver:
         self.shape: tuple[int, int, int] | None = None
         self._problems: dict[tuple[int, int, int], object] = {}
         self._eye: dict[int, np.ndarray] = {}
+        self._nearest_sides: dict[tuple[int, int], np.ndarray] = {}  # nearest_point's
 
     def solve(
         self,
@@ -127,16 +135,16 @@ class LevelSolver:
             a function: called only when the QP solver is needed);
             a row whose reduced norm is below ``FROZEN_ROW_TOL`` times it cannot move in z and
             is left out (its bounds contain the current value, 0, by construction).
-        feasibility_first: the level has no equality rows (H and g are only the tie-breaker
-            eps ||z||^2), so any point without slack is an optimum. The back end first looks
-            for the nearest such point (||z||^2, hard rows: a well-conditioned projection, no
-            multiplier that any row could owe to the level's objective, so y = 0); only when
-            there is none (or it does not converge within ``rescue_after_iter``) does it solve
-            the slack problem. (Solved exactly instead, by
-            :func:`controllers.qp_active_set.nearest_point`, rank 0's inequality level lowered
-            the push-recovery map, at 330 deg from 0.24 to 0.08 of body weight: in the ticks
-            that decide, the 50-iteration attempt does not converge and the slack problem's
-            answer, warm started and with multipliers, acts. Why that recovers better is open.)
+        feasibility_first: the level has no equality rows that move z, so H = eps I and g = 0
+            (only the tie-breaker) and any point without slack is an optimum as eps -> 0. Its
+            QP is then a projection (``_slack_projection``), solved exactly first
+            (``try_least_squares``): where the rows can be met the slack is O(eps) and the
+            point is the nearest one without slack; the multipliers are the QP's own, eps
+            times the projection's, so rows that rank 0 has to move x far to meet pass the
+            cascade's dual tolerance and are pinned for the levels below. (The nearest point
+            without slack and y = 0, pinning nothing, lowered the push map: random pushes
+            survived 51 -> 40 %.) When the exact step gives up, the back end: first the
+            nearest point without slack (hard rows, y = 0), then the slack problem.
 
         The rows are scaled to unit norm before the back end sees them (the multipliers
         returned are those of the unscaled rows): a level's rows mix N m, N and m/s^2.
@@ -164,6 +172,10 @@ class LevelSolver:
         if warm is not None:
             y_warm = np.divide(warm[1], scale, out=np.zeros(n_rows), where=moving)
         if feasibility_first and n_slack:
+            if self.try_least_squares:
+                exact = self._slack_projection(float(H[0, 0]), slack_weights, Gs, lo_s, hi_s, scale)
+                if exact is not None:
+                    return exact
             sol = self._nearest_feasible(n_z, n_rows, Gs, lo_s, hi_s, warm, y_warm)
             if sol is not None:
                 w = np.concatenate([sol.w, np.zeros(n_slack)])
@@ -189,6 +201,31 @@ class LevelSolver:
         return LevelSolution(
             sol.w, sol.y * scale, sol.ok, sol.status, sol.method, sol.iterations, sol.osqp_time_s
         )
+
+    def _slack_projection(self, eps, slack_weights, Gs, lo_s, hi_s, scale):
+        """A feasibility-only level's QP, exactly: min eps/2 ||z||^2 + 1/2 sum_j w_j s_j^2 over
+        lo_s <= Gs z + E (c s) <= hi_s (c: the own rows' scale, E = [0; I]). Divided by eps,
+        with t = sqrt(w / eps) s, it is 1/2 ||z||^2 + 1/2 ||t||^2 over rows Gs z + D t, D =
+        c sqrt(eps / w) on the own rows: :func:`controllers.qp_active_set.nearest_point` with
+        the compliance D^2 finds it exactly (warm started from the working set last kept for
+        this shape). Its multipliers times eps are the QP's, those of the unscaled rows times
+        c; s = -c eps y / w. Returns the LevelSolution, or None when it gives up.
+        """
+        n_rows, n_z = Gs.shape
+        n_slack = slack_weights.shape[0]
+        own = scale[n_rows - n_slack :]
+        compliance = np.zeros(n_rows)
+        compliance[n_rows - n_slack :] = own * own * (eps / slack_weights)
+        key = Gs.shape
+        exact = nearest_point(Gs, lo_s, hi_s, self._nearest_sides.get(key), None, compliance)
+        if exact is None:
+            self._nearest_sides.pop(key, None)
+            return None
+        z, y, _, self._nearest_sides[key], steps = exact
+        y *= eps  # the QP's multipliers of the scaled rows
+        slack = -own * y[n_rows - n_slack :] / slack_weights
+        w = np.concatenate([z, slack])
+        return LevelSolution(w, y * scale, True, "solved", "nearest point", steps, 0.0)
 
     def _nearest_feasible(self, n_z, n_rows, Gs, lo_s, hi_s, warm, y_warm):
         """min ||z||^2 with every row hard (no slack), or None when no such z exists."""

@@ -194,3 +194,55 @@ def test_nearest_point_drops_a_warm_row_whose_bound_became_infinite():
     z, y, v, side, steps = nearest_point(G, lower, upper, warm)
     np.testing.assert_allclose(z, [1.0, 0.0])
     assert side.tolist() == [-1, 0] and np.isfinite(y).all()
+
+
+@pytest.mark.parametrize("contradiction", [False, True])
+@pytest.mark.parametrize("seed", range(3))
+def test_feasibility_level_qp_solved_exactly_meets_its_kkt_conditions(seed, contradiction):
+    """A level without equality rows (H = eps I, g = 0, rank 0's inequalities): its slack QP,
+    solved exactly as a projection, meets the QP's own KKT conditions (eps z + G^T y = 0,
+    w s + y = 0 on its rows, every row within bounds, complementarity) and costs no more than
+    OSQP's answer to the same QP. With two contradicting rows it takes the slack they need."""
+    from controllers.qp_level import LevelSolver
+    from controllers.qp_settings import OsqpSettings
+
+    rng = np.random.default_rng(seed)
+    n_z, n_held, n_own, eps = 10, 6, 16, 1e-9
+    G, lower, upper = _random_projection(rng, n_z, n_held + n_own)
+    held = slice(0, n_held)
+    lower[held], upper[held] = np.minimum(lower[held], 0.0), np.maximum(upper[held], 0.0)
+    if contradiction:  # g z >= 1 and g z <= -1: only slack can meet both
+        G[-2:] = G[-1]
+        lower[-2:], upper[-2:] = [1.0, -np.inf], [np.inf, -1.0]
+    weights = rng.uniform(0.5, 2.0, n_own)
+    H, g = eps * np.eye(n_z), np.zeros(n_z)
+    sol = LevelSolver().solve(H, g, weights, G, lower, upper, feasibility_first=True)
+    assert sol.ok and sol.method == "nearest point"
+    z, s, y = sol.w[:n_z], sol.w[n_z:], sol.y
+    v = G @ z
+    v[n_held:] += s
+    # eps = 1e-9 against unit slack weights: the conditioning costs about half the digits
+    tol = 1e-6 * (1.0 + np.abs(v))
+    assert np.all(v >= lower - tol) and np.all(v <= upper + tol)
+    np.testing.assert_allclose(eps * z + G.T @ y, 0.0, atol=1e-12)
+    np.testing.assert_allclose(weights * s + y[n_held:], 0.0, atol=1e-12)
+    # complementarity of the multipliers resolved next to the largest (contradicting rows
+    # carry O(1) multipliers, the others O(eps))
+    resolved = 1e-6 * np.abs(y).max()
+    at_upper, at_lower = y > resolved, y < -resolved
+    np.testing.assert_allclose(v[at_upper], upper[at_upper], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(v[at_lower], lower[at_lower], rtol=1e-6, atol=1e-6)
+    if contradiction:
+        assert abs(s[-2]) + abs(s[-1]) > 1.9  # the two rows share about 2 of slack
+    else:
+        assert np.abs(s).max() < 1e-6  # meetable rows: slack O(eps)
+
+    def cost(w):
+        return 0.5 * eps * w[:n_z] @ w[:n_z] + 0.5 * weights @ w[n_z:] ** 2
+
+    tight = OsqpSettings(eps_abs=1e-10, eps_rel=1e-10, max_iter=200000, rescue_after_iter=0)
+    osqp_sol = LevelSolver(tight, try_least_squares=False).solve(
+        H, g, weights, G, lower, upper, feasibility_first=False
+    )
+    assert osqp_sol.ok
+    assert cost(sol.w) <= cost(osqp_sol.w) + 1e-7 * (1.0 + cost(osqp_sol.w))
