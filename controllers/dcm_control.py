@@ -61,13 +61,12 @@ class RectangleSupport:
 
     def project(self, point_world: np.ndarray) -> np.ndarray:
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        dx = point_world[0] - self.center_world[0]
-        dy = point_world[1] - self.center_world[1]
+        x, y = float(point_world[0]), float(point_world[1])
+        cx, cy = float(self.center_world[0]), float(self.center_world[1])
+        dx, dy = x - cx, y - cy
         lx = min(max(c * dx + s * dy, -self.half_length_m), self.half_length_m)
         ly = min(max(-s * dx + c * dy, -self.half_width_m), self.half_width_m)
-        return np.array(
-            [self.center_world[0] + c * lx - s * ly, self.center_world[1] + s * lx + c * ly]
-        )
+        return np.array([cx + c * lx - s * ly, cy + s * lx + c * ly])
 
     def corners_world(self) -> np.ndarray:
         """The four corners, counter-clockwise, shape (4, 2)."""
@@ -177,7 +176,7 @@ def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
     """Project a desired CoP onto the support region (Sec. IV-C's CoP constraint)."""
     u_des = as_vector2(cop_desired_world, "cop_desired_world")
     u = support.project(u_des)
-    distance = float(math.hypot(*(u_des - u)))
+    distance = math.hypot(float(u_des[0] - u[0]), float(u_des[1] - u[1]))
     return frozen_record(
         CopCommand, cop_desired_world=u_des, cop_world=u, projection_distance_m=distance
     )

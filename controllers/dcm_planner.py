@@ -22,6 +22,7 @@ import numpy as np
 
 from controllers.footsteps import Footprint, FootstepPlan
 from controllers.lipm import check_omega
+from controllers.records import frozen_record
 
 
 def check_step_duration(step_duration_s: float) -> float:
@@ -76,7 +77,8 @@ class DcmPlan:
         """
         rel = self.boundary_dcm_world[step] - self.footprints_world[step]
         grow = math.exp(self.omega_per_s * t_s)
-        return DcmReference(
+        return frozen_record(
+            DcmReference,
             dcm_world=rel * grow + self.footprints_world[step],
             dcm_velocity_world=rel * (self.omega_per_s * grow),
         )

@@ -116,6 +116,7 @@ class GaitScheduler:
         self.parameters = parameters if parameters is not None else GaitParameters()
         self.n_preview_steps = n_preview_steps
         self.limits = limits if limits is not None else ReachabilityLimits()
+        self._adjustment_parameters: StepAdjustmentParameters | None = None
         self._swing_parameters = SwingParameters(  # validates; the apex comes per step
             landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
         )
@@ -132,6 +133,7 @@ class GaitScheduler:
             t_s, 1e-3, middle, np.zeros(2), middle, np.zeros(2), np.zeros(2)
         )
         self._plan: DcmPlan | None = None
+        self._stance_support: SupportRegion | None = None  # the plan's stance footprint
         self._swing: SwingTrajectory | None = None
         self._stance_side = FIRST_STANCE_SIDE
         self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
@@ -205,6 +207,7 @@ class GaitScheduler:
         stance_xy = p_feet_world[self._stance_side][:2]
         footprints = self._nominal_footprints(stance_xy, self._stance_side)
         self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
+        self._stance_support = self._foot_support(self._plan.footprints_world[0])
         swing_side = other_side(self._stance_side)
         start = np.asarray(p_feet_world[swing_side], dtype=float)
         target = np.array([footprints[1][0], footprints[1][1], 0.0])
@@ -278,11 +281,7 @@ class GaitScheduler:
         plan = self._plan
         swing_side = other_side(self._stance_side)
         adjustment = adjust_step(
-            plan,
-            dcm_world,
-            t_step,
-            StepAdjustmentParameters(self.parameters.step_adjustment, self.limits),
-            landing_side=swing_side,
+            plan, dcm_world, t_step, self._step_adjustment_parameters(), landing_side=swing_side
         )
         if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
             RETARGET_THRESHOLD_M
@@ -298,12 +297,21 @@ class GaitScheduler:
             stance_sides=(self._stance_side,),
             dcm_desired_world=desired.dcm_world,
             dcm_desired_velocity_world=desired.dcm_velocity_world,
-            support=self._foot_support(plan.footprints_world[0]),
+            support=self._stance_support,
             swing_side=swing_side,
             swing=self._swing.evaluate(t_step),
             footprints_world=plan.footprints_world,
             adjustment=adjustment,
         )
+
+    def _step_adjustment_parameters(self) -> StepAdjustmentParameters:
+        """The switch and limits of step adjustment as they are now (either may change at any
+        tick), built again only when one did."""
+        enabled, limits = self.parameters.step_adjustment, self.limits
+        cached = self._adjustment_parameters
+        if cached is None or cached.enabled != enabled or cached.limits is not limits:
+            cached = self._adjustment_parameters = StepAdjustmentParameters(enabled, limits)
+        return cached
 
     def _foot_support(self, center_xy: np.ndarray) -> SupportRegion:
         if self.cop_in_foot:

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.dcm_planner import check_step_duration
+from controllers.records import frozen_record
 
 
 @dataclass(frozen=True)
@@ -179,7 +180,12 @@ class SwingTrajectory:
         state = np.concatenate((horiz, vert[:, None]), axis=1)
         if not 0.0 <= t_s <= big_t:
             state[1:] = 0.0
-        return SwingState(state[0], state[1], state[2])
+        return frozen_record(
+            SwingState,
+            position_world=state[0],
+            velocity_world=state[1],
+            acceleration_world=state[2],
+        )
 
     def can_retarget(self, t_s: float) -> bool:
         """Whether the remaining time allows re-planning (more than min_replan_fraction * T)."""

@@ -136,10 +136,11 @@ def swing_foot_task(
 def fill_posture(a, b, model, terms, refs, gains) -> None:
     """Eq. 15 rows into a (n_actuated x n), b."""
     rows = model.v_index_actuated
+    joints = rows - 6
     a[np.arange(len(rows)), rows] = 1.0
-    q_joint = terms.q[7:][rows - 6]
-    q_desired = np.asarray(refs.posture_joint_positions_rad)[rows - 6]
-    b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[rows]
+    q_joint = terms.q[7:].take(joints)
+    q_desired = np.asarray(refs.posture_joint_positions_rad).take(joints)
+    b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v.take(rows)
 
 
 def posture_task(

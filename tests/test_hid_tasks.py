@@ -309,7 +309,7 @@ def test_walking_tick_records_have_every_field(stance_feet):
     assert len(out.gait.stance_sides) == stance_feet
     records = [report, out, out.timing, out.cop, out.gait, out.hid]
     if out.gait.adjustment is not None:
-        records.append(out.gait.adjustment)
+        records += [out.gait.adjustment, out.gait.swing]
     assert (out.gait.adjustment is not None) == (len(out.gait.stance_sides) == 1)
     for record in records:
         names = {f.name for f in dataclasses.fields(record)}
