@@ -17,7 +17,10 @@ the replay retraces the closed loop's trajectory exactly (``physics_replay_exact
 it did): the same contacts, the same simulated time, no controller.
 
 Several QP back ends (``--qp-solver osqp,daqp``) run the same scenarios one after the other in
-the same process, so their numbers compare like for like.
+the same process, so their numbers compare like for like. ``--repeat N`` runs every scenario of
+every back end N times, round after round (so that a slow spell of a shared machine falls on all
+of them alike); each scenario reports its median run (the lower one of the middle two for an
+even N) with the real-time factors of all N in ``real_time_factor_runs``.
 """
 
 from __future__ import annotations
@@ -49,10 +52,13 @@ class BenchSettings:
     duration_s: float = DEFAULT_DURATION_S
     scenarios: tuple[str, ...] = BENCH_SCENARIOS
     qp_solvers: tuple[str, ...] = ("osqp",)
+    repeat: int = 1  # runs of each scenario and back end; the median one is reported
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 600):
             raise ValueError(f"bench duration must be in (0, 600] s, got {self.duration_s}")
+        if not (isinstance(self.repeat, int) and 1 <= self.repeat <= 20):
+            raise ValueError(f"bench repeat must be a whole number in [1, 20], got {self.repeat}")
         if not self.scenarios or not self.qp_solvers:
             raise ValueError("the bench needs at least one scenario and one QP solver")
 
@@ -274,14 +280,21 @@ def run_bench(
 ) -> dict:
     """All scenarios for every QP back end; the first back end's numbers are ``scenarios``."""
     settings = settings if settings is not None else BenchSettings()
-    by_solver: dict[str, dict] = {}
-    for solver in settings.qp_solvers:
-        runs = {}
-        for name in settings.scenarios:
-            if progress is not None:
-                progress(f"{name} ({solver}) ...")
-            runs[name] = run_closed_loop(name, settings.duration_s, solver)
-        by_solver[solver] = runs
+    rounds = settings.repeat
+    all_runs: dict[str, dict[str, list[dict]]] = {
+        solver: {name: [] for name in settings.scenarios} for solver in settings.qp_solvers
+    }
+    for k in range(rounds):
+        for solver in settings.qp_solvers:
+            for name in settings.scenarios:
+                if progress is not None:
+                    counter = f", run {k + 1}/{rounds}" if rounds > 1 else ""
+                    progress(f"{name} ({solver}{counter}) ...")
+                all_runs[solver][name].append(run_closed_loop(name, settings.duration_s, solver))
+    by_solver = {
+        solver: {name: median_run(runs) for name, runs in scenario_runs.items()}
+        for solver, scenario_runs in all_runs.items()
+    }
     primary = by_solver[settings.qp_solvers[0]]
     simulated = sum(r["simulated_s"] for r in primary.values())
     physics_wall = sum(
@@ -300,6 +313,14 @@ def run_bench(
     return report
 
 
+def median_run(runs: Sequence[dict]) -> dict:
+    """The run with the median real-time factor (the lower of the middle two for an even
+    count), with every run's factor, in run order, as ``real_time_factor_runs``."""
+    factors = [r["real_time_factor"] for r in runs]
+    order = sorted(range(len(runs)), key=factors.__getitem__)
+    return {**runs[order[(len(runs) - 1) // 2]], "real_time_factor_runs": factors}
+
+
 def _row(label: str, stats: dict[str, float]) -> str:
     return f"  {label:<22}{stats['p50']:>9.1f}{stats['p99']:>9.1f}{stats['max']:>10.1f}"
 
@@ -316,12 +337,18 @@ def format_report(report: dict) -> str:
     for solver, runs in by_solver.items():
         for name, r in runs.items():
             fell = f"FELL ({r['fall_reason']})" if r["fell"] else "no fall"
+            factors = r.get("real_time_factor_runs", [])
+            spread = (
+                f" (median of {len(factors)} runs: " + ", ".join(f"{f:.2f}" for f in factors) + ")"
+                if len(factors) > 1
+                else ""
+            )
             lines += [
                 "",
                 f"{name} [{r['robot']} ankles, step adjustment "
                 f"{'on' if r.get('step_adjustment', True) else 'off'}, qp solver {solver}]: "
                 f"{r['simulated_s']:.2f} s "
-                f"simulated, real-time factor {r['real_time_factor']:.2f} (physics alone "
+                f"simulated, real-time factor {r['real_time_factor']:.2f}{spread} (physics alone "
                 f"{r['physics_only_real_time_factor']:.1f}, loop {r['slower_than_physics']:.1f}x "
                 f"slower), QP failures {r['qp_failures']}, {fell}",
                 f"  {'part (us per tick)':<22}{'p50':>9}{'p99':>9}{'max':>10}  qp solver share,"

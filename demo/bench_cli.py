@@ -1,4 +1,4 @@
-"""`dcm-stepping bench [--out DIR] [--duration-s D] [--qp-solver NAME[,NAME...]]`."""
+"""`dcm-stepping bench [--out DIR] [--duration-s D] [--qp-solver NAME[,NAME...]] [--repeat N]`."""
 
 from __future__ import annotations
 
@@ -52,6 +52,14 @@ def add_parser(sub) -> None:
         metavar="NAME[,NAME]",
         help=f"scenarios to run (default {','.join(BENCH_SCENARIOS)})",
     )
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        metavar="N",
+        help="run every scenario N times, round after round, and report the median run "
+        "(default 1; a shared machine varies by 10 %% between runs)",
+    )
     p.set_defaults(func=run)
 
 
@@ -65,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
             raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}")
     for name in args.qp_solver:
         check_backend(name)
-    settings = BenchSettings(args.duration_s, tuple(args.scenarios), tuple(args.qp_solver))
+    settings = BenchSettings(
+        args.duration_s, tuple(args.scenarios), tuple(args.qp_solver), args.repeat
+    )
 
     def progress(message: str) -> None:
         print(f"  {message}", file=sys.stderr, flush=True)

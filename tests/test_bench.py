@@ -70,3 +70,19 @@ def test_bench_refuses_unknown_solver_and_scenario(tmp_path, capsys):
     assert "unknown QP solver 'cplex'" in capsys.readouterr().err
     assert main(["bench", "--out", str(tmp_path), "--scenarios", "dance"]) == 2
     assert "unknown scenario 'dance'" in capsys.readouterr().err
+
+
+def test_bench_repeats_report_the_median_run(tmp_path, capsys, report):
+    run = report["scenarios"]["walk"]
+    assert run["real_time_factor_runs"] == [run["real_time_factor"]]  # one run by default
+    args = ["bench", "--out", str(tmp_path), "--duration-s", "0.2", "--scenarios", "stand"]
+    assert main([*args, "--repeat", "3"]) == 0
+    out = capsys.readouterr().out
+    stand = json.loads((tmp_path / "bench.json").read_text())["scenarios"]["stand"]
+    factors = stand["real_time_factor_runs"]
+    assert len(factors) == 3 and all(_positive_finite(f) for f in factors)
+    assert stand["real_time_factor"] == sorted(factors)[1]  # the median run's numbers
+    assert stand["real_time_factor"] == pytest.approx(stand["simulated_s"] / stand["loop_s"])
+    assert "median of 3 runs" in out
+    assert main([*args, "--repeat", "0"]) == 2
+    assert "repeat must be a whole number in [1, 20]" in capsys.readouterr().err
