@@ -63,7 +63,9 @@ class BenchSettings:
             raise ValueError("the bench needs at least one scenario and one QP solver")
 
 
-_NO_QP_SOLVER = ("least squares", "eliminated", "no freedom", "empty")  # LevelResult.method
+# LevelResult.method: solved without the QP back end (closed form or elimination) ...
+_NO_QP_SOLVER = ("least squares", "eliminated", "no freedom", "empty", "nearest point")
+PROJECTION = "nearest point"  # ... or as an exact projection (qp_active_set.nearest_point)
 
 
 @dataclass
@@ -73,6 +75,7 @@ class _Log:
     levels: list[list[float]] = field(default_factory=list)
     iterations: list[list[int]] = field(default_factory=list)
     used_qp: list[list[bool]] = field(default_factory=list)  # the level called the QP solver
+    projected: list[list[bool]] = field(default_factory=list)  # ... an exact projection
     ctrl: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))  # (ticks, nu)
     xfrc: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 6)))  # (ticks, nbody, 6)
     failures: int = 0
@@ -85,10 +88,12 @@ class _Log:
             self.levels.append([])
             self.iterations.append([])
             self.used_qp.append([])
+            self.projected.append([])
         for k, level in enumerate(levels):
             self.levels[k].append(level.solve_time_s)
             self.iterations[k].append(level.iterations)
             self.used_qp[k].append(level.method not in _NO_QP_SOLVER)
+            self.projected[k].append(level.method == PROJECTION)
 
 
 def _stats_us(values: Sequence[float]) -> dict[str, float]:
@@ -202,12 +207,14 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
         "tick_us": {part: _stats_us(values) for part, values in parts.items()},
         "qp_iterations": {},
         "qp_solver_share": {},
+        "projection_share": {},
     }
     result["tick_us"]["physics_only_mj_step"] = _stats_us(physics["steps"])
     for k, times in enumerate(log.levels):
         result["tick_us"][f"qp_level_{k}"] = _stats_us(times)
         result["qp_iterations"][f"qp_level_{k}"] = _stats(log.iterations[k])
         result["qp_solver_share"][f"qp_level_{k}"] = float(np.mean(log.used_qp[k]))
+        result["projection_share"][f"qp_level_{k}"] = float(np.mean(log.projected[k]))
     return result
 
 
@@ -351,15 +358,19 @@ def format_report(report: dict) -> str:
                 f"simulated, real-time factor {r['real_time_factor']:.2f}{spread} (physics alone "
                 f"{r['physics_only_real_time_factor']:.1f}, loop {r['slower_than_physics']:.1f}x "
                 f"slower), QP failures {r['qp_failures']}, {fell}",
-                f"  {'part (us per tick)':<22}{'p50':>9}{'p99':>9}{'max':>10}  qp solver share,"
-                " iterations p50/p99/max",
+                f"  {'part (us per tick)':<22}{'p50':>9}{'p99':>9}{'max':>10}  share of ticks:"
+                " qp solver, exact projection; iterations p50/p99/max",
             ]
             for part, stats in r["tick_us"].items():
                 row = _row(part, stats)
                 if part in r["qp_iterations"]:
                     it = r["qp_iterations"][part]
                     share = 100.0 * r["qp_solver_share"][part]
-                    row += f"  {share:5.1f} %, {it['p50']:.0f}/{it['p99']:.0f}/{it['max']:.0f}"
+                    projected = 100.0 * r["projection_share"][part]
+                    row += (
+                        f"  {share:5.1f} %, {projected:5.1f} %; "
+                        f"{it['p50']:.0f}/{it['p99']:.0f}/{it['max']:.0f}"
+                    )
                 lines.append(row)
     if len(by_solver) > 1:
         lines += ["", "side by side (controller p50 / p99 / max us, real-time factor):"]

@@ -50,9 +50,11 @@ def test_bench_json_has_every_scenario_and_part(report):
         assert parts_p50 < 2.0 * tick["controller"]["p50"] + 1.0, name
         for level in levels:
             assert set(run["qp_iterations"][level]) == {"p50", "p99", "max"}
-            assert 0.0 <= run["qp_solver_share"][level] <= 1.0
+            qp, projected = run["qp_solver_share"][level], run["projection_share"][level]
+            assert 0.0 <= qp and 0.0 <= projected and qp + projected <= 1.0 + 1e-12
         # rank 0's equations never need a QP solver (eliminated from their structure)
         assert run["qp_solver_share"]["qp_level_0"] == 0.0, name
+        assert run["projection_share"]["qp_level_0"] == 0.0, name
         if name in ("stand", "walk"):
             assert run["qp_failures"] == 0, name
 
