@@ -244,7 +244,7 @@ class GaitScheduler:
             np.zeros(2),
             np.zeros(2),
         )
-        self._plan, self._swing = None, None
+        self._plan, self._swing, self._stance_support = None, None, None
         self.phase, self.phase_start_s = "stand", t_s
 
     # -- references -----------------------------------------------------------------------

@@ -168,14 +168,14 @@ class LevelSolver:
             frozen = ~moving
             Gs[frozen] = 0.0
             lo_s[frozen], hi_s[frozen], scale[frozen] = -np.inf, np.inf, 0.0
-        y_warm = None
+        if feasibility_first and n_slack and self.try_least_squares:
+            exact = self._slack_projection(float(H[0, 0]), slack_weights, Gs, lo_s, hi_s, scale)
+            if exact is not None:
+                return exact
+        y_warm = None  # the back end's warm start, for the scaled rows
         if warm is not None:
             y_warm = np.divide(warm[1], scale, out=np.zeros(n_rows), where=moving)
         if feasibility_first and n_slack:
-            if self.try_least_squares:
-                exact = self._slack_projection(float(H[0, 0]), slack_weights, Gs, lo_s, hi_s, scale)
-                if exact is not None:
-                    return exact
             sol = self._nearest_feasible(n_z, n_rows, Gs, lo_s, hi_s, warm, y_warm)
             if sol is not None:
                 w = np.concatenate([sol.w, np.zeros(n_slack)])
@@ -211,8 +211,7 @@ class LevelSolver:
         this shape). Its multipliers times eps are the QP's, those of the unscaled rows times
         c; s = -c eps y / w. Returns the LevelSolution, or None when it gives up.
         """
-        n_rows, n_z = Gs.shape
-        n_slack = slack_weights.shape[0]
+        n_rows, n_slack = Gs.shape[0], slack_weights.shape[0]
         own = scale[n_rows - n_slack :]
         compliance = np.zeros(n_rows)
         compliance[n_rows - n_slack :] = own * own * (eps / slack_weights)
