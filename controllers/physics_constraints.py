@@ -179,10 +179,10 @@ class PhysicsLevels:
         if n_passive:
             equalities.append(("passive_joint_torque", n_passive, 1.0))
         equalities += [("stance_contact", 12, 1.0), ("swing_foot_unloaded", 2 * WRENCH_SIZE, 1.0)]
-        self.equations = Level.from_buffers(n, equalities)
         n_act = len(model.v_index_actuated)
-        self.inequalities = Level.from_buffers(
-            n, inequalities=[("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
+        inequalities = [("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
+        self.equations, self.inequalities = Level.group_from_buffers(
+            n, [(equalities,), ((), inequalities)]
         )
         self._cone_rows = cone_rows(model, gains)
         cones = self.inequalities.task("contact_wrench_cones")

@@ -59,7 +59,7 @@ import numpy as np
 from controllers.qp_cascade_level import CascadeLevel, CascadeState
 from controllers.qp_results import CascadeResult, LevelRecord, LevelResult
 from controllers.qp_settings import CascadeSettings, OsqpSettings
-from controllers.qp_tasks import EqualityTask, InequalityTask, Level
+from controllers.qp_tasks import EqualityTask, InequalityTask, Level, check_levels
 from controllers.rank0_nullspace import NullSpaceStart
 from controllers.records import frozen_record
 
@@ -105,9 +105,7 @@ class QPCascade:
         """
         t_start = time.perf_counter()
         n, cfg = self.n, self.settings
-        for k, level in enumerate(levels):
-            level.check_columns(n, k)
-            level.check_finite(k)
+        check_levels(levels, n)
         n_levels = len(levels)
         while len(self._levels) < n_levels:
             self._levels.append(CascadeLevel(cfg))
@@ -125,7 +123,7 @@ class QPCascade:
                 method, sol, rank = "eliminated", None, state.start_from(start, level)
             else:
                 method, sol, rank = self._levels[k].solve(k, level, state, k == n_levels - 1)
-            rows = None if method == "empty" else level.rows_snapshot()
+            rows = None if method == "empty" else level.rows_snapshot(cfg.copy_rows)
             records.append(LevelRecord.of(level, rows, method, sol, perf() - t0, rank))
             if sol is not None and not sol.ok:
                 failed_level = k

@@ -103,6 +103,11 @@ class CascadeSettings:
         False: every level through the QP back end (for tests and comparisons).
     qp_solver: the back end of every level, "osqp" (default) or an optional extra ("daqp",
         "proxsuite"; see :func:`controllers.qp_backends.available_backends`).
+    copy_rows: each result keeps a copy of the rows of the persistent levels it solved, so that
+        its residual norms (built on demand) can be read at any time. False: no copy (about
+        3 % of a walking control tick at 1 kHz, whose results nobody reads late); a result's
+        residual norms can then be read until the same levels are solved again, and raise
+        after that.
     """
 
     regularization: float = 1e-9
@@ -114,3 +119,4 @@ class CascadeSettings:
     try_least_squares: bool = True
     osqp: OsqpSettings = field(default_factory=OsqpSettings)
     qp_solver: str = "osqp"
+    copy_rows: bool = True

@@ -145,15 +145,45 @@ class Level:
         overwritten in place (``level.buffers`` or each task's arrays) before every solve.
         Shapes and weights are checked here, once; values by the cascade at each solve.
         """
+        return cls.group_from_buffers(n, [(equalities, inequalities)])[0]
+
+    @classmethod
+    def group_from_buffers(
+        cls,
+        n: int,
+        levels: Sequence[tuple[Sequence[tuple[str, int, float | np.ndarray]], ...]],
+    ) -> tuple[Level, ...]:
+        """Persistent levels (each (equalities, inequalities) as in :meth:`from_buffers`, or
+        (equalities,)) whose buffers are cut from one block: one fast test per solve checks
+        them all (:func:`check_levels`)."""
+        specs = [(tuple(lv[0]), tuple(lv[1]) if len(lv) > 1 else ()) for lv in levels]
+        sizes = []
+        for equalities, inequalities in specs:
+            m_eq = sum(rows for _, rows, _ in equalities)
+            m_in = sum(rows for _, rows, _ in inequalities)
+            sizes.append((m_eq, m_in))
+        # A, b and C of every level share one block (one sum checks them all), the bounds
+        # another (one count finds a NaN among them; they may be infinite).
+        block = np.zeros(sum(m_eq * (n + 1) + m_in * n for m_eq, m_in in sizes))
+        bounds_block = np.zeros(2 * sum(m_in for _, m_in in sizes))
+        group = BufferGroup(block, bounds_block)
+        out, at, at_bounds = [], 0, 0
+        for (equalities, inequalities), (m_eq, m_in) in zip(specs, sizes, strict=True):
+            size = m_eq * (n + 1) + m_in * n
+            values = block[at : at + size]
+            bounds = bounds_block[at_bounds : at_bounds + 2 * m_in]
+            at, at_bounds = at + size, at_bounds + 2 * m_in
+            out.append(cls._on_buffers(n, equalities, inequalities, values, bounds, group))
+        return tuple(out)
+
+    @classmethod
+    def _on_buffers(cls, n, equalities, inequalities, values, bounds, group) -> Level:
         m_eq = sum(rows for _, rows, _ in equalities)
         m_in = sum(rows for _, rows, _ in inequalities)
-        # A, b and C share one block (one sum checks them all), the bounds another (one min
-        # finds a NaN among them).
-        values = np.zeros(m_eq * n + m_eq + m_in * n)
         A = values[: m_eq * n].reshape(m_eq, n)
         b = values[m_eq * n : m_eq * (n + 1)]
         C = values[m_eq * (n + 1) :].reshape(m_in, n)
-        bounds = np.concatenate([np.full(m_in, -np.inf), np.full(m_in, np.inf)])
+        bounds[:m_in], bounds[m_in:] = -np.inf, np.inf
         lo, hi = bounds[:m_in], bounds[m_in:]
         w, sw = np.zeros(m_eq), np.zeros(m_in)
         eq_tasks, in_tasks, start = [], [], 0
@@ -177,6 +207,7 @@ class Level:
         level.__dict__["_persistent"] = values
         level.__dict__["_ones"] = np.ones(values.shape[0])
         level.__dict__["_bounds"] = bounds if m_in else None
+        level.__dict__["_group"] = group
         level.__dict__["_columns_checked"] = n
         return level
 
@@ -231,28 +262,41 @@ class Level:
             bounds is None or not np.count_nonzero(np.isnan(bounds))
         ):
             return
+        self._check_values(index)
+
+    def _check_values(self, index: int) -> None:
+        """The exact test of :meth:`check_finite`, task by task."""
         try:
             for task in self.equalities + self.inequalities:
                 task.check_values()
         except ValueError as error:
             raise ValueError(f"level {index}: {error}") from None
 
-    def rows_snapshot(self) -> tuple:
+    def rows_snapshot(self, copy: bool = True) -> tuple:
         """The level's rows as they are now, for :meth:`snapshot_rows` later: a persistent
-        level's buffers change next tick, so copies of its two blocks; a constructed level's
-        own (immutable) arrays otherwise."""
+        level's buffers change before its next solve, so copies of its two blocks (copy=False:
+        no copy, and the rows can be read back only until the level is solved again); a
+        constructed level's own (immutable) arrays otherwise."""
         values = self.__dict__.get("_persistent")
         if values is None:
-            return (self, None, None)
+            return (self, None, None, None)
+        if not copy:
+            return (self, None, None, self.__dict__["_group"].generation)
         bounds = self.__dict__["_bounds"]
-        return (self, values.copy(), None if bounds is None else bounds.copy())
+        return (self, values.copy(), None if bounds is None else bounds.copy(), None)
 
     @staticmethod
     def snapshot_rows(snapshot: tuple) -> tuple[np.ndarray, ...]:
         """(A, b, C, lower, upper) of a :meth:`rows_snapshot`."""
-        level, values, bounds = snapshot
+        level, values, bounds, generation = snapshot
         A, b, _, C, lo, hi, _ = level.stacked
         if values is None:
+            if generation is not None and generation != level.__dict__["_group"].generation:
+                raise RuntimeError(
+                    "this persistent level has been solved again since (a cascade with "
+                    "copy_rows=False keeps no copy of its rows): read a result's residual "
+                    "norms before the next solve"
+                )
             return A, b, C, lo, hi
         m_eq, m_in, n = A.shape[0], C.shape[0], A.shape[1]
         if bounds is None:
@@ -297,3 +341,41 @@ class Level:
             cat([t.upper for t in iq], (0,)),
             cat([t.weight for t in iq], (0,)),
         )
+
+
+class BufferGroup:
+    """The blocks that persistent levels built together (:meth:`Level.group_from_buffers`)
+    are cut from: their A, b and C in `values`, their bounds in `bounds`."""
+
+    __slots__ = ("values", "ones", "bounds", "generation")
+
+    def __init__(self, values: np.ndarray, bounds: np.ndarray) -> None:
+        self.values, self.bounds = values, bounds
+        self.ones = np.ones(values.shape[0])
+        self.generation = 0  # solves over these levels so far (:func:`check_levels` counts)
+
+    def finite(self) -> bool:
+        """The fast test of :meth:`Level.check_finite`, for every level of the group at once."""
+        return math.isfinite(self.values.dot(self.ones)) and not np.count_nonzero(
+            np.isnan(self.bounds)
+        )
+
+
+def check_levels(levels: Sequence[Level], n: int) -> None:
+    """:meth:`Level.check_columns` and :meth:`Level.check_finite` of every level (index k in
+    `levels`) before a solve, with one fast test per buffer group: a ValueError names the task
+    at fault. Counts the solve in each group's generation."""
+    group = None
+    for k, level in enumerate(levels):
+        own = level.__dict__
+        if own.get("_columns_checked") != n:
+            level.check_columns(n, k)
+        level_group = own.get("_group")
+        if level_group is None or level_group is group:
+            continue
+        group = level_group
+        level_group.generation += 1
+        if not level_group.finite():  # find the task (a finite sum that overflowed: none)
+            for j, other in enumerate(levels):
+                if other.__dict__.get("_group") is level_group:
+                    other._check_values(j)

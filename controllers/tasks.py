@@ -210,12 +210,15 @@ class TaskLevels:
 
     def __init__(self, model: WholeBodyModel, levels) -> None:
         self.model = model
-        self.levels: list[Level] = []
+        specs = [
+            [(name, task_rows(model, name), weight) for name, weight in entries]
+            for entries in levels
+        ]
+        self.levels: list[Level] = list(
+            Level.group_from_buffers(model.n_variables, [(spec,) for spec in specs])
+        )
         self._fills: list[tuple[Callable, np.ndarray, np.ndarray]] = []
-        for entries in levels:
-            spec = [(name, task_rows(model, name), weight) for name, weight in entries]
-            level = Level.from_buffers(model.n_variables, spec)
-            self.levels.append(level)
+        for spec, level in zip(specs, self.levels, strict=True):
             for (name, _, _), task in zip(spec, level.equalities, strict=True):
                 self._fills.append((task_filler(model, name), task.A, task.b))
 

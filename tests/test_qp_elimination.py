@@ -8,7 +8,14 @@ import pytest
 from qp_levels import eq_level, random_hierarchy
 
 from controllers.qp_active_set import primal_active_set
-from controllers.qp_cascade import EqualityTask, InequalityTask, Level, NullSpaceStart, QPCascade
+from controllers.qp_cascade import (
+    CascadeSettings,
+    EqualityTask,
+    InequalityTask,
+    Level,
+    NullSpaceStart,
+    QPCascade,
+)
 
 
 def _null_space_start(A: np.ndarray, b: np.ndarray) -> NullSpaceStart:
@@ -73,6 +80,38 @@ def test_residual_norms_are_those_of_the_solved_rows():
     b[:] = 100.0
     assert result.levels[0].equality_residual_norm == pytest.approx(0.0, abs=1e-12)
     assert result.levels[1].equality_residual_norm == pytest.approx(np.sqrt(5.0))
+
+
+def test_without_copied_rows_residual_norms_hold_until_the_next_solve():
+    # copy_rows=False (the 1 kHz controller): the result reads the live buffers, so it refuses
+    # once the same levels have been solved again instead of giving another tick's norms
+    level = Level.from_buffers(2, [("t", 2, 1.0)])
+    A, b = level.buffers[:2]
+    A[:] = np.eye(2)
+    b[:] = [1.0, 2.0]
+    cascade = QPCascade(2, CascadeSettings(copy_rows=False))
+    closing = eq_level((np.eye(2), np.zeros(2), 1e-3))
+    first = cascade.solve([level, closing])
+    assert first.levels[0].equality_residual_norm == pytest.approx(0.0, abs=1e-12)
+    stale = cascade.solve([level, closing]).levels  # residuals of the first not read yet
+    b[:] = [3.0, 4.0]
+    second = cascade.solve([level, closing])
+    assert second.levels[1].equality_residual_norm == pytest.approx(5.0)
+    with pytest.raises(RuntimeError, match="solved again"):
+        _ = stale[0].equality_residual_norm
+    assert first.levels[0].equality_residual_norm == pytest.approx(0.0, abs=1e-12)  # cached
+
+
+def test_levels_built_together_are_checked_together_and_named():
+    # one fast test for the group; a NaN still names its level and task
+    first, second = Level.group_from_buffers(2, [([("a", 1, 1.0)],), ([("b", 2, 1.0)],)])
+    first.buffers[0][:] = [[1.0, 0.0]]
+    second.buffers[0][:] = np.eye(2)
+    cascade = QPCascade(2)
+    assert cascade.solve([first, second]).solved
+    second.buffers[1][1] = np.nan
+    with pytest.raises(ValueError, match=r"level 1: task 'b'.*NaN"):
+        cascade.solve([first, second])
 
 
 @pytest.mark.parametrize("seed", range(6))
