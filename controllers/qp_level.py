@@ -151,8 +151,17 @@ class LevelSolver:
         """
         n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
         if self.try_least_squares:
-            z = self._least_squares(H, g)
-            if z is not None and (n_rows == 0 or within(G @ z, lower, upper)):
+            if feasibility_first:  # H = eps I, g = 0: z = 0, if no row excludes it
+                z = np.zeros(n_z)
+                if n_rows and not (
+                    max(lower.tolist()) <= LS_TOL and min(upper.tolist()) >= -LS_TOL
+                ):
+                    z = None
+            else:
+                z = self._least_squares(H, g)
+                if z is not None and n_rows and not within(G @ z, lower, upper):
+                    z = None
+            if z is not None:
                 w = np.concatenate([z, np.zeros(n_slack)]) if n_slack else z
                 return LevelSolution(w, np.zeros(n_rows), True, "solved", "least squares", 0, 0.0)
         # Unit-norm rows; rows that cannot move are dropped (zero row, infinite bounds).

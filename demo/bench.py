@@ -158,8 +158,7 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
         t2 = perf()
         mujoco.mj_step(model, data)
         t3 = perf()
-        fall = check_fall(sim.models, data, sim._warnings)
-        sim._warnings = np.array(data.warning.number)
+        fall = check_fall(sim.models, data, sim._warnings)  # no fall: no new warning
         t4 = perf()
         # the bench's own bookkeeping, outside the clocks
         clocks[k] = (t0, t1, t2, t3, t4)

@@ -182,5 +182,6 @@ class Simulation:
         fall = check_fall(self.models, self.data, self._warnings)
         if not fall.fell and self.data.time < t_s:  # MuJoCo reset its data without a warning
             fall = FallCheck(True, "MuJoCo reset the simulation (its clock went back)", True)
-        self._warnings = np.array(self.data.warning.number)
+        if fall.fell:  # no fall: no new warning, the counts are those held
+            self._warnings = np.array(self.data.warning.number)
         return frozen_record(StepReport, t_s=t_s, output=output, push_force_world=force, fall=fall)
