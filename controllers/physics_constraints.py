@@ -194,7 +194,6 @@ class PhysicsLevels:
         self._dynamics = np.zeros((nv, n))
         self._bias = np.zeros(nv)
         self._minus_scale = -model.wrench_scale
-        self._jc_scaled = np.zeros((model.n_forces, nv))  # -scale * Jc
         self._passive_rows = model.v_index_passive.astype(np.intp)
         self._actuated_rows = model.v_index_actuated.astype(np.intp)
         self._stance: tuple[str, ...] | None = None
@@ -218,8 +217,7 @@ class PhysicsLevels:
         model, gains, nv = self.model, self.gains, self.model.nv
         dyn, bias = self._dynamics, self._bias
         dyn[:, :nv] = terms.mass_matrix
-        np.multiply(terms.contact_jacobian, self._minus_scale[:, None], out=self._jc_scaled)
-        dyn[:, nv:] = self._jc_scaled.T
+        np.multiply(terms.contact_jacobian.T, self._minus_scale, out=dyn[:, nv:])  # -Jc^T
         np.negative(terms.nonlinear_effects, out=bias)
         eq = self.equations
         base = eq.equalities[0]
