@@ -96,6 +96,11 @@ class SimThread:
     def alive(self) -> bool:
         return self._thread.is_alive()
 
+    @property
+    def publish_period_s(self) -> float:
+        """Wall time between two published snapshots, s."""
+        return self._publish_period_s
+
     def latest(self) -> Snapshot:
         return self._snapshot
 

@@ -16,6 +16,7 @@ import pytest
 
 from demo import sim_commands as cmd
 from demo.screenshot import CHROMIUM, CHROMIUM_ARGS
+from demo.sim_thread import MAX_LAG_S
 
 if not Path(CHROMIUM).exists():
     pytest.skip(f"{CHROMIUM} is missing (apt-get install -y chromium)", allow_module_level=True)
@@ -185,7 +186,10 @@ def test_step_adjustment_checkbox_changes_the_controller_within_one_step(app, pa
     off = until(app, lambda: click(on_page), lambda s: not s.parameters.step_adjustment)
     assert arrived, "the change did not come through the page's callback"
     assert off.t_s - arrived[0] < before.parameters.step_duration_s  # within one step
-    assert off.t_s - arrived[0] < 0.05  # in fact before the next tick or two
+    # in fact at the next tick: what the snapshots can show of it is two publish periods (the
+    # newest snapshot when the page's change came in, the first one after the tick that
+    # applied it), plus the simulated time a loop that fell behind makes up on the way
+    assert off.t_s - arrived[0] < 2 * app.sim.publish_period_s + MAX_LAG_S
     until(app, lambda: click(on_page), lambda s: s.parameters.step_adjustment)
 
 
