@@ -19,8 +19,6 @@ set it happens to use.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import scipy.linalg.lapack as lapack
 
@@ -105,10 +103,8 @@ def equality_rows_qr(A: np.ndarray, AZ: np.ndarray, rank_tol: float) -> RowsQR |
             return None
         norms = norms[keep]
         rows = AZ[keep] / norms[:, None]
-    # every pivot of the QR is at most the largest row norm, at most sqrt(r) times the largest
-    # entry: rows that all but vanish in z (a task the levels above left no say) need no QR
-    if abs(rows).max() * math.sqrt(rows.shape[1]) <= rank_tol:
-        return None
+    # rows that all but vanish in z (a task the levels above left no say) have no pivot above
+    # rank_tol: rank 0, None
     qr = rows_qr(rows, rank_tol, keep, norms)
     return qr if qr is not None and qr.rank else None
 

@@ -133,14 +133,25 @@ def swing_foot_task(
     return TaskMap("swing_foot", a, b)
 
 
-def fill_posture(a, b, model, terms, refs, gains) -> None:
-    """Eq. 15 rows into a (n_actuated x n), b."""
+def fill_posture_rows(a, model) -> None:
+    """Eq. 15's rows of a (n_actuated x n): q'' of each actuated joint (the same every tick)."""
+    rows = model.v_index_actuated
+    a[np.arange(len(rows)), rows] = 1.0
+
+
+def fill_posture_targets(a, b, model, terms, refs, gains) -> None:
+    """Eq. 15's b (n_actuated); a is left as :func:`fill_posture_rows` wrote it."""
     rows = model.v_index_actuated
     joints = rows - 6
-    a[np.arange(len(rows)), rows] = 1.0
     q_joint = terms.q[7:].take(joints)
     q_desired = np.asarray(refs.posture_joint_positions_rad).take(joints)
     b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v.take(rows)
+
+
+def fill_posture(a, b, model, terms, refs, gains) -> None:
+    """Eq. 15 rows into a (n_actuated x n), b."""
+    fill_posture_rows(a, model)
+    fill_posture_targets(a, b, model, terms, refs, gains)
 
 
 def posture_task(
@@ -153,13 +164,23 @@ def posture_task(
     return TaskMap("posture", a, b)
 
 
-def fill_base_orientation(a, b, model, terms, refs, gains) -> None:
-    """Eq. 16 rows into a (3 x n), b."""
+def fill_base_orientation_rows(a, model) -> None:
+    """Eq. 16's rows of a (3 x n): the base's angular acceleration (the same every tick)."""
     a[:, 3:6] = _EYE3
+
+
+def fill_base_orientation_targets(a, b, model, terms, refs, gains) -> None:
+    """Eq. 16's b (3); a is left as :func:`fill_base_orientation_rows` wrote it."""
     rotation_d = refs.rotation_world_base if refs.rotation_world_base is not None else _EYE3
     error_world = orientation_error_world(terms.rotation_world_base, rotation_d)
     error_local = terms.rotation_world_base.T @ error_world
     b[:] = gains.base_kp * error_local - gains.base_kd * terms.omega_base_local
+
+
+def fill_base_orientation(a, b, model, terms, refs, gains) -> None:
+    """Eq. 16 rows into a (3 x n), b."""
+    fill_base_orientation_rows(a, model)
+    fill_base_orientation_targets(a, b, model, terms, refs, gains)
 
 
 def base_orientation_task(
@@ -201,6 +222,13 @@ def task_filler(model: WholeBodyModel, name: str) -> Callable:
     }[name]
 
 
+# tasks whose A does not change: (its rows, written once, and the fill of b every tick)
+_CONSTANT_ROWS = {
+    "posture": (fill_posture_rows, fill_posture_targets),
+    "base_orientation": (fill_base_orientation_rows, fill_base_orientation_targets),
+}
+
+
 class TaskLevels:
     """The ranks of one hierarchy as persistent cascade levels, refilled every tick.
 
@@ -220,7 +248,12 @@ class TaskLevels:
         self._fills: list[tuple[Callable, np.ndarray, np.ndarray]] = []
         for spec, level in zip(specs, self.levels, strict=True):
             for (name, _, _), task in zip(spec, level.equalities, strict=True):
-                self._fills.append((task_filler(model, name), task.A, task.b))
+                if name in _CONSTANT_ROWS:  # its A once, here; only b every tick
+                    rows, targets = _CONSTANT_ROWS[name]
+                    rows(task.A, model)
+                    self._fills.append((targets, task.A, task.b))
+                else:
+                    self._fills.append((task_filler(model, name), task.A, task.b))
 
     def update(self, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains) -> list[Level]:
         model = self.model
