@@ -77,14 +77,14 @@ class EquationPattern:
         full = np.empty((n_sub, n_sub), order="F")
         full[:, :m0] = qr
         q = lapack.dorgqr(full, tau, overwrite_a=1)[0]
-        x0 = q[:, :m0].dot(y)
         k = self.prefix
         if k == self.n:
-            return frozen_record(NullSpaceStart, x=x0, Z=q[:, m0:])
+            return frozen_record(NullSpaceStart, x=q[:, :m0].dot(y), Z=q[:, m0:])
         x = np.zeros(self.n)
         Z = np.zeros((self.n, n_sub - m0))
         if k is not None:
-            x[:k], Z[:k] = x0, q[:, m0:]
+            q[:, :m0].dot(y, out=x[:k])
+            Z[:k] = q[:, m0:]
         else:
-            x[self.cols], Z[self.cols] = x0, q[:, m0:]
+            x[self.cols], Z[self.cols] = q[:, :m0].dot(y), q[:, m0:]
         return frozen_record(NullSpaceStart, x=x, Z=Z)

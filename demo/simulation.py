@@ -168,6 +168,8 @@ class Simulation:
         self.pushes = [p for p in self.pushes if p.start_s + p.duration_s > self.t_s] + [push]
 
     def push_force_world(self, t_s: float) -> np.ndarray:
+        if not self.pushes:
+            return np.zeros(3)
         return sum((p.force_world(t_s) for p in self.pushes), np.zeros(3))
 
     def step(self) -> StepReport:
