@@ -59,10 +59,15 @@ class RectangleSupport:
                 f"half sizes must be >= 0 m, got {self.half_length_m}, {self.half_width_m}"
             )
 
+    @cached_property
+    def _frame(self) -> tuple[float, float, float, float]:
+        """(center x, center y, cos yaw, sin yaw) as floats, for :meth:`project`."""
+        cx, cy = np.asarray(self.center_world, dtype=float).tolist()
+        return cx, cy, math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+
     def project(self, point_world: np.ndarray) -> np.ndarray:
-        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        x, y = float(point_world[0]), float(point_world[1])
-        cx, cy = float(self.center_world[0]), float(self.center_world[1])
+        cx, cy, c, s = self._frame
+        x, y = np.asarray(point_world, dtype=float).tolist()
         dx, dy = x - cx, y - cy
         lx = min(max(c * dx + s * dy, -self.half_length_m), self.half_length_m)
         ly = min(max(-s * dx + c * dy, -self.half_width_m), self.half_width_m)
@@ -165,18 +170,21 @@ def desired_cop(dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega,
     ``gain_per_s`` is K_xi in 1/s: a scalar or a per-axis 2-vector (diagonal gain).
     """
     omega = check_omega(omega)
-    xi = np.asarray(dcm_world, dtype=float)
-    return (
-        xi
-        + (np.asarray(gain_per_s) * (xi - dcm_desired_world) - dcm_desired_velocity_world) / omega
-    )
+    gain = np.asarray(gain_per_s, dtype=float)
+    k_x, k_y = (float(gain),) * 2 if gain.ndim == 0 else gain.tolist()
+    # per axis on floats (the numpy operations of two 2-vectors cost more than the arithmetic)
+    x, y = np.asarray(dcm_world, dtype=float).tolist()
+    x_d, y_d = np.asarray(dcm_desired_world, dtype=float).tolist()
+    v_x, v_y = np.asarray(dcm_desired_velocity_world, dtype=float).tolist()
+    return np.array([x + (k_x * (x - x_d) - v_x) / omega, y + (k_y * (y - y_d) - v_y) / omega])
 
 
 def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
     """Project a desired CoP onto the support region (Sec. IV-C's CoP constraint)."""
     u_des = as_vector2(cop_desired_world, "cop_desired_world")
     u = support.project(u_des)
-    distance = math.hypot(float(u_des[0] - u[0]), float(u_des[1] - u[1]))
+    (x_des, y_des), (x, y) = u_des.tolist(), u.tolist()
+    distance = math.hypot(x_des - x, y_des - y)
     return frozen_record(
         CopCommand, cop_desired_world=u_des, cop_world=u, projection_distance_m=distance
     )

@@ -87,6 +87,7 @@ def predict_end_of_step_dcm(
     dcm_measured_world, cop_world, omega: float, time_in_step_s: float, step_duration_s: float
 ) -> np.ndarray:
     """DCM at the end of the step from the measured one, CoP held. Implements Eq. 6 (corrected).
+    On arrays, or on one axis as floats.
 
     xi_es = (xi_mea - u_i) e^(w0 (T - t)); the paper's e^(w0 (t - T)) is a typo. Past the end of
     the step (t > T) the remaining time is taken as 0 (xi_es = xi_mea).
@@ -98,7 +99,8 @@ def predict_end_of_step_dcm(
 def footprint_for_boundary(
     predicted_end_dcm_world, next_boundary_dcm_world, omega: float, step_duration_s: float
 ) -> np.ndarray:
-    """Next footprint taking the DCM from xi_es to xi_{0,i+2} in one step. Implements Eq. 7."""
+    """Next footprint taking the DCM from xi_es to xi_{0,i+2} in one step. Implements Eq. 7.
+    On arrays, or on one axis as floats."""
     grow = math.exp(omega * step_duration_s)
     return (next_boundary_dcm_world - predicted_end_dcm_world * grow) / (1.0 - grow)
 
@@ -142,30 +144,42 @@ def adjust_step(
     """
     if plan.n_steps < 1:
         raise ValueError("step adjustment needs a plan with at least one previewed step (n >= 1)")
-    xi = np.asarray(dcm_measured_world, dtype=float)
+    # Eq. 6 and 7 axis by axis on floats (cheaper than numpy on 2-vectors, the same numbers)
+    xi = np.asarray(dcm_measured_world, dtype=float).tolist()
     u = plan.footprints_world
     omega, big_t = plan.omega_per_s, plan.step_duration_s
-    predicted = predict_end_of_step_dcm(xi, u[0], omega, time_in_step_s, big_t)
+    stance, nominal = u[0], u[1]
+    predicted = [
+        predict_end_of_step_dcm(xi_k, u_k, omega, time_in_step_s, big_t)
+        for xi_k, u_k in zip(xi, stance.tolist(), strict=True)
+    ]
     if plan.n_steps >= 2:
-        unclipped = footprint_for_boundary(predicted, plan.boundary_dcm_world[2], omega, big_t)
+        boundary = plan.boundary_dcm_world[2].tolist()
+        unclipped = [
+            footprint_for_boundary(xi_k, b_k, omega, big_t)
+            for xi_k, b_k in zip(predicted, boundary, strict=True)
+        ]
     else:
-        unclipped = predicted.copy()
-    nominal = u[1]
+        unclipped = predicted
+    nominal_xy = nominal.tolist()
     if parameters.enabled:
         side = landing_side or infer_landing_side(plan)
-        landing = clip_landing(unclipped, nominal, u[0], side, parameters.limits)
-        clip_distance = float(math.hypot(*(unclipped - landing)))
+        landing = clip_landing(unclipped, nominal_xy, stance, side, parameters.limits)
+        landing_xy = landing.tolist()
+        clip_distance = math.hypot(unclipped[0] - landing_xy[0], unclipped[1] - landing_xy[1])
     else:
-        landing = nominal.copy()
+        landing, landing_xy = nominal.copy(), nominal_xy
         clip_distance = 0.0
     return frozen_record(
         StepAdjustmentResult,
-        predicted_end_dcm_world=predicted,
+        predicted_end_dcm_world=np.array(predicted),
         nominal_landing_world=nominal,
-        landing_unclipped_world=unclipped,
+        landing_unclipped_world=np.array(unclipped),
         landing_world=landing,
-        modification_unclipped_world=unclipped - nominal,
-        modification_world=landing - nominal,
+        modification_unclipped_world=np.array(
+            [unclipped[0] - nominal_xy[0], unclipped[1] - nominal_xy[1]]
+        ),
+        modification_world=np.array([landing_xy[0] - nominal_xy[0], landing_xy[1] - nominal_xy[1]]),
         clipped=clip_distance > 0.0,
         clip_distance_m=clip_distance,
         enabled=parameters.enabled,

@@ -35,11 +35,11 @@ def com_reference_acceleration(
     terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
 ) -> np.ndarray:
     """Implements Eq. 14: x''_ref = [w0^2 (x - u_des); 0], the vertical part held by a PD."""
-    p, v = terms.p_com_world, terms.v_com_world
+    (x, y, z), v_z = terms.p_com_world.tolist(), float(terms.v_com_world[2])
     w2 = refs.omega_rad_s**2
-    cop = refs.cop_desired_world
-    vertical = gains.com_height_kp * (refs.com_height_m - p[2]) - gains.com_height_kd * v[2]
-    return np.array([w2 * (p[0] - cop[0]), w2 * (p[1] - cop[1]), vertical])
+    cop_x, cop_y = np.asarray(refs.cop_desired_world, dtype=float).tolist()
+    vertical = gains.com_height_kp * (refs.com_height_m - z) - gains.com_height_kd * v_z
+    return np.array([w2 * (x - cop_x), w2 * (y - cop_y), vertical])
 
 
 def fill_com(a, b, model, terms, refs, gains) -> None:
@@ -101,17 +101,30 @@ def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
         p_desired = refs.p_swing_world + np.array([0.0, 0.0, height])
         a[:3, :nv] = foot.jacobian[:3] - r_cross @ foot.jacobian[3:]
         drift_lin = drift[:3] - r_cross @ drift[3:] + pin.skew(omega) @ omega_x_r
-    a_lin_ref = (
-        refs.a_swing_world
-        + gains.swing_kd * (refs.v_swing_world - v_world)
-        + gains.swing_kp * (p_desired - p_world)
-    )
-    np.subtract(a_lin_ref, drift_lin, out=b[:3])
+    kp, kd = gains.swing_kp, gains.swing_kd
+    # per axis on floats (cheaper than numpy on 3-vectors, the same numbers)
+    b[:3] = [
+        a_d + kd * (v_d - v) + kp * (p_d - p) - j_dot_v
+        for a_d, v_d, v, p_d, p, j_dot_v in zip(
+            refs.a_swing_world.tolist(),
+            refs.v_swing_world.tolist(),
+            v_world.tolist(),
+            np.asarray(p_desired, dtype=float).tolist(),
+            p_world.tolist(),
+            drift_lin.tolist(),
+            strict=True,
+        )
+    ]
     if with_orientation:
         rotation_d = refs.rotation_world_swing if refs.rotation_world_swing is not None else _EYE3
         error = orientation_error_world(foot.rotation_world_sole, rotation_d)
         a[3:, :nv] = foot.jacobian[3:]
-        b[3:] = gains.swing_kp * error - gains.swing_kd * twist[3:] - drift[3:]
+        b[3:] = [
+            kp * e - kd * w - j_dot_w
+            for e, w, j_dot_w in zip(
+                error.tolist(), twist[3:].tolist(), drift[3:].tolist(), strict=True
+            )
+        ]
 
 
 def swing_foot_task(
@@ -174,7 +187,11 @@ def fill_base_orientation_targets(a, b, model, terms, refs, gains) -> None:
     rotation_d = refs.rotation_world_base if refs.rotation_world_base is not None else _EYE3
     error_world = orientation_error_world(terms.rotation_world_base, rotation_d)
     error_local = terms.rotation_world_base.T @ error_world
-    b[:] = gains.base_kp * error_local - gains.base_kd * terms.omega_base_local
+    kp, kd = gains.base_kp, gains.base_kd
+    b[:] = [
+        kp * e - kd * w
+        for e, w in zip(error_local.tolist(), terms.omega_base_local.tolist(), strict=True)
+    ]
 
 
 def fill_base_orientation(a, b, model, terms, refs, gains) -> None:

@@ -160,7 +160,8 @@ class WalkingController:
         terms = self.model.compute(q, v)
         t1 = time.perf_counter()
         p_com, v_com = terms.p_com_world, terms.v_com_world
-        dcm = p_com[:2] + v_com[:2] / self.omega  # Eq. 2: xi = x + x' / w0
+        (x, y, _), (v_x, v_y, _) = p_com.tolist(), v_com.tolist()
+        dcm = np.array([x + v_x / self.omega, y + v_y / self.omega])  # Eq. 2: xi = x + x' / w0
         p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
         gait = self.gait.update(t_s, dcm, p_feet)
         cop = dcm_control(
