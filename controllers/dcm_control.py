@@ -141,7 +141,7 @@ class PolygonSupport:
         edge, outward, inverse_length2 = self._edges
         rel = p - v
         # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0
-        if len(v) >= 3 and np.einsum("ij,ij->i", rel, outward).max() <= 0.0:
+        if len(v) >= 3 and max(np.einsum("ij,ij->i", rel, outward).tolist()) <= 0.0:
             return p.copy()
         # the closest point of each edge, then the closest of those
         t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)

@@ -187,11 +187,12 @@ def nearest_point(G, lower, upper, side=None, max_steps=None, compliance=None):
     convergence within `max_steps`.
     """
     n_rows, n_z = G.shape
-    if (lower > upper).any():  # not a QP: the back end says why
+    # (count_nonzero: numpy's any() costs several times more on these small arrays)
+    if np.count_nonzero(lower > upper):  # not a QP: the back end says why
         return None
     side = np.zeros(n_rows, dtype=np.int8) if side is None else side.copy()
     equal = lower == upper
-    if equal.any():
+    if np.count_nonzero(equal):
         equal &= np.isfinite(lower)
         side[equal] = 1
     else:
@@ -205,7 +206,9 @@ def nearest_point(G, lower, upper, side=None, max_steps=None, compliance=None):
             rows = G[active]
             target = np.where(side > 0, upper, lower)[active]
             infinite = ~np.isfinite(target)
-            if infinite.any():  # a (warm) working row whose bound is now infinite leaves
+            if np.count_nonzero(
+                infinite
+            ):  # a (warm) working row whose bound is now infinite leaves
                 side[active[infinite]] = 0
                 continue
             gram = rows.dot(rows.T)
@@ -213,7 +216,7 @@ def nearest_point(G, lower, upper, side=None, max_steps=None, compliance=None):
                 gram.flat[:: m + 1] += compliance[active]
             factor, info = lapack.dpotrf(gram)
             # R_ii: how far row i is from the span of the rows before it, against its norm
-            if info != 0 or (factor.diagonal() ** 2 < 1e-12 * gram.diagonal()).any():
+            if info != 0 or np.count_nonzero(factor.diagonal() ** 2 < 1e-12 * gram.diagonal()):
                 return None
             mu = lapack.dpotrs(factor, target)[0]
             wrong = mu * side[active]  # > 0: y = -mu of the wrong sign

@@ -162,7 +162,7 @@ class CascadeLevel:
             g_inf = float(np.abs(g).max(initial=0.0)) if g is not None else 0.0
             dual_tol = cfg.active_dual_tol * max(1.0, g_inf)
             strict = (np.abs(sol.y) * g_norms > dual_tol) & (g_norms > 0.0)
-            if strict.any():
+            if np.count_nonzero(strict):
                 qr = with_active_rows(eq_qr, G, g_norms, strict, cfg.rank_tol)
         if last:  # nothing below: the rank it consumes, without the new basis
             rank = 0 if qr is None else qr.rank
@@ -270,7 +270,7 @@ class CascadeLevel:
         if sol.ok:
             if sol.method != "least squares":
                 z = sol.w[:r]
-                x_new = x + (z if Z is None else Z @ z) if z.any() else x
+                x_new = x + (z if Z is None else Z @ z) if np.count_nonzero(z) else x
                 self.warm = (x_new, sol.w[r:], sol.y)
         else:
             self.warm = None

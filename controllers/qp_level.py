@@ -63,14 +63,15 @@ def movable_bounds(G, lower, upper, norms_x) -> tuple[np.ndarray, np.ndarray]:
     contain the current value, 0, by construction; held to them, a tiny row would demand a
     huge z). The bounds themselves when every row can move."""
     frozen = _row_norms(G) <= FROZEN_ROW_TOL * norms_x
-    if not frozen.any():
+    if not np.count_nonzero(frozen):
         return lower, upper
     return np.where(frozen, -np.inf, lower), np.where(frozen, np.inf, upper)
 
 
 def within(v: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
     """Every v_i in [lower_i - LS_TOL, upper_i + LS_TOL]."""
-    return bool((v >= lower - LS_TOL).all() and (v <= upper + LS_TOL).all())
+    n = v.shape[0]  # (count_nonzero: numpy's all() costs several times more here)
+    return np.count_nonzero(v >= lower - LS_TOL) == n and np.count_nonzero(v <= upper + LS_TOL) == n
 
 
 def _with_totals(sol: LevelSolution, iterations: int, osqp_time_s: float) -> LevelSolution:
@@ -173,7 +174,7 @@ class LevelSolver:
         scale = np.divide(1.0, norms, out=np.ones(n_rows), where=moving)
         Gs = G * scale[:, None]
         lo_s, hi_s = lower * scale, upper * scale
-        if not moving.all():
+        if np.count_nonzero(moving) < n_rows:
             frozen = ~moving
             Gs[frozen] = 0.0
             lo_s[frozen], hi_s[frozen], scale[frozen] = -np.inf, np.inf, 0.0
@@ -296,7 +297,7 @@ class LevelSolver:
 
     @staticmethod
     def _least_squares(H: np.ndarray, g: np.ndarray) -> np.ndarray | None:
-        if not g.any():
+        if not np.count_nonzero(g):
             return np.zeros_like(g)
         factor, info = lapack.dpotrf(H)
         return -lapack.dpotrs(factor, g)[0] if info == 0 else None

@@ -99,7 +99,7 @@ def equality_rows_qr(A: np.ndarray, AZ: np.ndarray, rank_tol: float) -> RowsQR |
         rows = AZ / norms[:, None]
     else:
         keep = norms > 0.0
-        if not keep.any():
+        if not np.count_nonzero(keep):
             return None
         norms = norms[keep]
         rows = AZ[keep] / norms[:, None]

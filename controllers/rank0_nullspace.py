@@ -69,7 +69,8 @@ class EquationPattern:
         # and R's columns over the row norms: the pivot test is |R_ii| against PIVOT_TOL
         # times the norm of row i, and x0 = Q_1 R^-T e is the same point.
         qr, tau, _, info = lapack.dgeqrf(K.T, overwrite_a=1)
-        if info != 0 or not (np.abs(qr.diagonal()) > PIVOT_TOL * norms).all():
+        # (count_nonzero: numpy's reductions (all, any, max) cost several times more here)
+        if info != 0 or np.count_nonzero(np.abs(qr.diagonal()) > PIVOT_TOL * norms) < m0:
             return None
         y, info = lapack.dtrtrs(qr, e, lower=0, trans=1)  # R^T y = e
         if info != 0:

@@ -74,9 +74,10 @@ NO_FALL = FallCheck(False, "")
 def check_state(data: mujoco.MjData) -> FallCheck:
     """A non-finite position or velocity (checked before the controller sees the state).
 
-    One sum each: a NaN or inf anywhere makes it non-finite (a finite state whose sum
-    overflows, above 1e308, has blown up anyway)."""
-    if not math.isfinite(float(data.qpos.sum()) + float(data.qvel.sum())):
+    One dot product each: a NaN or inf anywhere makes it non-finite (a finite state whose
+    squares overflow, above 1e154, has blown up anyway)."""
+    qpos, qvel = data.qpos, data.qvel
+    if not math.isfinite(qpos.dot(qpos) + qvel.dot(qvel)):
         return FallCheck(True, "non-finite state", unstable=True)
     return NO_FALL
 
@@ -88,9 +89,9 @@ def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.nda
     if state.fell:
         return state
     number = data.warning.number
-    changed = number != warnings_before  # !=: MuJoCo's reset clears the counts, then adds one
-    if changed.any():
-        names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(changed)]
+    # any count changed (MuJoCo's reset clears the counts, then adds one)
+    if number.tobytes() != warnings_before.tobytes():
+        names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(number != warnings_before)]
         return FallCheck(True, f"MuJoCo warning {', '.join(names)}", unstable=True)
     height = data.qpos[2]
     if height < FALL_HEIGHT_FRACTION * models.spec.nominal_base_height_m:
