@@ -52,7 +52,9 @@ def _fill_passive(a, b, model, terms, jc_t) -> None:
     b -= model.passive_damping * terms.v[rows]
 
 
-def _fill_stance(a, b, model, terms, refs, gains) -> None:
+def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> None:
+    """Eq. 11 rows of the stance soles; those of a sole that is not in stance are 0 = 0
+    (written only with `clear_swing`: they stay so while the contact state does)."""
     nv = model.nv
     for k, side in enumerate(SIDES):
         r = slice(6 * k, 6 * k + 6)
@@ -63,7 +65,7 @@ def _fill_stance(a, b, model, terms, refs, gains) -> None:
                 b[r] = -foot.drift - gains.stance_damping * foot.twist_sole_world
             else:
                 np.negative(foot.drift, out=b[r])
-        else:
+        elif clear_swing:
             a[r, :nv] = 0.0
             b[r] = 0.0
 
@@ -232,8 +234,9 @@ class PhysicsLevels:
                 out=passive.b,
             )
         stance, unloaded = eq.equalities[-2], eq.equalities[-1]
-        _fill_stance(stance.A, stance.b, model, terms, refs, gains)
-        if refs.stance_sides != self._stance:  # only a contact switch changes these rows
+        switched = refs.stance_sides != self._stance  # only a contact switch changes the rows
+        _fill_stance(stance.A, stance.b, model, terms, refs, gains, clear_swing=switched)
+        if switched:  # of the unloaded sole, nor its zero stance rows
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
         limits, cones = self.inequalities.inequalities

@@ -175,8 +175,8 @@ class SwingTrajectory:
         big_t = self.step_duration_s
         t = min(max(t_s, 0.0), big_t)
         s_h = (t - self.segment_start_s) / (big_t - self.segment_start_s)
-        horiz = ((s_h ** POWERS[:6]) @ self.horizontal_matrix).reshape(3, 2)
-        vert = ((t / big_t) ** POWERS) @ self.vertical_matrix
+        horiz = (s_h ** POWERS[:6]).dot(self.horizontal_matrix).reshape(3, 2)
+        vert = ((t / big_t) ** POWERS).dot(self.vertical_matrix)
         state = np.concatenate((horiz, vert[:, None]), axis=1)
         if not 0.0 <= t_s <= big_t:
             state[1:] = 0.0

@@ -61,7 +61,7 @@ def orientation_error_world(
     rotation_world_current: np.ndarray, rotation_world_desired: np.ndarray
 ) -> np.ndarray:
     """Rotation vector (rad, world frame) turning the current orientation into the desired one."""
-    return pin.log3(rotation_world_desired @ rotation_world_current.T)
+    return pin.log3(rotation_world_desired.dot(rotation_world_current.T))
 
 
 _EYE3 = np.eye(3)
@@ -103,7 +103,7 @@ def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
         drift_lin = drift[:3] - r_cross @ drift[3:] + pin.skew(omega) @ omega_x_r
     kp, kd = gains.swing_kp, gains.swing_kd
     # per axis on floats (cheaper than numpy on 3-vectors, the same numbers)
-    b[:3] = [
+    b[0], b[1], b[2] = [
         a_d + kd * (v_d - v) + kp * (p_d - p) - j_dot_v
         for a_d, v_d, v, p_d, p, j_dot_v in zip(
             refs.a_swing_world.tolist(),
@@ -119,7 +119,7 @@ def fill_swing(a, b, model, terms, refs, gains, with_orientation: bool) -> None:
         rotation_d = refs.rotation_world_swing if refs.rotation_world_swing is not None else _EYE3
         error = orientation_error_world(foot.rotation_world_sole, rotation_d)
         a[3:, :nv] = foot.jacobian[3:]
-        b[3:] = [
+        b[3], b[4], b[5] = [
             kp * e - kd * w - j_dot_w
             for e, w, j_dot_w in zip(
                 error.tolist(), twist[3:].tolist(), drift[3:].tolist(), strict=True
@@ -186,9 +186,9 @@ def fill_base_orientation_targets(a, b, model, terms, refs, gains) -> None:
     """Eq. 16's b (3); a is left as :func:`fill_base_orientation_rows` wrote it."""
     rotation_d = refs.rotation_world_base if refs.rotation_world_base is not None else _EYE3
     error_world = orientation_error_world(terms.rotation_world_base, rotation_d)
-    error_local = terms.rotation_world_base.T @ error_world
+    error_local = terms.rotation_world_base.T.dot(error_world)
     kp, kd = gains.base_kp, gains.base_kd
-    b[:] = [
+    b[0], b[1], b[2] = [
         kp * e - kd * w
         for e, w in zip(error_local.tolist(), terms.omega_base_local.tolist(), strict=True)
     ]

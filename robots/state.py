@@ -22,9 +22,9 @@ def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray,
     q = np.array(qpos, dtype=float)
     v = np.array(qvel, dtype=float)
     w, x, y, z = q[3:7].tolist()
-    q[3:7] = (x, y, z, w)
+    q[3], q[4], q[5], q[6] = x, y, z, w
     rotation_world_base = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
-    v[0:3] = qvel[0:3] @ rotation_world_base  # R^T v
+    v[0:3] = qvel[0:3].dot(rotation_world_base)  # R^T v
     return q, v
 
 
