@@ -235,7 +235,6 @@ class CascadeLevel:
     def _qp(self, k, level, st: CascadeState, AZ, moving_eq: bool, G, lower, upper):
         """Level k through its LevelSolver (least squares of the equalities, then the QP);
         returns the solution and the QP's linear term g."""
-        cfg = self.settings
         A, b, w, _, _, _, sw = level.stacked
         x, Z, r = st.x, st.Z, st.r
         if moving_eq:
@@ -243,7 +242,7 @@ class CascadeLevel:
             sqrt_w = np.sqrt(w)
             Ab = sqrt_w[:, None] * AZ
             H = Ab.T.dot(Ab)
-            H.flat[:: r + 1] += cfg.regularization
+            H += self._eps_identity(r)  # eps on the diagonal (a flat-iterator slice costs more)
             g = -Ab.T.dot(sqrt_w * (b - A.dot(x)))
         else:
             H, g = self._eps_identity(r), np.zeros(r)
