@@ -133,16 +133,25 @@ class PolygonSupport:
         inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
         return edge, np.stack((edge[:, 1], -edge[:, 0]), axis=1), inverse
 
+    @cached_property
+    def _vertex_normals(self) -> list[tuple[float, float, float, float]]:
+        """(vertex x, y, outward normal x, y) of each edge, as floats (the inside test)."""
+        vertices, normals = self.vertices_world.tolist(), self._edges[1].tolist()
+        return [(*v, *n) for v, n in zip(vertices, normals, strict=True)]
+
     def project(self, point_world: np.ndarray) -> np.ndarray:
         v = self.vertices_world
         p = np.asarray(point_world, dtype=float)
         if len(v) == 1:
             return v[0].copy()
-        edge, outward, inverse_length2 = self._edges
+        # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0 (on
+        # floats: the usual case, the CoP inside, without numpy's overhead)
+        if len(v) >= 3:
+            x, y = p.tolist()
+            if all((x - vx) * nx + (y - vy) * ny <= 0.0 for vx, vy, nx, ny in self._vertex_normals):
+                return p.copy()
+        edge, _, inverse_length2 = self._edges
         rel = p - v
-        # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0
-        if len(v) >= 3 and max(np.einsum("ij,ij->i", rel, outward).tolist()) <= 0.0:
-            return p.copy()
         # the closest point of each edge, then the closest of those
         t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)
         closest = v + t[:, None] * edge

@@ -139,7 +139,7 @@ class GaitScheduler:
         self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
         self._stopping = False
         self._last_adjustment: StepAdjustmentResult | None = None
-        self._hull: tuple[np.ndarray, PolygonSupport] | None = None  # feet xy, their hull
+        self._hull: tuple[list[float], PolygonSupport] | None = None  # feet xy, their hull
 
     def update(
         self, t_s: float, dcm_world: np.ndarray, p_feet_world: dict[str, np.ndarray]
@@ -268,9 +268,12 @@ class GaitScheduler:
     def _double_support(self, p_feet_world) -> PolygonSupport:
         """The hull of both soles, rebuilt only when a sole moved by more than
         HULL_REUSE_M since it was last built (standing feet barely move)."""
-        feet = np.concatenate([p_feet_world["left"][:2], p_feet_world["right"][:2]])
+        feet = p_feet_world["left"].tolist()[:2] + p_feet_world["right"].tolist()[:2]
         cached = self._hull
-        if cached is not None and max(map(abs, (cached[0] - feet).tolist())) <= HULL_REUSE_M:
+        moved = (
+            0.0 if cached is None else max(abs(a - b) for a, b in zip(cached[0], feet, strict=True))
+        )
+        if cached is not None and moved <= HULL_REUSE_M:
             return cached[1]
         hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
         self._hull = (feet, hull)
