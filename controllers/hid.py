@@ -90,7 +90,6 @@ class HierarchicalInverseDynamics:
         self.cascade = QPCascade(model.n_variables, cascade_settings)
         self.failures = 0
         self._last_tau = np.zeros(len(model.v_index_actuated))
-        self._ones_x, self._ones_tau = np.ones(model.n_variables), np.ones(len(self._last_tau))
         n = model.n_variables
         weights = np.full(n, REGULARIZATION_WEIGHT_ACCELERATION)
         weights[model.nv :] = REGULARIZATION_WEIGHT_FORCE
@@ -172,7 +171,7 @@ class HierarchicalInverseDynamics:
                 f"QP solver error: {error}", None, t1 - t0, time.perf_counter() - t1
             )
         t2 = time.perf_counter()
-        finite = math.isfinite(result.x.dot(self._ones_x))  # NaN or inf anywhere
+        finite = math.isfinite(sum(result.x.tolist()))  # NaN or inf anywhere
         physics_held = result.infeasible_level is None and (
             result.failed_level is None or result.failed_level >= PHYSICAL_LEVELS
         )
@@ -182,7 +181,7 @@ class HierarchicalInverseDynamics:
             nv = self.model.nv
             limits = self.model.torque_limits
             tau = np.minimum(np.maximum(self._physics.torques(result.x, terms), -limits), limits)
-            if not math.isfinite(tau.dot(self._ones_tau)):  # e.g. infinite torque limits
+            if not math.isfinite(sum(tau.tolist())):  # e.g. infinite torque limits
                 self.failures += 1
                 return self._fallback("non-finite torques", result, t1 - t0, t2 - t1)
             if not result.solved:

@@ -74,10 +74,9 @@ NO_FALL = FallCheck(False, "")
 def check_state(data: mujoco.MjData) -> FallCheck:
     """A non-finite position or velocity (checked before the controller sees the state).
 
-    One dot product each: a NaN or inf anywhere makes it non-finite (a finite state whose
-    squares overflow, above 1e154, has blown up anyway)."""
-    qpos, qvel = data.qpos, data.qvel
-    if not math.isfinite(qpos.dot(qpos) + qvel.dot(qvel)):
+    One sum: a NaN or inf anywhere makes it non-finite (a finite state whose sum overflows,
+    above 1e308, has blown up anyway)."""
+    if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
         return FallCheck(True, "non-finite state", unstable=True)
     return NO_FALL
 
