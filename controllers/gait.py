@@ -270,11 +270,10 @@ class GaitScheduler:
         HULL_REUSE_M since it was last built (standing feet barely move)."""
         feet = p_feet_world["left"].tolist()[:2] + p_feet_world["right"].tolist()[:2]
         cached = self._hull
-        moved = (
-            0.0 if cached is None else max(abs(a - b) for a, b in zip(cached[0], feet, strict=True))
-        )
-        if cached is not None and moved <= HULL_REUSE_M:
-            return cached[1]
+        if cached is not None:
+            moved = max(abs(a - b) for a, b in zip(cached[0], feet, strict=True))
+            if moved <= HULL_REUSE_M:
+                return cached[1]
         hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
         self._hull = (feet, hull)
         return hull

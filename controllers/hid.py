@@ -81,9 +81,9 @@ class HierarchicalInverseDynamics:
         self.gains = gains if gains is not None else TaskGains()
         if cascade_settings is None:
             # rank-0 rows are torques (N m) and contact wrench rows (N, N m): a violation of
-            # 1e-2 of either is numerical noise of the null space and OSQP, not infeasibility
-            # and no copies of the rows in the results: residual norms are read (by tests and
-            # diagnostics) right after the tick, never after the next one
+            # 1e-2 of either is numerical noise of the null space and OSQP, not infeasibility.
+            # No copies of the rows in the results: their residual norms are read (by tests
+            # and diagnostics) right after the tick, never after the next one.
             cascade_settings = CascadeSettings(
                 physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-2, copy_rows=False
             )

@@ -234,9 +234,11 @@ class PhysicsLevels:
                 out=passive.b,
             )
         stance, unloaded = eq.equalities[-2], eq.equalities[-1]
-        switched = refs.stance_sides != self._stance  # only a contact switch changes the rows
+        # only a contact switch changes the unloaded sole's rows and the zero contact rows of
+        # a sole that is not in stance
+        switched = refs.stance_sides != self._stance
         _fill_stance(stance.A, stance.b, model, terms, refs, gains, clear_swing=switched)
-        if switched:  # of the unloaded sole, nor its zero stance rows
+        if switched:
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
         limits, cones = self.inequalities.inequalities

@@ -206,9 +206,7 @@ def nearest_point(G, lower, upper, side=None, max_steps=None, compliance=None):
             rows = G[active]
             target = np.where(side > 0, upper, lower)[active]
             infinite = ~np.isfinite(target)
-            if np.count_nonzero(
-                infinite
-            ):  # a (warm) working row whose bound is now infinite leaves
+            if np.count_nonzero(infinite):  # a (warm) working row whose bound is now infinite
                 side[active[infinite]] = 0
                 continue
             gram = rows.dot(rows.T)
