@@ -153,11 +153,10 @@ class LevelSolver:
         n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
         if self.try_least_squares:
             if feasibility_first:  # H = eps I, g = 0: z = 0, if no row excludes it
-                z = np.zeros(n_z)
-                if n_rows and not (
+                feasible = not n_rows or (
                     max(lower.tolist()) <= LS_TOL and min(upper.tolist()) >= -LS_TOL
-                ):
-                    z = None
+                )
+                z = np.zeros(n_z) if feasible else None
             else:
                 z = self._least_squares(H, g)
                 if z is not None and n_rows and not within(G @ z, lower, upper):
