@@ -11,7 +11,7 @@ Two ways to build them. The constructors (``EqualityTask(...)``, ``InequalityTas
 controller that rebuilds the same problem every tick instead keeps *persistent* tasks:
 :meth:`Level.from_buffers` checks the shapes and weights once and keeps views into arrays the
 caller overwrites in place each tick; the cascade then refuses NaN (and inf outside one-sided
-bounds) with one cheap check of the stacked arrays per solve (:meth:`Level.check_finite`).
+bounds) with one cheap check of the stacked arrays per solve (:func:`check_levels`).
 """
 
 from __future__ import annotations
@@ -205,7 +205,6 @@ class Level:
         level = cls(tuple(eq_tasks), tuple(in_tasks))
         level.__dict__["stacked"] = (A, b, w, C, lo, hi, sw)
         level.__dict__["_persistent"] = values
-        level.__dict__["_ones"] = np.ones(values.shape[0])
         level.__dict__["_bounds"] = bounds if m_in else None
         level.__dict__["_group"] = group
         level.__dict__["_columns_checked"] = n
@@ -248,21 +247,13 @@ class Level:
         naming the task when A, b or C hold NaN or inf, a bound is NaN or lower > upper.
         Constructed levels were checked when their tasks were built; this returns at once.
 
-        The fast test is one sum over A, b and C (a dot product with ones: NaN or inf
-        anywhere makes it non-finite; a finite sum that overflows only sends us to the exact
-        test) and a count of NaN among the bounds (they may be infinite). lower <= upper is
-        the writer's duty: it is only checked, with everything else, once a fast test has
-        failed.
+        The fast test is that of the level's buffer group (:meth:`BufferGroup.finite`);
+        lower <= upper is the writer's duty: it is only checked, with everything else, once
+        the fast test has failed.
         """
-        values = self.__dict__.get("_persistent")
-        if values is None:
-            return
-        bounds = self.__dict__["_bounds"]
-        if math.isfinite(values.dot(self.__dict__["_ones"])) and (
-            bounds is None or not np.count_nonzero(np.isnan(bounds))
-        ):
-            return
-        self._check_values(index)
+        group = self.__dict__.get("_group")
+        if group is not None and not group.finite():
+            self._check_values(index)
 
     def _check_values(self, index: int) -> None:
         """The exact test of :meth:`check_finite`, task by task."""
@@ -355,7 +346,10 @@ class BufferGroup:
         self.generation = 0  # solves over these levels so far (:func:`check_levels` counts)
 
     def finite(self) -> bool:
-        """The fast test of :meth:`Level.check_finite`, for every level of the group at once."""
+        """Whether A, b, C and the bounds of every level of the group may all be valid: one sum
+        over the values (NaN or inf anywhere makes it non-finite; a finite sum that overflows
+        only sends the caller to the exact test) and a count of NaN among the bounds (they may
+        be infinite)."""
         return math.isfinite(self.values.dot(self.ones)) and not np.count_nonzero(
             np.isnan(self.bounds)
         )
