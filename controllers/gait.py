@@ -11,8 +11,13 @@ Phases:
 - ``single_support``: step i. At its start the DCM boundary values are replanned (Eq. 4-5) from
   the stance foot's measured position and the next nominal footprints; the swing trajectory is
   planned from the swing foot's measured position. Every tick the measured DCM gives the
-  adjusted landing point (Eq. 6-8), which the swing trajectory reaches smoothly. When the step
-  time T is up the support switches, wherever the swing foot is (as in the paper).
+  adjusted landing point (Eq. 6-8), which the swing trajectory reaches smoothly; in the
+  ``timing`` mode the step time T as well (:mod:`controllers.step_timing`), and the swing
+  trajectory is re-solved to the new end time. When T is up the support switches, wherever the
+  swing foot is (as in the paper). The landing point is bounded by the region the swing leg
+  reaches, placed at the stance foot in the robot's heading at the step's start. In the last
+  part of the swing (the swing's freeze) the timing mode's landing point and T are frozen: the
+  step ends when the recorded T says.
 
 Parameter changes (`GaitParameters`): timing and geometry at the next step start, the DCM gain
 and step adjustment at once (the next tick).
@@ -29,13 +34,16 @@ from controllers.dcm_control import PointSupport, PolygonSupport, RectangleSuppo
 from controllers.dcm_planner import DcmPlan, plan_dcm
 from controllers.footsteps import other_side
 from controllers.gait_parameters import GaitParameters
+from controllers.reachable_region import ReachableRegion, WorldRegion
 from controllers.records import frozen_record
 from controllers.step_adjustment import (
-    ReachabilityLimits,
+    StepAdjustmentMode,
     StepAdjustmentParameters,
     StepAdjustmentResult,
     adjust_step,
+    adjust_step_and_timing,
 )
+from controllers.step_timing import StepTimingQP
 from controllers.swing import (
     POWERS,
     SwingParameters,
@@ -46,6 +54,7 @@ from controllers.swing import (
 )
 
 RETARGET_THRESHOLD_M = 5e-4
+RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
 HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
 FIRST_STANCE_SIDE = "left"
 
@@ -65,6 +74,7 @@ class GaitReference:
     swing: SwingState | None = None
     footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
     adjustment: StepAdjustmentResult | None = None
+    region: WorldRegion | None = None  # where the swing foot may land (single support)
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,9 +114,10 @@ class GaitScheduler:
         cop_in_foot: bool,
         parameters: GaitParameters | None = None,
         n_preview_steps: int = 5,
-        limits: ReachabilityLimits | None = None,
+        region: ReachableRegion | None = None,
         swing_landing_speed_m_s: float = 0.0,
         swing_freeze_fraction: float = SwingParameters.min_replan_fraction,
+        timing_qp: StepTimingQP | None = None,
     ) -> None:
         if n_preview_steps < 2:
             raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
@@ -115,7 +126,8 @@ class GaitScheduler:
         self.cop_in_foot = cop_in_foot
         self.parameters = parameters if parameters is not None else GaitParameters()
         self.n_preview_steps = n_preview_steps
-        self.limits = limits if limits is not None else ReachabilityLimits()
+        self.region = region  # None: landing points are never clipped
+        self.timing_qp = timing_qp if timing_qp is not None else StepTimingQP()
         self._adjustment_parameters: StepAdjustmentParameters | None = None
         self._swing_parameters = SwingParameters(  # validates; the apex comes per step
             landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
@@ -139,12 +151,21 @@ class GaitScheduler:
         self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
         self._stopping = False
         self._last_adjustment: StepAdjustmentResult | None = None
+        self._step_duration_s = self.parameters.step_duration_s  # T of the current step
+        self._region_world: WorldRegion | None = None
+        self._heading_rad = 0.0
         self._hull: tuple[list[float], PolygonSupport] | None = None  # feet xy, their hull
 
     def update(
-        self, t_s: float, dcm_world: np.ndarray, p_feet_world: dict[str, np.ndarray]
+        self,
+        t_s: float,
+        dcm_world: np.ndarray,
+        p_feet_world: dict[str, np.ndarray],
+        heading_rad: float = 0.0,
     ) -> GaitReference:
-        """Advance the schedule to `t_s` and return this tick's references."""
+        """Advance the schedule to `t_s` and return this tick's references. ``heading_rad``:
+        the robot's yaw, which orients the reachable region of the next step."""
+        self._heading_rad = heading_rad
         if self.phase == "stand" and self.parameters.walking:
             if t_s - self.phase_start_s >= self.parameters.stand_before_walk_s and self._move.done(
                 t_s
@@ -153,8 +174,8 @@ class GaitScheduler:
         if self.phase == "transfer" and self._move.done(t_s):
             self._start_step(self.phase_start_s + self.parameters.transfer_duration_s, p_feet_world)
         if self.phase == "single_support":
-            if t_s - self.phase_start_s >= self._plan.step_duration_s - 1e-9:
-                self._finish_step(self.phase_start_s + self._plan.step_duration_s, p_feet_world)
+            if t_s - self.phase_start_s >= self._step_duration_s - 1e-9:
+                self._finish_step(self.phase_start_s + self._step_duration_s, p_feet_world)
         if self.phase == "single_support":
             return self._single_support_reference(t_s, dcm_world)
         return self._double_support_reference(t_s, p_feet_world)
@@ -218,6 +239,12 @@ class GaitScheduler:
             replace(self._swing_parameters, apex_height_m=p.swing_apex_m),
         )
         self._last_adjustment = None
+        self._step_duration_s = p.step_duration_s
+        self._region_world = (
+            None
+            if self.region is None
+            else self.region.in_world(self._plan.footprints_world[0], self._heading_rad, swing_side)
+        )
         self.phase, self.phase_start_s = "single_support", t_s
 
     def _finish_step(self, t_s: float, p_feet_world) -> None:
@@ -234,7 +261,7 @@ class GaitScheduler:
 
     def _enter_stand(self, t_s: float, p_feet_world) -> None:
         middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
-        xi_now = self._plan.desired(self._plan.step_duration_s)
+        xi_now = self._plan.desired(self._step_duration_s)
         self._move = _DcmMove.between(
             t_s,
             self.parameters.transfer_duration_s,
@@ -245,6 +272,7 @@ class GaitScheduler:
             np.zeros(2),
         )
         self._plan, self._swing, self._stance_support = None, None, None
+        self._region_world = None
         self.phase, self.phase_start_s = "stand", t_s
 
     # -- references -----------------------------------------------------------------------
@@ -263,6 +291,7 @@ class GaitScheduler:
             swing=None,
             footprints_world=None,
             adjustment=None,
+            region=None,
         )
 
     def _double_support(self, p_feet_world) -> PolygonSupport:
@@ -282,13 +311,17 @@ class GaitScheduler:
         t_step = t_s - self.phase_start_s
         plan = self._plan
         swing_side = other_side(self._stance_side)
-        adjustment = adjust_step(
-            plan, dcm_world, t_step, self._step_adjustment_parameters(), landing_side=swing_side
-        )
-        if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
-            RETARGET_THRESHOLD_M
-        ):
-            self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
+        parameters = self._step_adjustment_parameters()
+        if parameters.mode is StepAdjustmentMode.TIMING:
+            adjustment = self._adjust_step_and_timing(t_step, dcm_world)
+        else:
+            adjustment = adjust_step(
+                plan, dcm_world, t_step, parameters, swing_side, self._region_world
+            )
+            if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
+                RETARGET_THRESHOLD_M
+            ):
+                self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
         return frozen_record(
@@ -304,15 +337,50 @@ class GaitScheduler:
             swing=self._swing.evaluate(t_step),
             footprints_world=plan.footprints_world,
             adjustment=adjustment,
+            region=self._region_world,
         )
 
+    def _adjust_step_and_timing(self, t_step: float, dcm_world) -> StepAdjustmentResult:
+        """The timing mode: landing point and T from the QP, the swing re-solved to both; in
+        the swing's freeze, the last decision stands (it is what the foot executes)."""
+        swing = self._swing
+        last = self._last_adjustment
+        if (
+            not swing.can_retarget(t_step)
+            and last is not None
+            and last.mode is (StepAdjustmentMode.TIMING)
+        ):
+            return last
+        region = self._region_world
+        if region is None:
+            region = ReachableRegion.unlimited().in_world(
+                self._plan.footprints_world[0], self._heading_rad, other_side(self._stance_side)
+            )
+        adjustment, _ = adjust_step_and_timing(
+            self._plan,
+            dcm_world,
+            t_step,
+            self.timing_qp,
+            region,
+            next_step_duration_s=self.parameters.step_duration_s,
+            current_step_duration_s=self._step_duration_s,
+        )
+        big_t = adjustment.step_duration_s
+        moved = math.hypot(*(adjustment.landing_world - swing.target_world[:2]))
+        if abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
+            self._swing = swing.retimed(t_step, adjustment.landing_world, big_t)
+        elif moved > RETARGET_THRESHOLD_M:
+            self._swing = swing.retargeted(t_step, adjustment.landing_world)
+        self._step_duration_s = self._swing.step_duration_s
+        return adjustment
+
     def _step_adjustment_parameters(self) -> StepAdjustmentParameters:
-        """The switch and limits of step adjustment as they are now (either may change at any
+        """The mode and region of step adjustment as they are now (either may change at any
         tick), built again only when one did."""
-        enabled, limits = self.parameters.step_adjustment, self.limits
+        mode, region = self.parameters.step_adjustment, self.region
         cached = self._adjustment_parameters
-        if cached is None or cached.enabled != enabled or cached.limits is not limits:
-            cached = self._adjustment_parameters = StepAdjustmentParameters(enabled, limits)
+        if cached is None or cached.mode is not mode or cached.region is not region:
+            cached = self._adjustment_parameters = StepAdjustmentParameters(mode, region)
         return cached
 
     def _foot_support(self, center_xy: np.ndarray) -> SupportRegion:

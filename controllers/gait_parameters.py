@@ -6,6 +6,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from controllers.step_adjustment import StepAdjustmentMode
+
 # name: (min, max, unit, when it takes effect)
 PARAMETER_RANGES: dict[str, tuple[float, float, str, str]] = {
     "step_duration_s": (0.2, 1.5, "s", "next step"),
@@ -28,7 +30,8 @@ class GaitParameters:
     step_width_m: lateral distance between the left and right footprints.
     swing_apex_m: height of the swing sole at mid-swing.
     dcm_gain_per_s: K_xi of Eq. 12-13.
-    step_adjustment: Eq. 6-8 on or off.
+    step_adjustment: off, location (Eq. 6-8) or timing (location and step time); a bool or
+        "on" is read as off/location.
     walking: False: stand (finish the current step, then double support).
     stand_before_walk_s: standing time before the initial DCM transfer starts.
     transfer_duration_s: the initial double-support shift of the DCM onto the first stance foot.
@@ -39,14 +42,17 @@ class GaitParameters:
     step_width_m: float = 0.2
     swing_apex_m: float = 0.05
     dcm_gain_per_s: float = 3.0
-    step_adjustment: bool = True
+    step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
     walking: bool = True
     stand_before_walk_s: float = 0.5
     transfer_duration_s: float = 1.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
         for f in fields(self):
             value = getattr(self, f.name)
+            if f.name == "step_adjustment":
+                continue
             if f.name in PARAMETER_RANGES:
                 low, high, unit, _ = PARAMETER_RANGES[f.name]
                 if isinstance(value, bool) or not isinstance(value, (int, float)):

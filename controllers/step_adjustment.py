@@ -11,56 +11,75 @@ Eq. 6 as typed in the paper has e^(w0 (t - T)); with t the time since the step b
 at the end of the step is the expression above (Eq. 3 run for the remaining T - t), which is
 what is implemented. With the DCM on its plan, xi_{0,i+1,es} = xi_{0,i+1} and mod = 0.
 
-The landing point is then clipped to a reachable region: a box of half-sizes
-(``forward_m``, ``lateral_m``) around the nominal footprint, and never closer than
-``min_lateral_separation_m`` to the stance foot laterally, on the swing foot's own side (the
-feet never cross). Where the two disagree, the no-crossing bound wins.
+The landing point is then clipped to the region the swing leg can reach, relative to the stance
+foot in the robot's heading frame (:mod:`controllers.reachable_region`). The modes:
+``off`` (the feet land on the plan), ``location`` (the paper: Eq. 6-8) and ``timing`` (the
+landing point and the step time, :mod:`controllers.step_timing`, beyond the paper).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from enum import Enum
 
 import numpy as np
 
 from controllers.dcm_planner import DcmPlan
+from controllers.reachable_region import ReachableRegion, WorldRegion
 from controllers.records import frozen_record
+from controllers.step_timing import StepTimingProblem, StepTimingQP, StepTimingResult
 
 
-@dataclass(frozen=True)
-class ReachabilityLimits:
-    """Reachable landing region (world x forward, y lateral, in m).
+class StepAdjustmentMode(str, Enum):
+    """What step adjustment may change: nothing, where the foot lands, or where and when."""
 
-    ``forward_m`` and ``lateral_m`` (>= 0) are half-sizes of a box around the nominal footprint;
-    ``min_lateral_separation_m`` is the least lateral distance from the stance foot on the
-    swing foot's side (negative values allow crossing by that much; -inf disables the bound).
-    """
+    OFF = "off"
+    LOCATION = "location"  # the paper, Eq. 6-8
+    TIMING = "timing"  # landing point and step time (controllers.step_timing)
 
-    forward_m: float = 0.25
-    lateral_m: float = 0.15
-    min_lateral_separation_m: float = 0.1
+    def __bool__(self) -> bool:
+        """Any mode but ``off`` adjusts the step."""
+        return self is not StepAdjustmentMode.OFF
 
-    def __post_init__(self) -> None:
-        for name in ("forward_m", "lateral_m"):
-            value = getattr(self, name)
-            if not (value >= 0.0):
-                raise ValueError(f"{name} must be >= 0 m (inf: no bound), got {value}")
-        if math.isnan(self.min_lateral_separation_m) or self.min_lateral_separation_m == math.inf:
-            value = self.min_lateral_separation_m
-            raise ValueError(f"min_lateral_separation_m must be a number < inf, got {value}")
+    def __str__(self) -> str:
+        return self.value
 
-
-UNLIMITED = ReachabilityLimits(math.inf, math.inf, -math.inf)
-"""No reachability limit at all: the landing point is never clipped."""
+    @classmethod
+    def parse(cls, value) -> StepAdjustmentMode:
+        """A mode from its name, ``on`` (an alias of ``location``) or a bool (on/off)."""
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, bool):
+            return cls.LOCATION if value else cls.OFF
+        if isinstance(value, str):
+            name = value.strip().lower()
+            if name == "on":
+                return cls.LOCATION
+            for mode in cls:
+                if mode.value == name:
+                    return mode
+        raise ValueError(
+            f"unknown step adjustment mode {value!r}; valid: off, on (= location), location, timing"
+        )
 
 
 @dataclass(frozen=True)
 class StepAdjustmentParameters:
-    """Whether step adjustment is on (off: the modification is zero) and the reachable region."""
+    """The mode of step adjustment and the reachable landing region (stance-foot heading frame).
 
-    enabled: bool = True
-    limits: ReachabilityLimits = ReachabilityLimits()
+    ``region`` None: no bound (the landing point is never clipped).
+    """
+
+    mode: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    region: ReachableRegion | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mode", StepAdjustmentMode.parse(self.mode))
+
+    @property
+    def enabled(self) -> bool:
+        return bool(self.mode)
 
 
 @dataclass(frozen=True, eq=False)
@@ -70,6 +89,8 @@ class StepAdjustmentResult:
     ``landing_unclipped_world`` is u_{i+1,es} of Eq. 7 (computed even when disabled, for
     display); ``landing_world`` is where the swing foot should land (nominal when disabled);
     ``modification_world`` = landing_world - nominal (Eq. 8 after clipping, zero when disabled).
+    ``step_duration_s`` is the step time the result stands for: the plan's T, except in the
+    ``timing`` mode (:func:`adjust_step_and_timing`).
     """
 
     predicted_end_dcm_world: np.ndarray
@@ -81,6 +102,9 @@ class StepAdjustmentResult:
     clipped: bool
     clip_distance_m: float
     enabled: bool
+    mode: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    step_duration_s: float = math.nan  # T of this step: the plan's, or the adapted one (timing)
+    nominal_step_duration_s: float = math.nan
 
 
 def predict_end_of_step_dcm(
@@ -105,21 +129,6 @@ def footprint_for_boundary(
     return (next_boundary_dcm_world - predicted_end_dcm_world * grow) / (1.0 - grow)
 
 
-def clip_landing(
-    landing_world, nominal_world, stance_world, landing_side: str, limits
-) -> np.ndarray:
-    """Clip a landing point to the reachable box around the nominal footprint, feet not crossing."""
-    x, y = float(landing_world[0]), float(landing_world[1])
-    x_nom, y_nom = float(nominal_world[0]), float(nominal_world[1])
-    x = min(max(x, x_nom - limits.forward_m), x_nom + limits.forward_m)
-    y = min(max(y, y_nom - limits.lateral_m), y_nom + limits.lateral_m)
-    if landing_side == "left":
-        y = max(y, float(stance_world[1]) + limits.min_lateral_separation_m)
-    else:
-        y = min(y, float(stance_world[1]) - limits.min_lateral_separation_m)
-    return np.array([x, y])
-
-
 def infer_landing_side(plan: DcmPlan) -> str:
     """The side of the swing foot from the nominal footprints: left if u_1 is left of u_0."""
     dy = plan.footprints_world[1, 1] - plan.footprints_world[0, 1]
@@ -134,6 +143,7 @@ def adjust_step(
     time_in_step_s: float,
     parameters: StepAdjustmentParameters = StepAdjustmentParameters(),
     landing_side: str | None = None,
+    region_world: WorldRegion | None = None,
 ) -> StepAdjustmentResult:
     """Landing point of the current swing foot from the measured DCM. Implements Eq. 6, 7 and 8.
 
@@ -141,46 +151,90 @@ def adjust_step(
     nominal landing). With only one previewed step left (n = 1) there is no xi_{0,i+2}: the foot
     lands on the predicted DCM (the capture point), where the robot can stand still.
     ``landing_side`` ("left"/"right", the swing foot) is inferred from the footprints if None.
+    ``region_world``: the reachable region placed at the stance foot; None: the parameters'
+    region at heading 0. The step time is the plan's in every mode here (``timing``:
+    :func:`adjust_step_and_timing`).
     """
     if plan.n_steps < 1:
         raise ValueError("step adjustment needs a plan with at least one previewed step (n >= 1)")
-    # Eq. 6 and 7 axis by axis on floats (cheaper than numpy on 2-vectors, the same numbers)
-    xi = np.asarray(dcm_measured_world, dtype=float).tolist()
-    u = plan.footprints_world
+    xi = np.asarray(dcm_measured_world, dtype=float)
     omega, big_t = plan.omega_per_s, plan.step_duration_s
-    stance, nominal = u[0], u[1]
-    predicted = [
-        predict_end_of_step_dcm(xi_k, u_k, omega, time_in_step_s, big_t)
-        for xi_k, u_k in zip(xi, stance.tolist(), strict=True)
-    ]
+    stance, nominal = plan.footprints_world[0], plan.footprints_world[1]
+    predicted = predict_end_of_step_dcm(xi, stance, omega, time_in_step_s, big_t)  # Eq. 6
     if plan.n_steps >= 2:
-        boundary = plan.boundary_dcm_world[2].tolist()
-        unclipped = [
-            footprint_for_boundary(xi_k, b_k, omega, big_t)
-            for xi_k, b_k in zip(predicted, boundary, strict=True)
-        ]
+        unclipped = footprint_for_boundary(predicted, plan.boundary_dcm_world[2], omega, big_t)
     else:
         unclipped = predicted
-    nominal_xy = nominal.tolist()
     if parameters.enabled:
-        side = landing_side or infer_landing_side(plan)
-        landing = clip_landing(unclipped, nominal_xy, stance, side, parameters.limits)
-        landing_xy = landing.tolist()
-        clip_distance = math.hypot(unclipped[0] - landing_xy[0], unclipped[1] - landing_xy[1])
+        if region_world is None:
+            region_world = _region_at(parameters, stance, landing_side or infer_landing_side(plan))
+        landing = unclipped if region_world is None else region_world.nearest(unclipped)
     else:
-        landing, landing_xy = nominal.copy(), nominal_xy
-        clip_distance = 0.0
+        landing = nominal.copy()
+    return _result(plan, predicted, unclipped, landing, parameters.mode, big_t)
+
+
+def adjust_step_and_timing(
+    plan: DcmPlan,
+    dcm_measured_world,
+    time_in_step_s: float,
+    qp: StepTimingQP,
+    region_world: WorldRegion,
+    next_step_duration_s: float | None = None,
+    current_step_duration_s: float | None = None,
+) -> tuple[StepAdjustmentResult, StepTimingResult]:
+    """Landing point and step time from the measured DCM (the ``timing`` mode): the QP of
+    :mod:`controllers.step_timing` on this step's plan. ``next_step_duration_s`` (T_1): the
+    next step's nominal time, the plan's T if None; ``current_step_duration_s``: the T decided
+    so far in this step (the plan's if None)."""
+    if plan.n_steps < 1:
+        raise ValueError("step adjustment needs a plan with at least one previewed step (n >= 1)")
+    xi = np.asarray(dcm_measured_world, dtype=float)
+    problem = StepTimingProblem(
+        dcm_measured_world=xi,
+        stance_world=plan.footprints_world[0],
+        nominal_landing_world=plan.footprints_world[1],
+        next_boundary_dcm_world=plan.boundary_dcm_world[2] if plan.n_steps >= 2 else None,
+        omega_per_s=plan.omega_per_s,
+        time_in_step_s=time_in_step_s,
+        nominal_duration_s=plan.step_duration_s,
+        next_duration_s=next_step_duration_s or plan.step_duration_s,
+        region=region_world,
+        current_duration_s=current_step_duration_s,
+    )
+    timing = qp.solve(problem)
+    result = _result(
+        plan,
+        timing.predicted_end_dcm_world,
+        timing.landing_world,
+        timing.landing_world,
+        StepAdjustmentMode.TIMING,
+        timing.step_duration_s,
+    )
+    return result, timing
+
+
+def _region_at(parameters: StepAdjustmentParameters, stance_world, side: str):
+    return (
+        None if parameters.region is None else parameters.region.in_world(stance_world, 0.0, side)
+    )
+
+
+def _result(plan, predicted, unclipped, landing, mode, step_duration_s) -> StepAdjustmentResult:
+    nominal = plan.footprints_world[1]
+    clip_distance = math.hypot(*(unclipped - landing).tolist()) if mode else 0.0
     return frozen_record(
         StepAdjustmentResult,
-        predicted_end_dcm_world=np.array(predicted),
+        predicted_end_dcm_world=predicted,
         nominal_landing_world=nominal,
-        landing_unclipped_world=np.array(unclipped),
+        landing_unclipped_world=unclipped,
         landing_world=landing,
-        modification_unclipped_world=np.array(
-            [unclipped[0] - nominal_xy[0], unclipped[1] - nominal_xy[1]]
-        ),
-        modification_world=np.array([landing_xy[0] - nominal_xy[0], landing_xy[1] - nominal_xy[1]]),
+        modification_unclipped_world=unclipped - nominal,
+        modification_world=landing - nominal,
         clipped=clip_distance > 0.0,
         clip_distance_m=clip_distance,
-        enabled=parameters.enabled,
+        enabled=bool(mode),
+        mode=mode,
+        step_duration_s=step_duration_s,
+        nominal_step_duration_s=plan.step_duration_s,
     )

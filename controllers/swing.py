@@ -28,7 +28,8 @@ precomputed).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -81,10 +82,18 @@ def quintic_coefficients(p0, v0, a0, p1, v1, a1, duration_s: float) -> np.ndarra
     return np.array([p0, v0, 0.5 * a0, c3, c4, c5])
 
 
-def sextic_apex_coefficients(z0: float, z1: float, z_mid: float, dz1_ds: float = 0.0) -> np.ndarray:
-    """Coefficients (7,) in s = t / D: z(0)=z0, z(1)=z1, z(1/2)=z_mid, zero velocity and
-    acceleration at the start, zero acceleration and slope ``dz1_ds`` (dz/ds) at the end."""
-    s_mid = 0.5
+def sextic_apex_coefficients(
+    z0: float,
+    z1: float,
+    z_mid: float,
+    dz1_ds: float = 0.0,
+    dz0_ds: float = 0.0,
+    d2z0_ds2: float = 0.0,
+    s_mid: float = 0.5,
+) -> np.ndarray:
+    """Coefficients (7,) in s = t / D: z(0)=z0, z(1)=z1, z(s_mid)=z_mid, slope ``dz0_ds`` and
+    curvature ``d2z0_ds2`` at the start (zero: at rest), zero acceleration and slope ``dz1_ds``
+    (dz/ds) at the end."""
     rows = [
         [1, 0, 0, 0, 0, 0, 0],
         [0, 1, 0, 0, 0, 0, 0],
@@ -94,7 +103,8 @@ def sextic_apex_coefficients(z0: float, z1: float, z_mid: float, dz1_ds: float =
         [0, 0, 2, 6, 12, 20, 30],
         [s_mid**k for k in range(7)],
     ]
-    return np.linalg.solve(np.array(rows, dtype=float), np.array([z0, 0, 0, z1, dz1_ds, 0, z_mid]))
+    rhs = np.array([z0, dz0_ds, d2z0_ds2, z1, dz1_ds, 0, z_mid], dtype=float)
+    return np.linalg.solve(np.array(rows, dtype=float), rhs)
 
 
 POWERS = np.arange(7.0)
@@ -123,9 +133,9 @@ class SwingTrajectory:
     """Desired swing foot motion during one step (immutable; re-targeting returns a new one).
 
     The horizontal part is the quintic segment valid on [segment_start_s, T] (in time normalised
-    over the segment), the vertical part the sextic over [0, T]; each ``*_matrix`` holds the
-    position, velocity and acceleration coefficients (see :func:`derivative_matrix`). Build with
-    :meth:`plan`.
+    over the segment), the vertical part the sextic over [vertical_start_s, T] (0 until the step
+    time changes, :meth:`retimed`); each ``*_matrix`` holds the position, velocity and
+    acceleration coefficients (see :func:`derivative_matrix`). Build with :meth:`plan`.
     """
 
     step_duration_s: float
@@ -134,6 +144,8 @@ class SwingTrajectory:
     segment_start_s: float
     horizontal_matrix: np.ndarray
     vertical_matrix: np.ndarray
+    vertical_start_s: float = 0.0
+    apex_z_world_m: float = math.nan  # height of the sole at mid-swing
 
     @classmethod
     def plan(
@@ -165,6 +177,7 @@ class SwingTrajectory:
             0.0,
             derivative_matrix(horiz, step_duration_s),
             derivative_matrix(vert, step_duration_s),
+            apex_z_world_m=z_mid,
         )
 
     def evaluate(self, t_s: float) -> SwingState:
@@ -176,7 +189,8 @@ class SwingTrajectory:
         t = min(max(t_s, 0.0), big_t)
         s_h = (t - self.segment_start_s) / (big_t - self.segment_start_s)
         horiz = (s_h ** POWERS[:6]).dot(self.horizontal_matrix).reshape(3, 2)
-        vert = ((t / big_t) ** POWERS).dot(self.vertical_matrix)
+        v0 = self.vertical_start_s
+        vert = (((t - v0) / (big_t - v0)) ** POWERS).dot(self.vertical_matrix)
         state = np.concatenate((horiz, vert[:, None]), axis=1)
         if not 0.0 <= t_s <= big_t:
             state[1:] = 0.0
@@ -213,11 +227,60 @@ class SwingTrajectory:
         p, v, a = now.position_world[:2], now.velocity_world[:2], now.acceleration_world[:2]
         horiz = quintic_coefficients(p, v, a, target_xy, zero, zero, remaining)
         target = np.array([target_xy[0], target_xy[1], self.target_world[2]])
-        return SwingTrajectory(
-            self.step_duration_s,
-            self.parameters,
-            target,
-            t,
-            derivative_matrix(horiz, remaining),
-            self.vertical_matrix,
+        return replace(
+            self,
+            target_world=target,
+            segment_start_s=t,
+            horizontal_matrix=derivative_matrix(horiz, remaining),
+        )
+
+    def retimed(self, t_s: float, target_xy_world, step_duration_s: float) -> SwingTrajectory:
+        """Re-plan the rest of the swing at ``t_s`` to land on a new point at a new step time
+        (step timing adaptation, :mod:`controllers.step_timing`).
+
+        Horizontal: the quintic of :meth:`retargeted` over the new remaining time. Vertical:
+        from the current desired height, velocity and acceleration to the landing height (and
+        speed) at the new T, through the apex at the new mid-swing when that is still ahead by a
+        quarter of the remaining time (a sextic), else a quintic. Frozen like :meth:`retargeted`.
+        """
+        big_t = check_step_duration(step_duration_s)
+        if big_t == self.step_duration_s:
+            return self.retargeted(t_s, target_xy_world)
+        target_xy = np.asarray(target_xy_world, dtype=float)
+        if target_xy.shape != (2,):
+            raise ValueError(f"target_xy_world must be a 2-vector, got shape {target_xy.shape}")
+        if not big_t > t_s:
+            raise ValueError(f"the new step time {big_t} s must lie after now ({t_s} s)")
+        if not self.can_retarget(t_s):
+            return self
+        t = max(t_s, self.segment_start_s, self.vertical_start_s)
+        now = self.evaluate(t)
+        remaining = big_t - t
+        zero = np.zeros(2)
+        p, v, a = now.position_world, now.velocity_world, now.acceleration_world
+        horiz = quintic_coefficients(p[:2], v[:2], a[:2], target_xy, zero, zero, remaining)
+        z1 = float(self.target_world[2])
+        landing_speed = self.parameters.landing_speed_m_s
+        s_apex = (0.5 * big_t - t) / remaining
+        if s_apex >= 0.25:
+            vert = sextic_apex_coefficients(
+                p[2],
+                z1,
+                self.apex_z_world_m,
+                dz1_ds=-landing_speed * remaining,
+                dz0_ds=v[2] * remaining,
+                d2z0_ds2=a[2] * remaining**2,
+                s_mid=s_apex,
+            )
+        else:
+            quintic = quintic_coefficients(p[2], v[2], a[2], z1, -landing_speed, 0.0, remaining)
+            vert = np.append(quintic, 0.0)
+        return replace(
+            self,
+            step_duration_s=big_t,
+            target_world=np.array([target_xy[0], target_xy[1], z1]),
+            segment_start_s=t,
+            horizontal_matrix=derivative_matrix(horiz, remaining),
+            vertical_start_s=t,
+            vertical_matrix=derivative_matrix(vert, remaining),
         )

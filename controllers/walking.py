@@ -24,6 +24,7 @@ from its own motion (`RobotSpec.pendulum_frequency_rad_s`: the passive robot, 3.
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -36,9 +37,9 @@ from controllers.gait_parameters import GaitParameters
 from controllers.hid import HidResult, HierarchicalInverseDynamics
 from controllers.hierarchy import Hierarchy, get_preset
 from controllers.lipm import natural_frequency
+from controllers.reachable_region import ReachableRegion
 from controllers.records import frozen_record
 from controllers.references import TaskGains, TaskReferences
-from controllers.step_adjustment import ReachabilityLimits
 from controllers.swing import SwingParameters
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
@@ -57,6 +58,19 @@ PASSIVE_LANDING_SPEED_M_S = 0.2
 ACTIVE_SWING_FREEZE_FRACTION = 0.1
 COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
 # the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
+
+
+# The feet never come closer than their soles' width plus this (the no-crossing bound).
+FEET_CLEARANCE_M = 0.0
+
+
+def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
+    """Where the swing foot of robot ``spec`` can land: from its leg length, hip width and
+    hip height (controllers.reachable_region)."""
+    foot_width_m = 2.0 * max(f.half_width_m for f in spec.feet)
+    return ReachableRegion.from_leg(
+        spec.leg_length_m, spec.hip_width_m, hip_height_m, foot_width_m + FEET_CLEARANCE_M
+    )
 
 
 @dataclass(frozen=True)
@@ -99,19 +113,21 @@ class WalkingController:
         parameters: GaitParameters | None = None,
         hierarchy: Hierarchy | None = None,
         gains: TaskGains | None = None,
-        limits: ReachabilityLimits | None = None,
+        region: ReachableRegion | None = None,
     ) -> None:
         self.spec = spec
         self.model = WholeBodyModel(pin_model, spec)
         self.omega = spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m)
         foot = spec.feet[0]
+        if region is None:
+            region = reachable_region(spec, self.model.hip_height_m())
         self.gait = GaitScheduler(
             self.omega,
             foot.half_length_m - COP_MARGIN_M,
             foot.half_width_m - COP_MARGIN_M,
             cop_in_foot=spec.has_ankle_torque,
             parameters=parameters,
-            limits=limits,
+            region=region,
             swing_landing_speed_m_s=0.0 if spec.has_ankle_torque else PASSIVE_LANDING_SPEED_M_S,
             swing_freeze_fraction=(
                 ACTIVE_SWING_FREEZE_FRACTION
@@ -163,7 +179,9 @@ class WalkingController:
         (x, y, _), (v_x, v_y, _) = p_com.tolist(), v_com.tolist()
         dcm = np.array([x + v_x / self.omega, y + v_y / self.omega])  # Eq. 2: xi = x + x' / w0
         p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
-        gait = self.gait.update(t_s, dcm, p_feet)
+        r_base = terms.rotation_world_base
+        heading = math.atan2(r_base[1, 0], r_base[0, 0])
+        gait = self.gait.update(t_s, dcm, p_feet, heading)
         cop = dcm_control(
             dcm,
             gait.dcm_desired_world,

@@ -90,6 +90,21 @@ class WholeBodyModel:
         q[7:] = self.spec.nominal_joint_positions_rad
         return q
 
+    def hip_height_m(self) -> float:
+        """Height of the hip above the sole in the nominal posture (m), mean of both legs.
+
+        The hip is the first joint of the chain from the base to the sole frame (found from the
+        kinematic tree, not from joint names)."""
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, self.nominal_q())
+        heights = []
+        for frame_id in self.sole_frame_ids.values():
+            joint = self.model.frames[frame_id].parentJoint
+            while self.model.parents[joint] > 1:  # joint 1 is the free flyer
+                joint = self.model.parents[joint]
+            heights.append(data.oMi[joint].translation[2] - data.oMf[frame_id].translation[2])
+        return float(np.mean(heights))
+
     def compute(self, q: np.ndarray, v: np.ndarray) -> WholeBodyTerms:
         """All rigid-body terms at (q, v), Pinocchio's convention.
 

@@ -40,7 +40,7 @@ BENCH_SCENARIOS = ("stand", "walk", "step-in-place")
 # The passive robot falls 1.9 s after its first lift-off without step adjustment (README,
 # experiment B); the bench times it stepping with step adjustment on, so that a run of any
 # length measures the steady loop and not a fall.
-BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": True}}
+BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": "location"}}
 PARTS = ("state", "dynamics", "gait", "assembly", "qp", "controller", "mj_step")
 DEFAULT_DURATION_S = 5.0
 
@@ -190,7 +190,7 @@ def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> di
     physics = _physics_only(model, log, final_qpos)
     result = {
         "robot": config.robot,
-        "step_adjustment": config.step_adjustment,
+        "step_adjustment": str(config.step_adjustment),
         "qp_solver": qp_solver,
         "simulated_s": simulated,
         "ticks": ticks,
@@ -352,7 +352,7 @@ def format_report(report: dict) -> str:
             lines += [
                 "",
                 f"{name} [{r['robot']} ankles, step adjustment "
-                f"{'on' if r.get('step_adjustment', True) else 'off'}, qp solver {solver}]: "
+                f"{r.get('step_adjustment', 'location')}, qp solver {solver}]: "
                 f"{r['simulated_s']:.2f} s "
                 f"simulated, real-time factor {r['real_time_factor']:.2f}{spread} (physics alone "
                 f"{r['physics_only_real_time_factor']:.1f}, loop {r['slower_than_physics']:.1f}x "

@@ -47,7 +47,7 @@ def write_figures(result: ScenarioResult, out_dir: Path) -> list[Path]:
     status = f"fell at {result.time_to_fall_s:.2f} s" if result.fell else "no fall"
     label = (
         f"{c.name}: {c.robot} ankles, T = {c.gait_parameters.step_duration_s:.2f} s, "
-        f"step adjustment {'on' if c.step_adjustment else 'off'}, {status}"
+        f"step adjustment {c.step_adjustment}, {status}"
     )
     paths = []
     if c.robot == "active" and c.walking:
@@ -58,8 +58,8 @@ def write_figures(result: ScenarioResult, out_dir: Path) -> list[Path]:
         name = "fig4_walking.png"
     elif c.walking:
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
-        _axis_panel(axes[0], s, "y", "lateral DCM and feet", c.step_adjustment)
-        _axis_panel(axes[1], s, "x", "sagittal DCM and feet", c.step_adjustment)
+        _axis_panel(axes[0], s, "y", "lateral DCM and feet", bool(c.step_adjustment))
+        _axis_panel(axes[1], s, "x", "sagittal DCM and feet", bool(c.step_adjustment))
         fig.suptitle("Fig. 5 - " + label, fontsize=10)
         name = "fig5_stepping_in_place.png"
     else:

@@ -18,6 +18,7 @@ import viser
 
 from controllers.gait_parameters import PARAMETER_RANGES
 from controllers.hierarchy import PRESETS, TASK_HINTS, TASK_NAMES
+from controllers.step_adjustment import StepAdjustmentMode
 from demo import sim_commands as cmd
 from demo.sim_thread import SimThread
 from demo.snapshot import Snapshot
@@ -35,8 +36,12 @@ SLIDERS = {  # gait parameter -> (label, step, hint)
     "step_width_m": ("Step width (m)", 0.01, "lateral distance between the footprints (Eq. 4-5)"),
     "dcm_gain_per_s": ("DCM gain K_xi (1/s)", 0.1, "K_xi of Eq. 12-13; takes effect at once"),
 }
+STEP_ADJUSTMENT_MODES = tuple(mode.value for mode in StepAdjustmentMode)
+STEP_ADJUSTMENT_HINT = (
+    "off: land on the plan; location: Eq. 6-8 move the landing point; timing: landing point "
+    "and step time T (a QP every tick). Takes effect at once"
+)
 CHECKBOXES = {
-    "step_adjustment": ("Step adjustment", "Eq. 6-8: move the swing foot's landing point (live)"),
     "walking": ("Walk", "off: finish the step, then stand on both feet"),
 }
 
@@ -144,6 +149,17 @@ class Controls:
                         label, low, high, step, getattr(snapshot.parameters, name), hint=hint
                     ),
                 )
+            self._add_synced(
+                "step_adjustment",
+                gui.add_dropdown(
+                    "Step adjustment",
+                    STEP_ADJUSTMENT_MODES,
+                    initial_value=str(snapshot.parameters.step_adjustment),
+                    hint=STEP_ADJUSTMENT_HINT,
+                ),
+                lambda s: str(s.parameters.step_adjustment),
+                lambda v: cmd.SetParameter("step_adjustment", str(v)),
+            )
             for name, (label, hint) in CHECKBOXES.items():
                 self._add_param(
                     name, gui.add_checkbox(label, getattr(snapshot.parameters, name), hint=hint)

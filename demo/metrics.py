@@ -32,6 +32,23 @@ def _after_push_window(result: ScenarioResult) -> dict:
     return out
 
 
+def _step_durations(s) -> dict:
+    """The shortest and longest step time executed (they differ from T only in the timing
+    mode): each step's T as it stood at its last single-support tick."""
+    single = s["single_support"] > 0
+    if not single.any():
+        return {"min_step_duration_s": None, "max_step_duration_s": None}
+    last_of_step = single & np.append(np.diff(s["step_index"]) != 0, True)
+    durations = s["step_duration"][last_of_step]
+    durations = durations[np.isfinite(durations)]
+    if not len(durations):
+        return {"min_step_duration_s": None, "max_step_duration_s": None}
+    return {
+        "min_step_duration_s": float(durations.min()),
+        "max_step_duration_s": float(durations.max()),
+    }
+
+
 def scenario_metrics(result: ScenarioResult) -> dict:
     """A flat dict with the keys of DESIGN.md's contract and a few more."""
     s, c = result.series, result.config
@@ -45,6 +62,7 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         "robot": c.robot,
         "hierarchy": c.hierarchy or _default_hierarchy(c.robot),
         "step_adjustment": bool(c.step_adjustment),
+        "step_adjustment_mode": str(c.step_adjustment),
         "duration_s": float(s["t_s"][-1] + 1e-3) if len(s) else 0.0,
         "fell": bool(result.fell),
         "fall_reason": result.fall_reason or None,
@@ -55,6 +73,7 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         "real_time_factor": float(result.real_time_factor),
         "qp_failures": int(result.qp_failures),
         "step_duration_s": c.gait_parameters.step_duration_s,
+        **_step_durations(s),
         "step_length_m": c.step_length_m,
         "dcm_gain_per_s": c.dcm_gain_per_s,
         "com_drift_m": float(np.linalg.norm(com_end - com_start)),

@@ -1,5 +1,6 @@
 """Live uPlot charts like the paper's Fig. 4 and 5: the DCM (desired and measured) with the
-feet, lateral and sagittal, and the step modification of Eq. 8, over a sliding window."""
+feet, lateral and sagittal, the step modification of Eq. 8 and the step duration T (which the
+timing mode adapts), over a sliding window."""
 
 from __future__ import annotations
 
@@ -42,11 +43,16 @@ CHARTS = (
         ("modification_x", "modification_y"),
         (_line("sagittal (x)", "#f58c14"), _line("lateral (y)", "#2a9d8f")),
     ),
+    (
+        "Step duration T (s): adapted in the timing mode",
+        ("step_duration",),
+        (_line("T of the current step", "#6c5ce7"),),
+    ),
 )
 
 
 class DcmPlots:
-    """The three charts; `update` sends the snapshot's window to every client."""
+    """The four charts; `update` sends the snapshot's window to every client."""
 
     def __init__(self, gui: viser.GuiApi) -> None:
         self.handles: list[viser.GuiUplotHandle] = []

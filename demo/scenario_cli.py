@@ -8,14 +8,17 @@ import sys
 from pathlib import Path
 
 from controllers.hierarchy import PRESETS
+from controllers.step_adjustment import StepAdjustmentMode
 from demo.scenarios import SCENARIOS
 from robots.spec import ROBOTS
 
 
-def _on_off(value: str) -> bool:
-    if value not in ("on", "off"):
-        raise argparse.ArgumentTypeError(f"expected 'on' or 'off', got {value!r}")
-    return value == "on"
+def step_adjustment_mode(value: str) -> StepAdjustmentMode:
+    """argparse type of --step-adjustment: off, on (= location), location or timing."""
+    try:
+        return StepAdjustmentMode.parse(value)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def add_parser(sub) -> None:
@@ -27,7 +30,12 @@ def add_parser(sub) -> None:
     p.add_argument("name", choices=list(SCENARIOS), metavar="NAME", help=", ".join(SCENARIOS))
     p.add_argument("--robot", choices=sorted(ROBOTS), help="override the scenario's robot")
     p.add_argument("--hierarchy", choices=list(PRESETS), help="override the robot's default preset")
-    p.add_argument("--step-adjustment", type=_on_off, metavar="on|off", help="Eq. 6-8 on or off")
+    p.add_argument(
+        "--step-adjustment",
+        type=step_adjustment_mode,
+        metavar="off|on|location|timing",
+        help="off; location (= on): Eq. 6-8; timing: landing point and step time",
+    )
     p.add_argument(
         "--step-duration-scale", type=float, metavar="S", help="multiply the step time T"
     )
@@ -77,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"{verdict}; {metrics['steps_taken']} steps, max DCM error {metrics['max_dcm_error_m']}, "
         f"max modification {metrics['max_step_modification_m']:.3f} m, "
+        f"step time {metrics['min_step_duration_s'] or 0:.3f}-"
+        f"{metrics['max_step_duration_s'] or 0:.3f} s, "
         f"real-time factor {metrics['real_time_factor']:.2f}, QP failures {metrics['qp_failures']}"
     )
     print(f"wrote {args.out / 'metrics.json'} and {', '.join(str(f) for f in figures)}")

@@ -6,7 +6,10 @@
 - ``step-in-place``: passive ankles stepping in place at the step time tuned to the robot's
   natural lateral rocking, posture-first hierarchy, no step adjustment (Sec. V-B, Fig. 5a).
 - ``step-in-place-slow``: the same with the step time 50 % longer (Fig. 5b; with
-  ``step_adjustment=True`` Fig. 5c).
+  ``step_adjustment="location"`` Fig. 5c).
+
+``step_adjustment`` is a mode: ``off``, ``location`` (the paper's Eq. 6-8) or ``timing``
+(location and step time, :mod:`controllers.step_timing`); True / "on" mean ``location``.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ import numpy as np
 
 from controllers.gait_parameters import GaitParameters
 from controllers.hierarchy import get_preset
+from controllers.step_adjustment import StepAdjustmentMode
 from controllers.walking import WalkingController
 from demo.recorder import Recorder, Series
 from demo.simulation import Push, Simulation
@@ -39,7 +43,7 @@ class ScenarioConfig:
     name: str
     robot: str = "active"
     hierarchy: str | None = None  # None: the robot's default preset
-    step_adjustment: bool = True
+    step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
     walking: bool = True
     step_duration_s: float = 0.5
     step_duration_scale: float = 1.0
@@ -54,6 +58,7 @@ class ScenarioConfig:
     duration_s: float = 20.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
         if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 3600):
             raise ValueError(f"duration must be in (0, 3600] s, got {self.duration_s}")
         if not (np.isfinite(self.step_duration_scale) and 0.2 <= self.step_duration_scale <= 3):

@@ -29,7 +29,16 @@ COLORS = {
     "cop": (170, 40, 200),
     "push": (230, 40, 40),
     "drag": (250, 200, 30),
+    "reachable": (245, 140, 20),
 }
+REGION_HEIGHT_M = 0.003
+
+
+def region_segments(vertices_world: np.ndarray) -> np.ndarray:
+    """The closed outline of a floor polygon as line segments (k, 2, 3), just above the floor."""
+    k = len(vertices_world)
+    points = np.column_stack((vertices_world, np.full(k, REGION_HEIGHT_M)))
+    return np.stack((points, np.roll(points, -1, axis=0)), axis=1).astype(np.float32)
 
 
 def geom_mesh(geom_type: int, size: np.ndarray, rgba: np.ndarray) -> trimesh.Trimesh | None:
@@ -130,6 +139,13 @@ class SceneView:
             opacity=0.85,
             visible=False,
         )
+        self.region = scene.add_line_segments(  # where the swing foot may land
+            "/footprints/reachable",
+            np.zeros((1, 2, 3), dtype=np.float32),
+            COLORS["reachable"],
+            thickness=0.008,
+            visible=False,
+        )
         self.com = scene.add_icosphere("/markers/com", 0.045, COLORS["com"])
         self.dcm = scene.add_icosphere("/markers/dcm", 0.035, COLORS["dcm"])
         self.dcm_desired = scene.add_icosphere("/markers/dcm_desired", 0.035, COLORS["dcm_desired"])
@@ -172,6 +188,10 @@ class SceneView:
         if landing is not None:
             self.adjusted.position = (landing[0], landing[1], 0.005)
         self.adjusted.visible = landing is not None
+        region = snapshot.reachable_region_world
+        if region is not None:
+            self.region.points = region_segments(region)
+        self.region.visible = region is not None
         self.com.position = snapshot.com_world
         self.dcm.position = (*snapshot.dcm_world, MARKER_HEIGHT_M)
         self.dcm_desired.position = (*snapshot.dcm_desired_world, MARKER_HEIGHT_M)

@@ -15,6 +15,7 @@ from numbers import Real
 
 from controllers.gait_parameters import PARAMETER_RANGES, GaitParameters
 from controllers.hierarchy import PRESETS, TASK_NAMES, Hierarchy
+from controllers.step_adjustment import StepAdjustmentMode
 from robots.spec import ROBOTS
 
 SPEED_RANGE = (0.1, 1.0)  # fraction of real time
@@ -32,7 +33,7 @@ class SetParameter:
     """Change one gait parameter (`GaitParameters` field)."""
 
     name: str
-    value: float | bool
+    value: float | bool | str  # str: the step adjustment mode
 
 
 @dataclass(frozen=True)
@@ -173,7 +174,12 @@ def validate(
         name = _name("gait parameter", command.name, known)
         if name in PARAMETER_RANGES:
             low, high, unit, _ = PARAMETER_RANGES[name]
-            value: float | bool = _number(name, command.value, low, high, unit)
+            value: float | bool | str = _number(name, command.value, low, high, unit)
+        elif name == "step_adjustment":
+            try:
+                value = str(StepAdjustmentMode.parse(command.value))
+            except ValueError as error:
+                raise CommandRefused(str(error)) from None
         elif isinstance(command.value, bool):
             value = command.value
         else:

@@ -28,6 +28,7 @@ PLOT_COLUMNS = (
     "right_y",
     "modification_x",
     "modification_y",
+    "step_duration",
 )
 
 
@@ -144,6 +145,8 @@ class Snapshot:
     landing_adjusted_world: np.ndarray | None  # (2,) after Eq. 6-8 (and clipping)
     modification_world: np.ndarray  # (2,) Eq. 8 (zero in double support)
     landing_clipped: bool
+    step_duration_s: float  # T of the current step (adapted in the timing mode)
+    reachable_region_world: np.ndarray | None  # (k, 2) polygon where the swing foot may land
     push_force_world: np.ndarray  # (3,) acting now
     push_point_world: np.ndarray  # (3,) where it acts (pelvis)
     dcm_error_m: float
@@ -158,6 +161,7 @@ def plot_row(output, t_s: float) -> tuple[float, ...]:
     """One `PLOT_COLUMNS` row from a `ControlOutput`."""
     adjustment = output.gait.adjustment
     modification = adjustment.modification_world if adjustment is not None else (0.0, 0.0)
+    step_duration = adjustment.step_duration_s if adjustment is not None else np.nan
     return (
         t_s,
         *output.dcm_world,
@@ -165,4 +169,5 @@ def plot_row(output, t_s: float) -> tuple[float, ...]:
         *output.p_feet_world["left"][:2],
         *output.p_feet_world["right"][:2],
         *modification,
+        step_duration,
     )

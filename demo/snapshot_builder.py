@@ -59,6 +59,7 @@ def build_snapshot(
         dcm = dcm_desired = cop = cop_desired = frozen(com[:2])
         feet = _feet_from_data(sim)
         phase, swing_side, footprints, adjustment = "stand", None, np.zeros((0, 2)), None
+        region = None
         dcm_error_m, qp_solved = 0.0, True
     else:
         gait = output.gait
@@ -67,6 +68,7 @@ def build_snapshot(
         cop, cop_desired = frozen(output.cop.cop_world), frozen(output.cop.cop_desired_world)
         feet = {side: frozen(p) for side, p in output.p_feet_world.items()}
         phase, swing_side, adjustment = gait.phase, gait.swing_side, gait.adjustment
+        region = gait.region
         footprints = (
             gait.footprints_world if gait.footprints_world is not None else np.zeros((0, 2))
         )
@@ -101,6 +103,12 @@ def build_snapshot(
         landing_adjusted_world=None if adjustment is None else frozen(adjustment.landing_world),
         modification_world=zeros2 if adjustment is None else frozen(adjustment.modification_world),
         landing_clipped=bool(adjustment is not None and adjustment.clipped),
+        step_duration_s=(
+            controller.parameters.step_duration_s
+            if adjustment is None
+            else float(adjustment.step_duration_s)
+        ),
+        reachable_region_world=None if region is None else frozen(region.vertices_world),
         push_force_world=frozen(np.zeros(3) if push_force_world is None else push_force_world),
         push_point_world=frozen(data.xpos[sim.pelvis_id]),
         dcm_error_m=dcm_error_m,

@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.step_adjustment import StepAdjustmentMode
 from demo.metrics import scenario_metrics
 from demo.scenarios import run_scenario, scenario_config
 
 
-def sweep(durations_s, step_adjustment: bool, duration_s: float, scenario: str = "step-in-place"):
+def sweep(durations_s, step_adjustment, duration_s: float, scenario: str = "step-in-place"):
     """One run per step time; returns a list of flat result dicts."""
     rows = []
     for step_duration_s in durations_s:
@@ -33,7 +34,9 @@ def sweep(durations_s, step_adjustment: bool, duration_s: float, scenario: str =
         rows.append(
             {
                 "step_duration_s": float(step_duration_s),
-                "step_adjustment": step_adjustment,
+                "step_adjustment": str(config.step_adjustment),
+                "min_step_duration_s": m["min_step_duration_s"],
+                "max_step_duration_s": m["max_step_duration_s"],
                 "fell": m["fell"],
                 "time_to_fall_s": m["time_to_fall_s"],
                 "fall_reason": m["fall_reason"],
@@ -51,11 +54,18 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m demo.timing_sweep", description=__doc__)
     parser.add_argument("--durations", default="0.3,0.35,0.4,0.45,0.5,0.55,0.6,0.7")
     parser.add_argument("--duration-s", type=float, default=10.0)
-    parser.add_argument("--step-adjustment", choices=("on", "off", "both"), default="both")
+    parser.add_argument(
+        "--step-adjustment",
+        default="off,location",
+        help="comma-separated modes: off, on (= location), location, timing (%(default)s)",
+    )
     parser.add_argument("--out", type=Path, default=Path("out/timing_sweep"))
     args = parser.parse_args(argv)
     durations = [float(x) for x in args.durations.split(",")]
-    modes = {"on": [True], "off": [False], "both": [False, True]}[args.step_adjustment]
+    try:
+        modes = [StepAdjustmentMode.parse(m) for m in args.step_adjustment.split(",")]
+    except ValueError as error:
+        parser.error(str(error))
     rows = [row for mode in modes for row in sweep(durations, mode, args.duration_s)]
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "timing_sweep.json").write_text(json.dumps(rows, indent=2) + "\n")

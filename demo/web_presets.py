@@ -59,7 +59,7 @@ WEB_PRESETS: dict[str, WebPreset] = {
             replace(
                 SCENARIOS["step-in-place-slow"],
                 name="step-in-place-slow-adjusted",
-                step_adjustment=True,
+                step_adjustment="location",
             ),
         ),
     )

@@ -28,7 +28,7 @@ def walk_with_push(direction_y, step_adjustment=True, duration_s=5.0):
         foot_half_length_m=0.1,
         foot_half_width_m=0.05,
         dcm_gain_per_s=3.0,
-        step_adjustment=StepAdjustmentParameters(enabled=step_adjustment),
+        step_adjustment=StepAdjustmentParameters(mode=step_adjustment),
     )
     push = Push.from_force_fraction(PUSH_STEP * WALK_T + 0.15, 0.1, 0.3, (0.0, direction_y))
     return run_closed_loop(walking_plan(0.2, 0.2, None), cfg, duration_s, pushes=(push,))
@@ -71,7 +71,7 @@ def step_in_place(step_duration_s, step_adjustment, duration_s):
     cfg = ClosedLoopConfig(
         step_duration_s=step_duration_s,
         ankles="passive",
-        step_adjustment=StepAdjustmentParameters(enabled=step_adjustment),
+        step_adjustment=StepAdjustmentParameters(mode=step_adjustment),
     )
     plan = in_place_plan(0.2, None)
     return run_closed_loop(plan, cfg, duration_s, initial_dcm_offset_world=(0.0, -0.01))

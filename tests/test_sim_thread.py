@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 
+from controllers.step_adjustment import StepAdjustmentMode
 from demo import sim_commands as cmd
 from demo.sim_thread import SimThread
 from demo.web_presets import default_simulation_factory
@@ -57,7 +58,7 @@ def test_snapshots_at_about_30_hz_and_immutable(sim):
 
 def test_parameter_changes_apply_before_the_next_tick(sim):
     before = paused(sim)
-    assert before.parameters.step_adjustment is True
+    assert before.parameters.step_adjustment is StepAdjustmentMode.LOCATION
     assert sim.submit(cmd.SetParameter("step_adjustment", False)).accepted
     assert sim.submit(cmd.SetParameter("dcm_gain_per_s", 5.5)).accepted
     after = wait(
@@ -66,8 +67,8 @@ def test_parameter_changes_apply_before_the_next_tick(sim):
     assert after.t_s == before.t_s  # applied while paused: no tick in between
     assert sim.submit(cmd.SetPaused(False)).accepted
     running = wait(sim, lambda s: not s.paused)
-    assert sim.submit(cmd.SetParameter("step_adjustment", True)).accepted
-    on = wait(sim, lambda s: s.parameters.step_adjustment)
+    assert sim.submit(cmd.SetParameter("step_adjustment", "timing")).accepted
+    on = wait(sim, lambda s: s.parameters.step_adjustment is StepAdjustmentMode.TIMING)
     assert on.t_s - running.t_s < 0.5  # within one step (T = 0.5 s)
 
 
@@ -75,7 +76,7 @@ BAD_COMMANDS = [
     (cmd.SetParameter("dcm_gain_per_s", 99.0), "[0, 20]"),
     (cmd.SetParameter("dcm_gain_per_s", float("nan")), "[0, 20]"),
     (cmd.SetParameter("step_duration_s", "0.5"), "number"),
-    (cmd.SetParameter("step_adjustment", 1), "true or false"),
+    (cmd.SetParameter("step_adjustment", 1), "valid: off, on"),
     (cmd.SetParameter("no_such_parameter", 1.0), "valid:"),
     (cmd.ApplyPush(-1.0, 90.0, 0.3), "push force"),
     (cmd.ApplyPush(1e6, 90.0, 0.3), "push force"),
@@ -227,7 +228,7 @@ def test_switch_robot_preset_and_hierarchy(sim):
     assert sim.submit(cmd.LoadScenario("step-in-place-slow-adjusted")).accepted
     s = wait(sim, lambda s: s.scenario == "step-in-place-slow-adjusted")
     assert s.parameters.step_duration_s == pytest.approx(0.75)
-    assert s.parameters.step_adjustment is True
+    assert s.parameters.step_adjustment is StepAdjustmentMode.LOCATION
     assert sim.submit(cmd.SetTaskRank("com", 1)).accepted
     s = wait(sim, lambda s: s.hierarchy.rank_of("com") == 1)
     assert s.hierarchy.rank_of("swing_foot") == 1 and s.hierarchy.rank_of("posture") == 2

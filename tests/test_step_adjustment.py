@@ -8,9 +8,9 @@ import pytest
 from controllers.dcm_planner import DcmPlanner, plan_dcm
 from controllers.footsteps import in_place_plan, walking_plan
 from controllers.lipm import dcm_at, natural_frequency
+from controllers.reachable_region import ReachableRegion
 from controllers.step_adjustment import (
-    UNLIMITED,
-    ReachabilityLimits,
+    StepAdjustmentMode,
     StepAdjustmentParameters,
     adjust_step,
     predict_end_of_step_dcm,
@@ -18,7 +18,7 @@ from controllers.step_adjustment import (
 
 OMEGA = natural_frequency(0.9)
 T = 0.6
-FREE = StepAdjustmentParameters(enabled=True, limits=UNLIMITED)
+FREE = StepAdjustmentParameters(mode="location", region=None)
 
 
 def walking_dcm_plan(step=0, n=3):
@@ -80,22 +80,25 @@ def test_switched_off_means_zero_modification():
         plan,
         plan.desired(0.3).dcm_world + [0.0, 0.05],
         0.3,
-        StepAdjustmentParameters(enabled=False),
+        StepAdjustmentParameters(mode="off"),
     )
     np.testing.assert_array_equal(res.modification_world, 0.0)
     np.testing.assert_array_equal(res.landing_world, plan.footprints_world[1])
     assert not res.enabled and np.linalg.norm(res.modification_unclipped_world) > 0.1
 
 
-def test_clipping_to_the_box_and_never_crossing_the_stance_foot():
+def test_clipping_to_the_reachable_region_never_crossing_the_stance_foot():
     # step 0 of an in-place plan: stance left at y=+0.1, the right foot lands at y=-0.1
     plan = DcmPlanner(T, OMEGA, 3).plan(in_place_plan(0.2, None), 0)
-    limits = ReachabilityLimits(forward_m=0.25, lateral_m=0.15, min_lateral_separation_m=0.1)
-    params = StepAdjustmentParameters(True, limits)
+    region = ReachableRegion.from_leg(0.86, 0.2, 0.79, min_separation_m=0.1, n_sides=64)
+    params = StepAdjustmentParameters("location", region)
     xi = plan.desired(0.3).dcm_world
-    outward = adjust_step(plan, xi + [0.3, -0.1], 0.3, params)
+    outward = adjust_step(plan, xi + [0.6, -0.3], 0.3, params)
     assert outward.clipped and outward.clip_distance_m > 0.0
-    np.testing.assert_allclose(outward.landing_world, [0.25, -0.25], atol=1e-12)
+    # on the rim of the disc of radius 2 sqrt((0.97 l)^2 - h^2) around the nominal stance
+    radius = 2 * math.sqrt((0.97 * 0.86) ** 2 - 0.79**2)
+    offset = outward.landing_world - (plan.footprints_world[0] + [0.0, -0.2])
+    assert np.linalg.norm(offset) == pytest.approx(radius, rel=2e-3)
     inward = adjust_step(plan, xi + [0.0, 0.1], 0.3, params)
     assert inward.landing_unclipped_world[1] > 0.1  # would cross over the stance foot
     np.testing.assert_allclose(inward.landing_world[1], 0.0, atol=1e-12)  # 0.1 m right of it
@@ -103,6 +106,16 @@ def test_clipping_to_the_box_and_never_crossing_the_stance_foot():
     assert inward.clip_distance_m == pytest.approx(dist, abs=1e-15)
     small = adjust_step(plan, xi + [0.0, -0.002], 0.3, params)
     assert not small.clipped
+
+
+def test_modes_parse_and_on_is_location():
+    assert StepAdjustmentMode.parse("on") is StepAdjustmentMode.LOCATION
+    assert StepAdjustmentMode.parse(True) is StepAdjustmentMode.LOCATION
+    assert StepAdjustmentMode.parse(False) is StepAdjustmentMode.OFF
+    assert StepAdjustmentMode.parse(" Timing") is StepAdjustmentMode.TIMING
+    assert not StepAdjustmentMode.OFF and StepAdjustmentMode.TIMING
+    with pytest.raises(ValueError, match="valid: off, on"):
+        StepAdjustmentMode.parse("sometimes")
 
 
 def test_last_previewed_step_lands_on_the_capture_point():
@@ -115,8 +128,10 @@ def test_last_previewed_step_lands_on_the_capture_point():
     )
 
 
-def test_bad_limits_are_reported():
-    with pytest.raises(ValueError, match="forward_m must be >= 0 m"):
-        ReachabilityLimits(forward_m=-0.1)
+def test_bad_regions_are_reported():
+    with pytest.raises(ValueError, match="hip height"):
+        ReachableRegion.from_leg(0.86, 0.2, 0.9, 0.1)
+    with pytest.raises(ValueError, match="below the hip width"):
+        ReachableRegion.from_leg(0.86, 0.2, 0.79, 0.3)
     with pytest.raises(ValueError, match="at least one previewed step"):
         adjust_step(plan_dcm(np.zeros((1, 2)), T, OMEGA), np.zeros(2), 0.0)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from controllers.step_adjustment import StepAdjustmentMode
 from demo import sim_commands as cmd
 from demo.screenshot import CHROMIUM, CHROMIUM_ARGS
 from demo.sim_thread import MAX_LAG_S
@@ -176,21 +177,28 @@ def test_push_button_pushes_the_robot_and_moves_its_dcm(app, page):
     assert max(errors) > 0.01  # the DCM leaves its plan towards the push (+y)
 
 
-def test_step_adjustment_checkbox_changes_the_controller_within_one_step(app, page):
+def test_step_adjustment_mode_changes_the_controller_within_one_step(app, page):
     before = app.sim.latest()
-    assert before.parameters.step_adjustment is True
+    assert before.parameters.step_adjustment is StepAdjustmentMode.LOCATION
     arrived = []  # simulated time when the page's change reached the server
-    checkbox = app.controls.inputs["step_adjustment"]
-    checkbox.on_update(lambda event: arrived.append(app.sim.latest().t_s) if event.client else None)
-    on_page = page.page.get_by_label("Step adjustment", exact=True)
-    off = until(app, lambda: click(on_page), lambda s: not s.parameters.step_adjustment)
+    control = app.controls.inputs["step_adjustment"]
+    control.on_update(lambda event: arrived.append(app.sim.latest().t_s) if event.client else None)
+    timing = until(
+        app,
+        lambda: select(page.page, "Step adjustment", "timing"),
+        lambda s: s.parameters.step_adjustment is StepAdjustmentMode.TIMING,
+    )
     assert arrived, "the change did not come through the page's callback"
-    assert off.t_s - arrived[0] < before.parameters.step_duration_s  # within one step
+    assert timing.t_s - arrived[0] < before.parameters.step_duration_s  # within one step
     # in fact at the next tick: what the snapshots can show of it is two publish periods (the
     # newest snapshot when the page's change came in, the first one after the tick that
     # applied it), plus the simulated time a loop that fell behind makes up on the way
-    assert off.t_s - arrived[0] < 2 * app.sim.publish_period_s + MAX_LAG_S
-    until(app, lambda: click(on_page), lambda s: s.parameters.step_adjustment)
+    assert timing.t_s - arrived[0] < 2 * app.sim.publish_period_s + MAX_LAG_S
+    until(
+        app,
+        lambda: select(page.page, "Step adjustment", "location"),
+        lambda s: s.parameters.step_adjustment is StepAdjustmentMode.LOCATION,
+    )
 
 
 def test_switch_robot_and_preset_from_the_page(app, page):
