@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
+from controllers.step_adjustment import StepAdjustmentMode
 from demo.scenarios import BODY_WEIGHT_N, ScenarioConfig, run_scenario, scenario_config
 
 GRAVITY_MPS2 = 9.81
@@ -27,19 +28,21 @@ def velocity_change_mps(force_fraction: float, duration_s: float) -> float:
 class PushCase:
     """One pushed walk: `force_fraction` of body weight towards `direction_deg` (0 = +x forward,
     90 = +y, the robot's left) for `push_duration_s`, starting at `phase` (fraction of the step)
-    of step `push_step` (counted from the first lift-off; even steps stand on the left foot).
+    of step `push_step` (counted from the first lift-off; even steps stand on the left foot),
+    with the step adjustment mode `step_adjustment` (a mode, its name, ``on`` or a bool).
     Survived = no fall until `post_push_s` after the push ends."""
 
     robot: str
     direction_deg: float
     phase: float
-    step_adjustment: bool
+    step_adjustment: StepAdjustmentMode
     force_fraction: float
     push_step: int = 2
     push_duration_s: float = 0.3
     post_push_s: float = 3.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
         if not 0 <= self.phase < 1:
             raise ValueError(
                 f"push phase must be a fraction of the step in [0, 1), got {self.phase}"
@@ -132,7 +135,8 @@ def simulate_case(case: PushCase) -> CaseResult:
 
 @dataclass(frozen=True)
 class Bracket:
-    """The bisection of the largest survivable push for one (direction, phase, on/off).
+    """The bisection of the largest survivable push for one (direction, phase, step adjustment
+    mode).
 
     `survived_fraction` is the largest force fraction seen survived (0: no push, assumed),
     `fell_fraction` the smallest seen to fall (the bracket's top, assumed until a fall is seen).
@@ -141,10 +145,13 @@ class Bracket:
 
     direction_deg: float
     phase: float
-    step_adjustment: bool
+    step_adjustment: StepAdjustmentMode
     survived_fraction: float
     fell_fraction: float
     trials: tuple[CaseResult, ...] = ()
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
 
     @property
     def next_fraction(self) -> float:
@@ -166,7 +173,7 @@ class Bracket:
 
 @dataclass(frozen=True)
 class RandomPush:
-    """One push of the random protocol (run with step adjustment on and off)."""
+    """One push of the random protocol (run in every step adjustment mode of the sweep)."""
 
     direction_deg: float
     phase: float

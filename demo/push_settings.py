@@ -1,5 +1,5 @@
-"""What a push sweep runs (`SweepSettings`), kept free of the simulation's imports so the
-command line can build it cheaply."""
+"""What a push sweep runs (`SweepSettings`), kept free of the simulation's imports (MuJoCo,
+Pinocchio) so the command line can build it cheaply."""
 
 from __future__ import annotations
 
@@ -7,10 +7,39 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from controllers.step_adjustment import StepAdjustmentMode
+
 if TYPE_CHECKING:
     from demo.push_cases import PushCase
 
 DEFAULT_PHASES = (0.2, 0.45, 0.7)
+DEFAULT_MODES = tuple(StepAdjustmentMode)  # off, location (the paper), timing
+MODE_NAMES = ", ".join(m.value for m in StepAdjustmentMode) + " (on = location)"
+
+
+def parse_modes(values) -> tuple[StepAdjustmentMode, ...]:
+    """Step adjustment modes from names (``on`` = ``location``), bools or modes: at least one,
+    no mode twice. Raises ValueError naming the valid modes."""
+    if isinstance(values, (str, bool)):
+        values = (values,)
+    values = tuple(values)
+    modes = []
+    for value in values:
+        try:
+            mode = StepAdjustmentMode.parse(value)
+        except ValueError:
+            raise ValueError(
+                f"unknown step adjustment mode {value!r}; valid modes: {MODE_NAMES}"
+            ) from None
+        if mode in modes:
+            raise ValueError(
+                f"step adjustment modes must be distinct (on = location), got "
+                f"{', '.join(str(v) for v in values)}"
+            )
+        modes.append(mode)
+    if not modes:
+        raise ValueError(f"give at least one step adjustment mode: {MODE_NAMES}")
+    return tuple(modes)
 
 
 def bisection_steps(max_fraction: float, tolerance: float) -> int:
@@ -30,6 +59,7 @@ class SweepSettings:
     seed: int = 0
     directions: int = 12  # evenly spaced from 0 deg (+x forward); 90 deg is the robot's left
     phases: tuple[float, ...] = DEFAULT_PHASES  # moments of the step, fractions in [0, 1)
+    modes: tuple[StepAdjustmentMode, ...] = DEFAULT_MODES  # each push is run in every mode
     random_pushes: int = 100
     random_max_fraction: float = 0.3
     max_fraction: float = 0.6  # top of the bisection bracket
@@ -43,6 +73,7 @@ class SweepSettings:
 
         if self.robot not in ROBOTS:
             raise ValueError(f"unknown robot {self.robot!r}; robots: {', '.join(sorted(ROBOTS))}")
+        object.__setattr__(self, "modes", parse_modes(self.modes))
         if not 1 <= self.directions <= 360:
             raise ValueError(f"directions must be in [1, 360], got {self.directions}")
         if not self.phases:
@@ -79,11 +110,15 @@ class SweepSettings:
 
     @property
     def simulations(self) -> int:
-        n_brackets = self.directions * len(self.phases) * 2
-        return n_brackets * self.bisection_steps + 2 * self.random_pushes
+        n_brackets = self.directions * len(self.phases) * len(self.modes)
+        return n_brackets * self.bisection_steps + len(self.modes) * self.random_pushes
 
     def case(
-        self, direction_deg: float, phase: float, step_adjustment: bool, force: float
+        self,
+        direction_deg: float,
+        phase: float,
+        step_adjustment: StepAdjustmentMode | str | bool,
+        force: float,
     ) -> PushCase:
         """The simulation of one push of this sweep."""
         from demo.push_cases import PushCase

@@ -1,13 +1,17 @@
 """The push-recovery map and the random push protocol (`dcm-stepping push-sweep`).
 
 1. The map: the walking robot is pushed on the pelvis for 0.3 s (the paper's duration) from
-   evenly spaced horizontal directions at given moments of a step. For each (direction, moment,
-   step adjustment on/off) the largest push it survives is found by bisection on the force as a
-   fraction of body weight, from the bracket [0, max_fraction] down to `bisection_tolerance`.
+   evenly spaced horizontal directions at given moments of a step. For each (step adjustment
+   mode, moment, direction) the largest push it survives is found by bisection on the force as
+   a fraction of body weight, from the bracket [0, max_fraction] down to `bisection_tolerance`.
    Survived = no fall until `post_push_s` (3 s) after the push ends.
 2. The random protocol: `random_pushes` seeded pushes (uniform direction, force uniform in
-   [0, random_max_fraction] of body weight, uniform moment in the step), each run with step
-   adjustment on and off; the survival rate of each.
+   [0, random_max_fraction] of body weight, uniform moment in the step), each run in every
+   mode; the survival rate of each mode.
+
+The modes are `SweepSettings.modes` (default all three: ``off``, ``location``, the paper's
+Eq. 6-8, and ``timing``, landing point and step time); the summary and the JSON are keyed by
+the mode's name.
 
 Every simulation is `simulate_case(PushCase)`, a pure function of a frozen case. Each bracket
 advances one bisection step as soon as its last simulation is back, so the executor is kept
@@ -19,9 +23,10 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Mapping
 from dataclasses import asdict, dataclass
 
+from controllers.step_adjustment import StepAdjustmentMode
 from demo.push_cases import (
     BODY_MASS_KG,
     BODY_WEIGHT_N,
@@ -35,7 +40,7 @@ from demo.push_cases import (
 from demo.push_executors import Runner
 from demo.push_settings import SweepSettings
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: keyed by step adjustment mode ("off", "location", "timing")
 
 
 def _key(value: float) -> str:
@@ -43,79 +48,80 @@ def _key(value: float) -> str:
     return f"{value:g}"
 
 
-def _on_off(step_adjustment: bool) -> str:
-    return "on" if step_adjustment else "off"
-
-
 @dataclass(frozen=True)
 class RandomOutcome:
+    """One random push and its result in each mode of the sweep (in `SweepSettings.modes`
+    order). `outcome[mode]` takes a mode or its name."""
+
     push: RandomPush
-    on: CaseResult
-    off: CaseResult
+    results: Mapping[StepAdjustmentMode, CaseResult]
+
+    def __getitem__(self, mode: StepAdjustmentMode | str | bool) -> CaseResult:
+        return self.results[StepAdjustmentMode.parse(mode)]
 
 
 @dataclass(frozen=True)
 class SweepResult:
     settings: SweepSettings
-    brackets: tuple[Bracket, ...]  # in (step adjustment on, off) x phase x direction order
+    brackets: tuple[Bracket, ...]  # in mode x phase x direction order (settings' orders)
     random: tuple[RandomOutcome, ...]
     executor: str
     wall_time_s: float
 
-    def max_push_fraction(self, step_adjustment: bool) -> dict[float, float]:
+    def max_push_fraction(self, mode: StepAdjustmentMode | str | bool) -> dict[float, float]:
         """Per direction, the largest push survived at every moment (the smallest over them)."""
+        mode = StepAdjustmentMode.parse(mode)
         out: dict[float, float] = {}
         for b in self.brackets:
-            if b.step_adjustment == step_adjustment:
+            if b.step_adjustment is mode:
                 out[b.direction_deg] = min(out.get(b.direction_deg, math.inf), b.survived_fraction)
         return out
 
-    def random_survival_rate(self, step_adjustment: bool) -> float | None:
+    def random_survival_rate(self, mode: StepAdjustmentMode | str | bool) -> float | None:
         if not self.random:
             return None
-        survived = sum((r.on if step_adjustment else r.off).survived for r in self.random)
-        return survived / len(self.random)
+        return sum(r[mode].survived for r in self.random) / len(self.random)
 
     def summary(self) -> dict:
+        """The sweep's numbers, each keyed by mode name ("off", "location", "timing")."""
         s = self.settings
         by_phase = {
-            _on_off(on): {
+            m.value: {
                 _key(p): {
                     _key(b.direction_deg): b.survived_fraction
                     for b in self.brackets
-                    if b.step_adjustment == on and b.phase == p
+                    if b.step_adjustment is m and b.phase == p
                 }
                 for p in s.phases
             }
-            for on in (True, False)
+            for m in s.modes
         }
-        fractions = {on: self.max_push_fraction(on) for on in (True, False)}
+        fractions = {m: self.max_push_fraction(m) for m in s.modes}
         return {
             "robot": s.robot,
             "seed": s.seed,
+            "modes": [m.value for m in s.modes],
             "max_push_fraction": {
-                _on_off(on): {_key(d): f for d, f in fractions[on].items()} for on in fractions
+                m.value: {_key(d): f for d, f in fractions[m].items()} for m in s.modes
             },
             "max_push_velocity_mps": {
-                _on_off(on): {
+                m.value: {
                     _key(d): velocity_change_mps(f, s.push_duration_s)
-                    for d, f in fractions[on].items()
+                    for d, f in fractions[m].items()
                 }
-                for on in fractions
+                for m in s.modes
             },
             "max_push_fraction_by_phase": by_phase,
             # brackets that never saw a fall: the robot survives at least max_push_fraction
             "at_bracket_top": {
-                _on_off(on): [
+                m.value: [
                     {"direction_deg": b.direction_deg, "phase": b.phase}
                     for b in self.brackets
-                    if b.step_adjustment == on and not b.fall_seen
+                    if b.step_adjustment is m and not b.fall_seen
                 ]
-                for on in (True, False)
+                for m in s.modes
             },
-            "random_survival_rate": {
-                _on_off(on): self.random_survival_rate(on) for on in fractions
-            },
+            "random_survival_rate": {m.value: self.random_survival_rate(m) for m in s.modes},
             "random_pushes": len(self.random),
             "random_max_fraction": s.random_max_fraction,
         }
@@ -124,18 +130,18 @@ class SweepResult:
         """Everything: settings, summary, every case with its result, and how it ran (the only
         part that depends on the executor)."""
         s = self.settings
-        simulated = sum(t.simulated_s for b in self.brackets for t in b.trials) + sum(
-            r.on.simulated_s + r.off.simulated_s for r in self.random
-        )
         results = [t for b in self.brackets for t in b.trials]
-        results += [x for r in self.random for x in (r.on, r.off)]
+        results += [r[m] for r in self.random for m in s.modes]
+        simulated = sum(x.simulated_s for x in results)
         return {
             "schema_version": SCHEMA_VERSION,
             "robot": s.robot,
             "seed": s.seed,
+            "modes": [m.value for m in s.modes],
             "settings": {
                 **asdict(s),
                 "phases": list(s.phases),
+                "modes": [m.value for m in s.modes],
                 "direction_degs": list(s.direction_degs),
                 "bisection_steps": s.bisection_steps,
                 "stance_foot_during_push": "left" if s.push_step % 2 == 0 else "right",
@@ -148,7 +154,7 @@ class SweepResult:
                 {
                     "direction_deg": b.direction_deg,
                     "phase": b.phase,
-                    "step_adjustment": b.step_adjustment,
+                    "step_adjustment": b.step_adjustment.value,
                     "max_push_fraction": b.survived_fraction,
                     "max_push_velocity_mps": velocity_change_mps(
                         b.survived_fraction, s.push_duration_s
@@ -167,8 +173,7 @@ class SweepResult:
                     "velocity_change_mps": velocity_change_mps(
                         r.push.force_fraction, s.push_duration_s
                     ),
-                    "on": r.on.to_json(),
-                    "off": r.off.to_json(),
+                    "results": {m.value: r[m].to_json() for m in s.modes},
                 }
                 for k, r in enumerate(self.random)
             ],
@@ -193,11 +198,15 @@ def run_sweep(
     start = time.perf_counter()
     tol = settings.bisection_tolerance
     brackets: dict[Hashable, Bracket] = {}
-    for on in (True, False):
+    for mode in settings.modes:
         for phase in settings.phases:
             for direction in settings.direction_degs:
-                brackets[("map", on, phase, direction)] = Bracket(
-                    direction, phase, on, survived_fraction=0.0, fell_fraction=settings.max_fraction
+                brackets[("map", mode.value, phase, direction)] = Bracket(
+                    direction,
+                    phase,
+                    mode,
+                    survived_fraction=0.0,
+                    fell_fraction=settings.max_fraction,
                 )
     pushes = random_pushes(settings.seed, settings.random_pushes, settings.random_max_fraction)
     in_flight: dict[Hashable, PushCase] = {}
@@ -210,13 +219,13 @@ def run_sweep(
         if not b.done(tol):
             submit(tag, settings.case(b.direction_deg, b.phase, b.step_adjustment, b.next_fraction))
     for k, push in enumerate(pushes):
-        for on in (True, False):
+        for mode in settings.modes:
             submit(
-                ("random", k, on),
-                settings.case(push.direction_deg, push.phase, on, push.force_fraction),
+                ("random", k, mode.value),
+                settings.case(push.direction_deg, push.phase, mode, push.force_fraction),
             )
 
-    random_results: dict[tuple[int, bool], CaseResult] = {}
+    random_results: dict[tuple[int, str], CaseResult] = {}
     while in_flight:
         try:
             tag, result = runner.next_result()
@@ -238,7 +247,7 @@ def run_sweep(
         else:
             random_results[(tag[1], tag[2])] = result
     outcomes = tuple(
-        RandomOutcome(p, random_results[(k, True)], random_results[(k, False)])
+        RandomOutcome(p, {m: random_results[(k, m.value)] for m in settings.modes})
         for k, p in enumerate(pushes)
     )
     return SweepResult(

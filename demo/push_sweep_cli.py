@@ -8,7 +8,7 @@ import json
 import sys
 from pathlib import Path
 
-from demo.push_settings import DEFAULT_PHASES, SweepSettings
+from demo.push_settings import DEFAULT_MODES, DEFAULT_PHASES, MODE_NAMES, SweepSettings, parse_modes
 from robots.spec import ROBOTS
 
 _DEFAULTS = SweepSettings()
@@ -29,6 +29,19 @@ def _phases(value: str) -> tuple[float, ...]:
                 f"each phase must be a fraction of the step in [0, 1), got {phase:g}"
             )
     return phases
+
+
+def _modes(value: str) -> tuple:
+    """--modes off,location,timing: step adjustment modes, comma-separated (on = location)."""
+    names = [v.strip() for v in value.split(",") if v.strip()]
+    if not names:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated step adjustment modes from {MODE_NAMES}; got {value!r}"
+        )
+    try:
+        return parse_modes(names)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
 
 
 def _bounded(kind, low, high, what: str):
@@ -52,11 +65,13 @@ def add_parser(sub) -> None:
         "writes push_sweep.json and polar plots",
         description=(
             "The walking robot is pushed on the pelvis from evenly spaced directions at given "
-            "moments of a step; for each (direction, moment, step adjustment on/off) the largest "
+            "moments of a step; for each (step adjustment mode, moment, direction) the largest "
             "push it survives is found by bisection on the force. Then a seeded set of random "
-            "pushes runs with step adjustment on and off. Survived = no fall within 3 s after "
-            "the push. Runs on all local cores, or on a Dask cluster with --scheduler; the "
-            "numbers do not depend on the executor. The options below shrink a sweep."
+            "pushes runs in every mode. The modes: off (the feet land on the plan), location "
+            "(the paper, Eq. 6-8) and timing (landing point and step time). Survived = no fall "
+            "within 3 s after the push. Runs on all local cores, or on a Dask cluster with "
+            "--scheduler; the numbers do not depend on the executor. The options below shrink "
+            "a sweep."
         ),
     )
     p.add_argument("--robot", choices=sorted(ROBOTS), default=d.robot, help="default %(default)s")
@@ -90,6 +105,14 @@ def add_parser(sub) -> None:
         help="moments of the step, fractions in [0, 1) (default "
         + ",".join(f"{x:g}" for x in DEFAULT_PHASES)
         + ")",
+    )
+    p.add_argument(
+        "--modes",
+        type=_modes,
+        default=DEFAULT_MODES,
+        metavar="M[,M...]",
+        help="step adjustment modes to compare, each push runs in every one: "
+        f"{MODE_NAMES} (default " + ",".join(m.value for m in DEFAULT_MODES) + ")",
     )
     p.add_argument(
         "--random-pushes",
@@ -137,20 +160,30 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+_CELL = 18  # "0.300 (0.88 m/s)" and room
+
+
 def _format_summary(summary: dict) -> str:
-    lines = ["direction  max push on   max push off   (fraction of body weight, worst moment)"]
-    on, off = summary["max_push_fraction"]["on"], summary["max_push_fraction"]["off"]
-    v_on, v_off = summary["max_push_velocity_mps"]["on"], summary["max_push_velocity_mps"]["off"]
-    for d in on:
-        lines.append(
-            f"{d:>7} deg  {on[d]:.3f} ({v_on[d]:.2f} m/s)  {off[d]:.3f} ({v_off[d]:.2f} m/s)"
+    """The largest push per direction (worst moment), one column per mode, then the random
+    protocol's survival rate per mode."""
+    modes = summary["modes"]
+    fractions, velocities = summary["max_push_fraction"], summary["max_push_velocity_mps"]
+    lines = [
+        "largest survived push per direction, fraction of body weight (velocity change), "
+        "worst moment of the step",
+        f"{'direction':<13}" + "".join(f"{m:<{_CELL}}" for m in modes).rstrip(),
+    ]
+    for d in fractions[modes[0]]:
+        cells = "".join(
+            f"{f'{fractions[m][d]:.3f} ({velocities[m][d]:.2f} m/s)':<{_CELL}}" for m in modes
         )
+        lines.append(f"{d:>7} deg  {cells}".rstrip())
     rates = summary["random_survival_rate"]
-    if rates["on"] is not None:
+    if summary["random_pushes"]:
         lines.append(
             f"random protocol ({summary['random_pushes']} pushes up to "
             f"{summary['random_max_fraction']:g}, seed {summary['seed']}): survived "
-            f"{100 * rates['on']:.0f} % with step adjustment, {100 * rates['off']:.0f} % without"
+            + ", ".join(f"{m} {100 * rates[m]:.0f} %" for m in modes)
         )
     return "\n".join(lines) + "\n"
 
@@ -161,6 +194,7 @@ def settings_from_args(args: argparse.Namespace) -> SweepSettings:
         seed=args.seed,
         directions=args.directions,
         phases=tuple(args.phases),
+        modes=tuple(args.modes),
         random_pushes=args.random_pushes,
         random_max_fraction=args.random_max_fraction,
         max_fraction=args.max_fraction,
@@ -178,11 +212,13 @@ def run(args: argparse.Namespace) -> int:
 
     settings = settings_from_args(args)
     runner = make_runner(args.workers, args.scheduler)
+    modes = "/".join(m.value for m in settings.modes)
     with runner:
         print(
             f"push-sweep: {settings.robot} ankles, {settings.directions} directions x "
-            f"{len(settings.phases)} moments x on/off, {settings.bisection_steps} bisection steps "
-            f"each, {settings.random_pushes} random pushes x on/off (seed {settings.seed}): "
+            f"{len(settings.phases)} moments x {modes}, "
+            f"{settings.bisection_steps} bisection steps each, {settings.random_pushes} random "
+            f"pushes x {modes} (seed {settings.seed}): "
             f"{settings.simulations} simulations on {runner.name}",
             flush=True,
         )

@@ -1,6 +1,7 @@
 """The push sweep's figures, drawn from `push_sweep.json`'s contents (so a saved sweep can be
-re-plotted): a polar map of the largest survivable push per direction, step adjustment on and
-off, one curve per moment of the step; and the random protocol's pushes, survived or fallen.
+re-plotted): a polar map of the largest survivable push per direction, one curve per step
+adjustment mode (off, location, timing: those the sweep ran), at the worst moment of the step
+and at each moment; and the random protocol's pushes, survived or fallen, one panel per mode.
 
 Polar axes seen from above with the robot facing up: 0 deg (+x, forward) at the top, 90 deg
 (+y, the robot's left) to the left.
@@ -18,8 +19,8 @@ import numpy as np  # noqa: E402
 from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 
-def _polar_axes(fig, position: int, title: str):
-    ax = fig.add_subplot(position, projection="polar")
+def _polar_axes(fig, position: tuple[int, int, int], title: str):
+    ax = fig.add_subplot(*position, projection="polar")
     ax.set_theta_zero_location("N")
     ax.set_theta_direction(1)
     ax.set_title(title, pad=14)
@@ -35,60 +36,83 @@ def _closed(directions_deg: list[float], values: list[float]) -> tuple[np.ndarra
     return np.append(theta, theta[:1]), np.append(r, r[:1])
 
 
+# one colour and marker per step adjustment mode, the same in every figure
+MODE_STYLES = {
+    "off": ("C3", "s", "off: feet land on the plan"),
+    "location": ("C0", "o", "location: landing point (paper, Eq. 6-8)"),
+    "timing": ("C2", "^", "timing: landing point and step time"),
+}
+
+
+def _mode_style(mode: str, k: int) -> tuple[str, str, str]:
+    return MODE_STYLES.get(mode, (f"C{4 + k}", "D", mode))
+
+
+def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
+    cols = min(n, max_cols)
+    return -(-n // cols), cols
+
+
 def plot_polar_map(sweep: dict, path: Path) -> Path:
-    """Largest survivable push (fraction of body weight) per direction, one curve per moment."""
+    """Largest survivable push (fraction of body weight) per direction, one curve per mode: at
+    the worst moment of the step (first panel) and, with several moments, at each one."""
     summary, settings = sweep["summary"], sweep["settings"]
+    modes = summary["modes"]
     by_phase = summary["max_push_fraction_by_phase"]
+    phases = list(by_phase[modes[0]])
+    panels = [("every moment of the step (smallest)", summary["max_push_fraction"])]
+    if len(phases) > 1:
+        panels += [
+            (f"push at {100 * float(ph):g} % of the step", {m: by_phase[m][ph] for m in modes})
+            for ph in phases
+        ]
     top = max(
         [settings["max_fraction"] * 0.25]
         + [f for mode in by_phase.values() for d in mode.values() for f in d.values()]
     )
-    fig = plt.figure(figsize=(11, 5.4))
-    for k, mode in enumerate(("on", "off")):
-        ax = _polar_axes(fig, 121 + k, f"step adjustment {mode}")
-        for j, (phase, per_direction) in enumerate(by_phase[mode].items()):
+    rows, cols = _grid(len(panels))
+    fig = plt.figure(figsize=(4.4 * cols, 4.6 * rows + 1.3))
+    for k, (title, per_mode) in enumerate(panels):
+        ax = _polar_axes(fig, (rows, cols, k + 1), title)
+        for j, mode in enumerate(modes):
+            color, marker, label = _mode_style(mode, j)
+            per_direction = per_mode[mode]
             theta, r = _closed([float(d) for d in per_direction], list(per_direction.values()))
-            ax.plot(
-                theta,
-                r,
-                "o-",
-                color=f"C{j}",
-                lw=1.5,
-                ms=4,
-                label=f"{100 * float(phase):g} % of the step",
-            )
-        if len(by_phase[mode]) > 1:
-            worst = summary["max_push_fraction"][mode]
-            theta, r = _closed([float(d) for d in worst], list(worst.values()))
-            ax.plot(theta, r, "k--", lw=1.0, label="smallest over the moments")
+            ax.plot(theta, r, "-", marker=marker, color=color, lw=1.5, ms=4, label=label)
         ax.set_ylim(0, 1.1 * top)
         ax.set_rlabel_position(135)
-        ax.legend(fontsize=7, loc="lower left", bbox_to_anchor=(-0.2, -0.18))
+    handles, labels = fig.axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(modes), fontsize=8, frameon=False)
     dv = settings["push_duration_s"] / settings["body_mass_kg"] * settings["body_weight_n"]
     fig.suptitle(
-        f"Largest survivable pelvis push, {settings['robot']} ankles, "
+        f"Largest survivable pelvis push by step adjustment mode, {settings['robot']} ankles, "
         f"{settings['push_duration_s']:g} s, as a fraction of body weight "
         f"(0.1 = {0.1 * dv:.2f} m/s)\n"
         "0 deg forward (+x), 90 deg to the robot's left (+y); "
         f"survived = no fall within {settings['post_push_s']:g} s after the push",
         fontsize=10,
     )
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
 
 
 def plot_random_pushes(sweep: dict, path: Path) -> Path:
-    """Each random push at (direction, force): survived (dot) or fell (cross), on and off."""
+    """Each random push at (direction, force): survived (dot) or fell (cross), one panel per
+    mode."""
     rows, summary = sweep["random"], sweep["summary"]
-    fig = plt.figure(figsize=(11, 5.4))
-    for k, mode in enumerate(("on", "off")):
+    modes = summary["modes"]
+    grid_rows, cols = _grid(len(modes))
+    fig = plt.figure(figsize=(4.6 * cols, 4.8 * grid_rows + 0.8))
+    theta = np.deg2rad([r["direction_deg"] for r in rows])
+    force = np.array([r["force_fraction"] for r in rows])
+    for k, mode in enumerate(modes):
         rate = summary["random_survival_rate"][mode]
-        ax = _polar_axes(fig, 121 + k, f"step adjustment {mode}: {100 * rate:.0f} % survived")
-        theta = np.deg2rad([r["direction_deg"] for r in rows])
-        force = np.array([r["force_fraction"] for r in rows])
-        ok = np.array([r[mode]["survived"] for r in rows], dtype=bool)
+        ax = _polar_axes(
+            fig, (grid_rows, cols, k + 1), f"{_mode_style(mode, k)[2]}\n{100 * rate:.0f} % survived"
+        )
+        ok = np.array([r["results"][mode]["survived"] for r in rows], dtype=bool)
         ax.plot(theta[ok], force[ok], "o", color="C2", ms=4, label="survived")
         ax.plot(theta[~ok], force[~ok], "x", color="C3", ms=5, label="fell")
         ax.set_ylim(0, summary["random_max_fraction"])
