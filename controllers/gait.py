@@ -55,6 +55,12 @@ from controllers.swing import (
 
 RETARGET_THRESHOLD_M = 5e-4
 RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
+SUPPORT_SWITCHES = ("clock", "touchdown")
+# support_switch="touchdown": the swing sole counts as down below this height, once half the step
+# is over; a foot that has not come down by 1.5 T switches all the same
+TOUCHDOWN_HEIGHT_M = 0.002
+TOUCHDOWN_EARLIEST_FRACTION = 0.5
+TOUCHDOWN_LATEST_FRACTION = 1.5
 HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
 FIRST_STANCE_SIDE = "left"
 
@@ -118,6 +124,7 @@ class GaitScheduler:
         swing_landing_speed_m_s: float = 0.0,
         swing_freeze_fraction: float = SwingParameters.min_replan_fraction,
         timing_qp: StepTimingQP | None = None,
+        support_switch: str = "clock",
     ) -> None:
         if n_preview_steps < 2:
             raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
@@ -127,6 +134,11 @@ class GaitScheduler:
         self.parameters = parameters if parameters is not None else GaitParameters()
         self.n_preview_steps = n_preview_steps
         self.region = region  # None: landing points are never clipped
+        if support_switch not in SUPPORT_SWITCHES:
+            raise ValueError(
+                f"unknown support switch {support_switch!r}; valid: {', '.join(SUPPORT_SWITCHES)}"
+            )
+        self.support_switch = support_switch
         self.timing_qp = timing_qp if timing_qp is not None else StepTimingQP()
         self._adjustment_parameters: StepAdjustmentParameters | None = None
         self._swing_parameters = SwingParameters(  # validates; the apex comes per step
@@ -174,11 +186,27 @@ class GaitScheduler:
         if self.phase == "transfer" and self._move.done(t_s):
             self._start_step(self.phase_start_s + self.parameters.transfer_duration_s, p_feet_world)
         if self.phase == "single_support":
-            if t_s - self.phase_start_s >= self._step_duration_s - 1e-9:
-                self._finish_step(self.phase_start_s + self._step_duration_s, p_feet_world)
+            end_s = self._step_end_s(t_s, p_feet_world)
+            if end_s is not None:
+                self._finish_step(end_s, p_feet_world)
         if self.phase == "single_support":
             return self._single_support_reference(t_s, dcm_world)
         return self._double_support_reference(t_s, p_feet_world)
+
+    def _step_end_s(self, t_s: float, p_feet_world) -> float | None:
+        """When the current step ended, if it has by `t_s`: when T is up ("clock", the paper),
+        or when the swing sole came down ("touchdown"; an experiment on Fig. 5a, README)."""
+        big_t, t_step = self._step_duration_s, t_s - self.phase_start_s
+        if self.support_switch == "clock":
+            return self.phase_start_s + big_t if t_step >= big_t - 1e-9 else None
+        swing_z = float(p_feet_world[other_side(self._stance_side)][2])
+        stance_z = float(p_feet_world[self._stance_side][2])
+        down = swing_z - stance_z <= TOUCHDOWN_HEIGHT_M
+        if (down and t_step >= TOUCHDOWN_EARLIEST_FRACTION * big_t) or (
+            t_step >= TOUCHDOWN_LATEST_FRACTION * big_t - 1e-9
+        ):
+            return t_s
+        return None
 
     def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
         """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""

@@ -114,6 +114,7 @@ class WalkingController:
         hierarchy: Hierarchy | None = None,
         gains: TaskGains | None = None,
         region: ReachableRegion | None = None,
+        support_switch: str = "clock",
     ) -> None:
         self.spec = spec
         self.model = WholeBodyModel(pin_model, spec)
@@ -134,6 +135,7 @@ class WalkingController:
                 if spec.has_ankle_torque
                 else SwingParameters.min_replan_fraction
             ),
+            support_switch=support_switch,
         )
         self.hid = HierarchicalInverseDynamics(
             self.model, hierarchy or get_preset(spec.default_hierarchy), gains

@@ -56,6 +56,7 @@ class ScenarioConfig:
     push_phase: float = 0.2  # ... at this fraction of the step
     push_start_s: float | None = None  # or at this absolute time (stand)
     duration_s: float = 20.0
+    support_switch: str = "clock"  # or "touchdown" (controllers.gait; the Fig. 5a experiments)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
@@ -156,16 +157,25 @@ def build_simulation(config: ScenarioConfig) -> Simulation:
     if abs(models.spec.mass_kg * 9.81 - BODY_WEIGHT_N) > 1e-6:
         raise ValueError(f"robot {config.robot} does not weigh 55 kg; push fractions assume it")
     hierarchy = get_preset(config.hierarchy) if config.hierarchy else None
-    controller = WalkingController(models.pin_model, models.spec, config.gait_parameters, hierarchy)
+    controller = WalkingController(
+        models.pin_model,
+        models.spec,
+        config.gait_parameters,
+        hierarchy,
+        support_switch=config.support_switch,
+    )
     return Simulation(models, controller)
 
 
 def run_scenario(
-    config: ScenarioConfig, progress: Callable[[float, float], None] | None = None
+    config: ScenarioConfig,
+    progress: Callable[[float, float], None] | None = None,
+    simulation_factory: Callable[[ScenarioConfig], Simulation] | None = None,
 ) -> ScenarioResult:
     """Run `config` headless until its duration or a fall; `progress(t_s, duration_s)` is
-    called about once per simulated second."""
-    sim = build_simulation(config)
+    called about once per simulated second. `simulation_factory` builds the simulation
+    (default `build_simulation`; an experiment may bring its own controller)."""
+    sim = (simulation_factory or build_simulation)(config)
     push = config.push()
     if push is not None:
         sim.push(push)

@@ -9,6 +9,7 @@ TOPICS: dict[str, str] = {
     "What you are looking at": "overview",
     "Experiment A: active ankles, push": "experiment_a",
     "Experiment B: passive ankles, timing": "experiment_b",
+    "Step adjustment: off, location, timing": "step_adjustment",
     "Which equation each control changes": "controls",
     "The hierarchy": "hierarchy",
 }
