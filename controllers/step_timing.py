@@ -29,11 +29,14 @@ end on the plan's boundary value xi_{0,i+2} (Eq. 5 with the adapted landing poin
     b_nom(u_T) = (xi_{0,i+2} - u_T) e^(-w0 T_1)
 
 With it the paper's step adjustment is this QP's solution whenever no bound is active and
-alpha_u = 0 (the default): tau = tau_nom, and u_T is Eq. 7's footprint (tested). The step time
-then moves only when the landing region binds, that is when the landing point alone cannot take
-the DCM back to its plan, which is where the paper's method runs out (a push forwards or
-backwards beyond the legs' reach). With one previewed step left there is no xi_{0,i+2}: b_nom = 0,
-the foot lands on the predicted DCM, as in :func:`controllers.step_adjustment.adjust_step`.
+alpha_u = 0: tau = tau_nom, and u_T is Eq. 7's footprint (tested). The step time would then move
+only when the landing region binds. The default alpha_u > 0 (as in T-RO 2020) makes a large
+step cost something, so that a push is answered by a somewhat smaller step and a shorter (or
+longer) one together; in a sweep of forward and backward pushes at three moments of the step
+(README) that raised the backward threshold from 0.094 to 0.131 of body weight, where
+alpha_u = 0 gave 0.113. An undisturbed walk keeps T within 1e-3 of nominal (README). With one
+previewed step left there is no xi_{0,i+2}: b_nom = 0, the foot lands on the predicted DCM, as
+in :func:`controllers.step_adjustment.adjust_step`.
 
 The QP has 5 variables and is solved by OSQP every tick, warm started, polished; the result is
 put back exactly on its hard bounds (OSQP meets them to its tolerance only).
@@ -56,7 +59,7 @@ N_Z = 5  # u_T (2), tau, b (2)
 class StepTimingWeights:
     """The cost's weights: landing point (1/m^2), tau (dimensionless), DCM offset (1/m^2)."""
 
-    landing_per_m2: float = 0.0
+    landing_per_m2: float = 100.0
     tau: float = 1.0
     dcm_offset_per_m2: float = 1000.0
 
@@ -206,39 +209,56 @@ class StepTimingQP:
         self.limits = limits or StepTimingLimits()
         self._solver = None
         self._n_rows = -1
+        self._cost_key: tuple | None = None  # the cost is the same all through a step
+        self._p_data = self._q = None
+        self._upper_triangle = np.tril_indices(N_Z)  # row-major lower = CSC upper triangle
         self.failures = 0
 
     def solve(self, problem: StepTimingProblem) -> StepTimingResult:
         """Landing point and step time for ``problem`` (module notes)."""
         import osqp
 
-        E, f = cost_residuals(problem, self.weights)
-        P = 2.0 * E.T @ E
-        q = -2.0 * E.T @ f
+        self._update_cost(problem)
         C, lower, upper, t_bounds = constraints(problem, self.limits)
-        lower = np.maximum(lower, -self.OSQP_INFINITY)
-        upper = np.minimum(upper, self.OSQP_INFINITY)
-        p_data = P[np.tril_indices(N_Z)]  # row-major lower = column-major upper triangle
+        np.maximum(lower, -self.OSQP_INFINITY, out=lower)
+        np.minimum(upper, self.OSQP_INFINITY, out=upper)
         c_data = C.ravel(order="F")
         if self._solver is None or len(C) != self._n_rows:
-            pattern_p = sp.csc_matrix(np.triu(np.ones((N_Z, N_Z))))
-            pattern_c = sp.csc_matrix(np.ones(C.shape))
-            pattern_p.data[:] = p_data
-            pattern_c.data[:] = c_data
+            P = sp.csc_matrix(np.triu(np.ones((N_Z, N_Z))))
+            A = sp.csc_matrix(np.ones(C.shape))  # every entry stored: a fixed pattern
+            P.data[:], A.data[:] = self._p_data, c_data
             self._solver = osqp.OSQP()
-            self._solver.setup(pattern_p, q, pattern_c, lower, upper, **self.OSQP_SETTINGS)
+            self._solver.setup(P, self._q, A, lower, upper, **self.OSQP_SETTINGS)
             self._n_rows = len(C)
         else:
-            self._solver.update(q=q, l=lower, u=upper, Px=p_data, Ax=c_data)
+            self._solver.update(q=self._q, l=lower, u=upper, Px=self._p_data, Ax=c_data)
         result = self._solver.solve(raise_error=False)
         solved = result.info.status_val == osqp.SolverStatus.OSQP_SOLVED and bool(
-            np.all(np.isfinite(result.x))
+            np.isfinite(result.x).all()
         )
         if not solved:
             self.failures += 1
             self._solver = None  # never warm start from a failed iterate
             return self._fallback(problem, t_bounds, str(result.info.status))
         return self._on_bounds(problem, np.asarray(result.x, dtype=float), t_bounds, "solved")
+
+    def _update_cost(self, problem: StepTimingProblem) -> None:
+        """P = 2 E^T E and q = -2 E^T f of ||E z - f||^2, computed again only when the step's
+        nominal values changed (they come from the plan, fixed for a step)."""
+        boundary = problem.next_boundary_dcm_world
+        key = (
+            problem.nominal_landing_world.tobytes(),
+            None if boundary is None else boundary.tobytes(),
+            problem.nominal_duration_s,
+            problem.next_duration_s,
+            problem.omega_per_s,
+            self.weights,
+        )
+        if key != self._cost_key:
+            E, f = cost_residuals(problem, self.weights)
+            self._p_data = (2.0 * E.T @ E)[self._upper_triangle]
+            self._q = -2.0 * E.T @ f
+            self._cost_key = key
 
     def _on_bounds(self, problem, z, t_bounds, status) -> StepTimingResult:
         """The QP's z put exactly on its hard bounds, b from the equality."""

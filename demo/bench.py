@@ -36,11 +36,23 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-BENCH_SCENARIOS = ("stand", "walk", "step-in-place")
+BENCH_SCENARIOS = ("stand", "walk", "walk-timing", "step-in-place")
 # The passive robot falls 1.9 s after its first lift-off without step adjustment (README,
 # experiment B); the bench times it stepping with step adjustment on, so that a run of any
 # length measures the steady loop and not a fall.
 BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": "location"}}
+# bench-only names: a scenario with other settings (name -> scenario, overrides)
+BENCH_VARIANTS = {"walk-timing": ("walk", {"step_adjustment": "timing"})}
+
+
+def bench_config(name: str, duration_s: float):
+    """The scenario a bench name stands for (a scenario, or one of BENCH_VARIANTS)."""
+    from demo.scenarios import scenario_config
+
+    scenario, overrides = BENCH_VARIANTS.get(name, (name, BENCH_OVERRIDES.get(name, {})))
+    return scenario_config(scenario, duration_s=duration_s, **overrides)
+
+
 PARTS = ("state", "dynamics", "gait", "assembly", "qp", "controller", "mj_step")
 DEFAULT_DURATION_S = 5.0
 
@@ -124,10 +136,10 @@ def _use_qp_solver(sim, name: str) -> None:
 
 def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> dict:
     """One scenario headless, timed part by part; the numbers of ``scenarios.<name>``."""
-    from demo.scenarios import build_simulation, scenario_config
+    from demo.scenarios import build_simulation
     from demo.simulation import check_fall
 
-    config = scenario_config(name, duration_s=duration_s, **BENCH_OVERRIDES.get(name, {}))
+    config = bench_config(name, duration_s)
     sim = build_simulation(config)
     _use_qp_solver(sim, qp_solver)
     push = config.push()

@@ -65,12 +65,13 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from controllers.qp_level import check_backend
-    from demo.bench import BenchSettings, format_report, run_bench, write_report
+    from demo.bench import BENCH_VARIANTS, BenchSettings, format_report, run_bench, write_report
     from demo.scenarios import SCENARIOS
 
+    known = (*SCENARIOS, *BENCH_VARIANTS)
     for name in args.scenarios:
-        if name not in SCENARIOS:
-            raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}")
+        if name not in known:
+            raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(known)}")
     for name in args.qp_solver:
         check_backend(name)
     settings = BenchSettings(

@@ -57,10 +57,10 @@ def problem_for(plan, xi, t, region=REGION, current_duration_s=None):
 
 
 def test_without_active_bounds_the_qp_is_the_papers_step_adjustment():
-    """alpha_u = 0 (default), no bound active: T stays nominal and the landing point is
-    Eq. 7's footprint from Eq. 6's prediction."""
+    """alpha_u = 0, no bound active: T stays nominal and the landing point is Eq. 7's
+    footprint from Eq. 6's prediction."""
     rng = np.random.default_rng(1)
-    qp = StepTimingQP()
+    qp = StepTimingQP(StepTimingWeights(landing_per_m2=0.0))
     checked = 0
     for _ in range(100):
         plan = plan_at(int(rng.integers(1, 8)))
@@ -84,7 +84,8 @@ def test_with_a_landing_weight_the_qp_is_the_closed_form_of_its_kkt_system():
     """alpha_u > 0 and no bound active: the equality-constrained optimum, solved here from its
     KKT system with numpy, independently of OSQP."""
     rng = np.random.default_rng(2)
-    weights = StepTimingWeights(landing_per_m2=50.0, tau=1.0, dcm_offset_per_m2=1000.0)
+    weights = StepTimingWeights()  # the defaults, alpha_u > 0
+    assert weights.landing_per_m2 > 0.0
     qp = StepTimingQP(weights)
     checked = 0
     for _ in range(100):
