@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from demo.metrics import scenario_metrics
+from demo.push_cases import PushCase, simulate_case
 from demo.scenarios import run_scenario, scenario_config
 
 
@@ -65,12 +66,30 @@ def test_walking_tracks_the_dcm_without_large_modifications(walking):
     assert walking.series["com_x"][-1] > 0.8  # it walked forward, 0.15 m a step
 
 
-def test_walking_push_is_recovered_by_step_adjustment():
-    result = run_scenario(scenario_config("walk-push", duration_s=8.0))
+@pytest.mark.parametrize("mode", ["off", "location", "timing"])
+def test_the_papers_push_per_step_adjustment_mode(mode):
+    """Fig. 4b's push (10 % of body weight, 0.3 s, lateral): lost without step adjustment,
+    recovered by the landing point alone (the paper) and by landing point and timing."""
+    result = run_scenario(scenario_config("walk-push", duration_s=8.0, step_adjustment=mode))
     m = scenario_metrics(result)
+    if mode == "off":
+        assert m["fell"]
+        return
     assert not m["fell"], m["fall_reason"]
     assert m["max_modification_after_push_m"] > 0.03
     assert m["dcm_error_two_steps_after_push_m"] < 0.02
+    if mode == "location":  # the paper's mode never changes T
+        assert m["min_step_duration_s"] == m["max_step_duration_s"] == 0.5
+
+
+def test_a_backward_push_that_only_timing_recovers():
+    """Backwards, where the landing point alone is weakest (README's push map): 0.1125 of body
+    weight at 20 % of step 2 fells the robot with location alone, not with timing, which
+    shortens the steps after the push."""
+    location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.1125))
+    timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.1125))
+    assert not location.survived
+    assert timing.survived, timing.fall_reason
 
 
 @pytest.mark.parametrize(("force_fraction", "push_phase"), [(0.09, 0.1), (0.1, 0.3)])
