@@ -19,7 +19,8 @@ The projected CoP is still computed and reported (`ControlOutput.cop`).
 
 w of the LIPM (Eq. 1-8, 12-14) is sqrt(g / z0) unless the robot's spec gives the one identified
 from its own motion (`RobotSpec.pendulum_frequency_rad_s`: the passive robot, 3.43 rad/s against
-3.58); the swing feet of a robot on passive ankles land moving down (PASSIVE_LANDING_SPEED_M_S).
+3.58). How the swing foot lands, the CoP margin, the reachable region and the gait defaults are
+the robot's (its spec file).
 """
 
 from __future__ import annotations
@@ -39,24 +40,13 @@ from controllers.lipm import natural_frequency
 from controllers.records import frozen_record
 from controllers.references import TaskGains, TaskReferences
 from controllers.step_adjustment import ReachabilityLimits
-from controllers.swing import SwingParameters
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
-# Feet on passive ankles arrive moving down at this speed (controllers.swing: at rest they would
-# touch down 40-100 ms early, still treated as swinging, and the support switch would then kick).
-PASSIVE_LANDING_SPEED_M_S = 0.2
-# Feet on active ankles stop re-planning their landing point in the last 10 % of the step
-# (50 ms at T = 0.5 s; controllers.swing). With 5 %, a lateral push of 9-10 % of body weight
-# often moved the target inwards by several centimetres in the last 100 ms: the foot followed
-# at about 0.8 m/s sideways, hit the ground with a 530 N lateral impact, the stance foot slid
-# and the robot fell. `walk-push` pushed from 6 moments of step 7 at 9 % and 10 %: 2 of 12
-# fell with 5 % (more nearly did, while 11-12 % pushes recovered), none with 10 % (DCM error
-# 2 mm two steps later). The passive robot keeps 5 %: its landing point is its only means
-# of balance, and with 10 % its DCM error grew to 0.28 m within 12 s of step-in-place-slow.
-ACTIVE_SWING_FREEZE_FRACTION = 0.1
-COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
-# the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
+# How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
+# without re-planning), its CoP margin, reachable landing region and gait defaults come from its
+# spec (`RobotSpec.swing`, `cop_margin_m`, `reach`, `gait`): the measurements behind the
+# home-made robots' numbers are in their spec files.
 
 
 @dataclass(frozen=True)
@@ -89,6 +79,21 @@ class ControlOutput:
         return float(np.linalg.norm(self.dcm_world - self.gait.dcm_desired_world))
 
 
+def default_gait_parameters(spec: RobotSpec, **changes) -> GaitParameters:
+    """`GaitParameters` with the robot's gait defaults (`RobotSpec.gait`) and `changes`."""
+    g = spec.gait
+    values = dict(
+        step_duration_s=g.step_duration_s,
+        step_width_m=g.step_width_m,
+        swing_apex_m=g.swing_apex_m,
+        dcm_gain_per_s=g.dcm_gain_per_s,
+        stand_before_walk_s=g.stand_before_walk_s,
+        transfer_duration_s=g.transfer_duration_s,
+    )
+    values.update(changes)
+    return GaitParameters(**values)
+
+
 class WalkingController:
     """The method of the paper for one robot."""
 
@@ -105,19 +110,18 @@ class WalkingController:
         self.model = WholeBodyModel(pin_model, spec)
         self.omega = spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m)
         foot = spec.feet[0]
+        reach = spec.reach
         self.gait = GaitScheduler(
             self.omega,
-            foot.half_length_m - COP_MARGIN_M,
-            foot.half_width_m - COP_MARGIN_M,
+            max(foot.half_length_m - spec.cop_margin_m, 0.0),
+            max(foot.half_width_m - spec.cop_margin_m, 0.0),
             cop_in_foot=spec.has_ankle_torque,
-            parameters=parameters,
-            limits=limits,
-            swing_landing_speed_m_s=0.0 if spec.has_ankle_torque else PASSIVE_LANDING_SPEED_M_S,
-            swing_freeze_fraction=(
-                ACTIVE_SWING_FREEZE_FRACTION
-                if spec.has_ankle_torque
-                else SwingParameters.min_replan_fraction
-            ),
+            parameters=parameters if parameters is not None else default_gait_parameters(spec),
+            limits=limits
+            if limits is not None
+            else ReachabilityLimits(reach.forward_m, reach.lateral_m, reach.min_separation_m),
+            swing_landing_speed_m_s=spec.swing.landing_speed_m_s,
+            swing_freeze_fraction=spec.swing.freeze_fraction,
         )
         self.hid = HierarchicalInverseDynamics(
             self.model, hierarchy or get_preset(spec.default_hierarchy), gains

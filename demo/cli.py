@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from robots.spec import ROBOTS
+from robots.registry import ROBOTS
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:

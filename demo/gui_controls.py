@@ -22,7 +22,8 @@ from demo import sim_commands as cmd
 from demo.sim_thread import SimThread
 from demo.snapshot import Snapshot
 from demo.web_presets import WEB_PRESETS
-from robots.spec import ROBOTS
+from robots.registry import available_robots
+from robots.spec import get_robot_spec
 
 TOUCH_HOLD_S = 1.0  # a control changed this recently is not overwritten by sync
 RANK_OPTIONS = ("off", "1", "2", "3", "4")
@@ -65,14 +66,17 @@ class Controls:
         self._read: dict[str, Callable[[Snapshot], object]] = {}
         gui = server.gui
         snapshot = sim.latest()
+        robots = available_robots()
+        if snapshot.robot not in robots:  # a robot from a spec file given at start
+            robots = (*robots, snapshot.robot)
         with gui.add_folder("Robot and experiment"):
             self._add_synced(
                 "robot",
                 gui.add_dropdown(
                     "Robot",
-                    tuple(sorted(ROBOTS)),
+                    robots,
                     initial_value=snapshot.robot,
-                    hint="; ".join(f"{n}: {s.title}" for n, s in sorted(ROBOTS.items())),
+                    hint="; ".join(f"{n}: {get_robot_spec(n).title}" for n in robots),
                 ),
                 lambda s: s.robot,
                 lambda v: cmd.SwitchRobot(str(v)),

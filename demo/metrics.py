@@ -55,8 +55,8 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         "real_time_factor": float(result.real_time_factor),
         "qp_failures": int(result.qp_failures),
         "step_duration_s": c.gait_parameters.step_duration_s,
-        "step_length_m": c.step_length_m,
-        "dcm_gain_per_s": c.dcm_gain_per_s,
+        "step_length_m": c.gait_parameters.step_length_m,
+        "dcm_gain_per_s": c.gait_parameters.dcm_gain_per_s,
         "com_drift_m": float(np.linalg.norm(com_end - com_start)),
         "controller_tick_median_ms": float(1e3 * np.median(s["controller_s"])) if len(s) else None,
         "controller_tick_p99_ms": float(1e3 * np.percentile(s["controller_s"], 99))

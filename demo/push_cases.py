@@ -12,15 +12,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 
-from demo.scenarios import BODY_WEIGHT_N, ScenarioConfig, run_scenario, scenario_config
-
-GRAVITY_MPS2 = 9.81
-BODY_MASS_KG = BODY_WEIGHT_N / GRAVITY_MPS2
+from demo.scenarios import GRAVITY_MPS2, ScenarioConfig, run_scenario, scenario_config
 
 
 def velocity_change_mps(force_fraction: float, duration_s: float) -> float:
-    """The pelvis push as a velocity change of the whole robot: F * duration / mass."""
-    return round(force_fraction * BODY_WEIGHT_N * duration_s / BODY_MASS_KG, 6)
+    """The pelvis push as a velocity change of the whole robot: F * duration / mass, with F a
+    fraction of the robot's own weight (so the same for every robot)."""
+    return round(force_fraction * GRAVITY_MPS2 * duration_s, 6)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ def bisection_steps(max_fraction: float, tolerance: float) -> int:
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """What a sweep runs. Forces are fractions of body weight (55 kg * 9.81 m/s^2)."""
+    """What a sweep runs. Forces are fractions of the robot's body weight (its model's mass
+    times 9.81 m/s^2)."""
 
     robot: str = "active"
     seed: int = 0
@@ -39,10 +40,9 @@ class SweepSettings:
     post_push_s: float = 3.0
 
     def __post_init__(self) -> None:
-        from robots.spec import ROBOTS
+        from robots.registry import spec_path
 
-        if self.robot not in ROBOTS:
-            raise ValueError(f"unknown robot {self.robot!r}; robots: {', '.join(sorted(ROBOTS))}")
+        spec_path(self.robot)  # an unknown robot lists the known ones
         if not 1 <= self.directions <= 360:
             raise ValueError(f"directions must be in [1, 360], got {self.directions}")
         if not self.phases:

@@ -23,8 +23,6 @@ from collections.abc import Callable, Hashable
 from dataclasses import asdict, dataclass
 
 from demo.push_cases import (
-    BODY_MASS_KG,
-    BODY_WEIGHT_N,
     Bracket,
     CaseResult,
     PushCase,
@@ -34,6 +32,7 @@ from demo.push_cases import (
 )
 from demo.push_executors import Runner
 from demo.push_settings import SweepSettings
+from demo.scenarios import GRAVITY_MPS2, body_weight_n
 
 SCHEMA_VERSION = 1
 
@@ -139,8 +138,8 @@ class SweepResult:
                 "direction_degs": list(s.direction_degs),
                 "bisection_steps": s.bisection_steps,
                 "stance_foot_during_push": "left" if s.push_step % 2 == 0 else "right",
-                "body_weight_n": BODY_WEIGHT_N,
-                "body_mass_kg": BODY_MASS_KG,
+                "body_weight_n": body_weight_n(s.robot),
+                "body_mass_kg": body_weight_n(s.robot) / GRAVITY_MPS2,
                 "survived": f"no fall until {s.post_push_s:g} s after the push ends",
             },
             "summary": self.summary(),

@@ -9,7 +9,7 @@ import sys
 from pathlib import Path
 
 from demo.push_settings import DEFAULT_PHASES, SweepSettings
-from robots.spec import ROBOTS
+from robots.registry import validate_robot_argument
 
 _DEFAULTS = SweepSettings()
 
@@ -59,7 +59,13 @@ def add_parser(sub) -> None:
             "numbers do not depend on the executor. The options below shrink a sweep."
         ),
     )
-    p.add_argument("--robot", choices=sorted(ROBOTS), default=d.robot, help="default %(default)s")
+    p.add_argument(
+        "--robot",
+        type=validate_robot_argument,
+        default=d.robot,
+        metavar="NAME|PATH",
+        help="robot name or spec file (default %(default)s)",
+    )
     p.add_argument(
         "--seed", type=int, default=d.seed, metavar="N", help="random protocol seed (%(default)s)"
     )

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from controllers.hierarchy import PRESETS
 from demo.scenarios import SCENARIOS
-from robots.spec import ROBOTS
+from robots.registry import validate_robot_argument
 
 
 def _on_off(value: str) -> bool:
@@ -25,7 +25,12 @@ def add_parser(sub) -> None:
         description="Scenarios: " + ", ".join(SCENARIOS),
     )
     p.add_argument("name", choices=list(SCENARIOS), metavar="NAME", help=", ".join(SCENARIOS))
-    p.add_argument("--robot", choices=sorted(ROBOTS), help="override the scenario's robot")
+    p.add_argument(
+        "--robot",
+        type=validate_robot_argument,
+        metavar="NAME|PATH",
+        help="override the scenario's robot: a name or a robot spec file",
+    )
     p.add_argument("--hierarchy", choices=list(PRESETS), help="override the robot's default preset")
     p.add_argument("--step-adjustment", type=_on_off, metavar="on|off", help="Eq. 6-8 on or off")
     p.add_argument(
@@ -57,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         duration_s=args.duration_s,
     )
     print(
-        f"scenario {config.name}: {config.robot} ankles, {config.duration_s:g} s simulated",
+        f"scenario {config.name}: robot {config.robot}, {config.duration_s:g} s simulated",
         flush=True,
     )
 

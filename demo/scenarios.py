@@ -19,32 +19,41 @@ import numpy as np
 
 from controllers.gait_parameters import GaitParameters
 from controllers.hierarchy import get_preset
-from controllers.walking import WalkingController
+from controllers.walking import WalkingController, default_gait_parameters
 from demo.recorder import Recorder, Series
 from demo.simulation import Push, Simulation
 from robots.model import load_robot
+from robots.spec import get_robot_spec
 
-BODY_WEIGHT_N = 55.0 * 9.81  # both robots weigh 55 kg (checked against the spec at run time)
+GRAVITY_MPS2 = 9.81
 # Passive stepping. The sweep (`python -m demo.timing_sweep`) found no natural limit cycle: without
 # step adjustment the robot falls about 1.9 s after its first lift-off at every T from 0.3 to
-# 0.9 s (README). 0.5 s, the middle of the range that step adjustment holds, stands in for the
-# tuned T of Fig. 5a; step-in-place-slow is then 0.75 s.
-TUNED_STEP_DURATION_S = 0.5
+# 0.9 s (README). 0.5 s (the passive robot's spec: gait.step_duration_s), the middle of the range
+# that step adjustment holds, stands in for the tuned T of Fig. 5a; step-in-place-slow is then
+# 0.75 s.
+
+
+def body_weight_n(robot: str) -> float:
+    """The weight of `robot` (name or spec file): its model's mass times g. Push forces are
+    fractions of it."""
+    return get_robot_spec(robot).mass_kg * GRAVITY_MPS2
 
 
 @dataclass(frozen=True)
 class ScenarioConfig:
-    """One headless run. Push direction in degrees (90: towards the robot's left)."""
+    """One headless run. Push direction in degrees (90: towards the robot's left). `robot` is a
+    name or a spec file's path; step time, walking step length and DCM gain left at None are
+    the robot's (its spec's gait defaults), as are step width, apex and double-support times."""
 
     name: str
     robot: str = "active"
     hierarchy: str | None = None  # None: the robot's default preset
     step_adjustment: bool = True
     walking: bool = True
-    step_duration_s: float = 0.5
+    step_duration_s: float | None = None
     step_duration_scale: float = 1.0
-    step_length_m: float = 0.0
-    dcm_gain_per_s: float = 3.0
+    step_length_m: float | None = 0.0  # None: the robot's walking step length
+    dcm_gain_per_s: float | None = None
     push_force_fraction: float = 0.0
     push_direction_deg: float = 90.0
     push_duration_s: float = 0.3
@@ -69,10 +78,15 @@ class ScenarioConfig:
 
     @property
     def gait_parameters(self) -> GaitParameters:
-        return GaitParameters(
-            step_duration_s=self.step_duration_s * self.step_duration_scale,
-            step_length_m=self.step_length_m,
-            dcm_gain_per_s=self.dcm_gain_per_s,
+        gait = get_robot_spec(self.robot).gait
+        step_duration_s = self.step_duration_s or gait.step_duration_s
+        return default_gait_parameters(
+            get_robot_spec(self.robot),
+            step_duration_s=step_duration_s * self.step_duration_scale,
+            step_length_m=gait.walk_step_length_m
+            if self.step_length_m is None
+            else self.step_length_m,
+            dcm_gain_per_s=self.dcm_gain_per_s or gait.dcm_gain_per_s,
             step_adjustment=self.step_adjustment,
             walking=self.walking,
         )
@@ -87,7 +101,7 @@ class ScenarioConfig:
             first_lift_off = p.stand_before_walk_s + p.transfer_duration_s
             start = first_lift_off + (self.push_step + self.push_phase) * p.step_duration_s
         return Push(
-            self.push_force_fraction * BODY_WEIGHT_N,
+            self.push_force_fraction * body_weight_n(self.robot),
             self.push_direction_deg,
             start,
             self.push_duration_s,
@@ -96,23 +110,21 @@ class ScenarioConfig:
 
 SCENARIOS: dict[str, ScenarioConfig] = {
     "stand": ScenarioConfig("stand", walking=False, duration_s=10.0, push_start_s=2.0),
-    "walk": ScenarioConfig("walk", step_length_m=0.15, step_duration_s=0.5),
+    "walk": ScenarioConfig("walk", step_length_m=None),
     # pushed towards the swing foot: step 7 stands on the right foot and the push goes left
     "walk-push": ScenarioConfig(
-        "walk-push", step_length_m=0.15, step_duration_s=0.5, push_force_fraction=0.1, push_step=7
+        "walk-push", step_length_m=None, push_force_fraction=0.1, push_step=7
     ),
     "step-in-place": ScenarioConfig(
         "step-in-place",
         robot="passive",
         step_adjustment=False,
-        step_duration_s=TUNED_STEP_DURATION_S,
         duration_s=30.0,
     ),
     "step-in-place-slow": ScenarioConfig(
         "step-in-place-slow",
         robot="passive",
         step_adjustment=False,
-        step_duration_s=TUNED_STEP_DURATION_S,
         step_duration_scale=1.5,
         duration_s=30.0,
     ),
@@ -148,8 +160,6 @@ class ScenarioResult:
 
 def build_simulation(config: ScenarioConfig) -> Simulation:
     models = load_robot(config.robot)
-    if abs(models.spec.mass_kg * 9.81 - BODY_WEIGHT_N) > 1e-6:
-        raise ValueError(f"robot {config.robot} does not weigh 55 kg; push fractions assume it")
     hierarchy = get_preset(config.hierarchy) if config.hierarchy else None
     controller = WalkingController(models.pin_model, models.spec, config.gait_parameters, hierarchy)
     return Simulation(models, controller)

@@ -12,7 +12,7 @@ import logging
 import sys
 import time
 
-from robots.spec import ROBOTS
+from robots.registry import validate_robot_argument
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
@@ -32,7 +32,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--host", default=DEFAULT_HOST, help="address to bind (default %(default)s)")
     p.add_argument("--port", type=int, default=DEFAULT_PORT, help="port (default %(default)s)")
     p.add_argument(
-        "--robot", choices=sorted(ROBOTS), default="active", help="robot at start (default active)"
+        "--robot",
+        type=validate_robot_argument,
+        default="active",
+        metavar="NAME|PATH",
+        help="robot at start: a name or a spec file (default active)",
     )
 
 

@@ -15,7 +15,7 @@ from numbers import Real
 
 from controllers.gait_parameters import PARAMETER_RANGES, GaitParameters
 from controllers.hierarchy import PRESETS, TASK_NAMES, Hierarchy
-from robots.spec import ROBOTS
+from robots.registry import ROBOTS
 
 SPEED_RANGE = (0.1, 1.0)  # fraction of real time
 PUSH_MAX_BODY_WEIGHTS = 2.0  # the largest push force, in body weights

@@ -29,7 +29,7 @@ from demo.web_presets import (
     SimulationFactory,
     preset_setup,
 )
-from robots.spec import ROBOTS
+from robots.spec import get_robot_spec
 
 log = logging.getLogger(__name__)
 QUICK_FAILURE_TICKS = 50  # a run that fails within this many ticks counts as a repeated failure
@@ -186,7 +186,7 @@ class SimRunner:
         elif isinstance(command, cmd.Reset):
             self.restart()
         elif isinstance(command, cmd.SwitchRobot):
-            hierarchy = get_preset(ROBOTS[command.robot].default_hierarchy)
+            hierarchy = get_preset(get_robot_spec(command.robot).default_hierarchy)
             self.setup = RunSetup(command.robot, self.setup.parameters, hierarchy, "custom")
             self.restart()
             self.event("info", f"robot: {self.sim.models.spec.title}")

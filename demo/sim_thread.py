@@ -27,13 +27,13 @@ from demo.faults import InjectFault
 from demo.sim_runner import SimRunner
 from demo.snapshot import Snapshot
 from demo.web_presets import (
-    DEFAULT_PRESET,
     WEB_PRESETS,
     SimulationFactory,
     default_simulation_factory,
     preset_setup,
+    robot_setup,
 )
-from robots.spec import ROBOTS
+from robots.registry import spec_path
 
 log = logging.getLogger(__name__)
 MAX_LAG_S = 0.1  # behind real time by more than this: give up catching up
@@ -59,13 +59,12 @@ class SimThread:
         factory: SimulationFactory = default_simulation_factory,
         publish_hz: float = 30.0,
     ) -> None:
-        if robot not in ROBOTS:
-            raise ValueError(f"unknown robot {robot!r}; known robots: {', '.join(sorted(ROBOTS))}")
+        spec_path(robot)  # an unknown robot: an error that lists the known ones
         if preset is not None and preset not in WEB_PRESETS:
             raise ValueError(f"unknown preset {preset!r}; presets: {', '.join(WEB_PRESETS)}")
         if not 1.0 <= publish_hz <= 120.0:
             raise ValueError(f"publish rate must be in [1, 120] Hz, got {publish_hz}")
-        self._runner = SimRunner(preset_setup(preset or DEFAULT_PRESET[robot]), factory)
+        self._runner = SimRunner(preset_setup(preset) if preset else robot_setup(robot), factory)
         self._publish_period_s = 1.0 / publish_hz
         self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()

@@ -25,7 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from robots.spec import ROBOTS
+from robots.registry import spec_path, validate_robot_argument
 
 MEMORY_TARGET_PCT = 10.0
 MAX_SAMPLE_PERIOD_S = 60.0
@@ -69,8 +69,7 @@ class SoakSettings:
     def __post_init__(self) -> None:
         if not 0 < self.minutes <= 24 * 60:
             raise ValueError(f"minutes must be in (0, 1440], got {self.minutes}")
-        if self.robot not in ROBOTS:
-            raise ValueError(f"unknown robot {self.robot!r}; robots: {', '.join(sorted(ROBOTS))}")
+        spec_path(self.robot)  # an unknown robot lists the known ones
         if not 0.2 <= self.push_interval_s <= 3600:
             raise ValueError(f"push interval must be in [0.2, 3600] s, got {self.push_interval_s}")
         if not 0 <= self.push_max_fraction <= 2:
@@ -101,11 +100,11 @@ def run_soak(settings: SoakSettings, progress=print) -> dict:
     if settings.web:
         from demo.app import DemoApp
 
-        app = DemoApp(port=0, robot=settings.robot, preset=DEFAULT_PRESET[settings.robot])
+        app = DemoApp(port=0, robot=settings.robot, preset=DEFAULT_PRESET.get(settings.robot))
         app.start()
         sim = app.sim
     else:
-        sim = SimThread(settings.robot, preset=DEFAULT_PRESET[settings.robot])
+        sim = SimThread(settings.robot, preset=DEFAULT_PRESET.get(settings.robot))
         sim.start()
     dt_s = 1e-3  # one control tick = one MuJoCo step of 1 ms (DESIGN.md)
     duration_s = 60.0 * settings.minutes
@@ -204,7 +203,13 @@ def add_parser(sub) -> None:
         ),
     )
     p.add_argument("--minutes", type=float, required=True, metavar="M", help="wall minutes")
-    p.add_argument("--robot", choices=sorted(ROBOTS), default="active", help="default active")
+    p.add_argument(
+        "--robot",
+        type=validate_robot_argument,
+        default="active",
+        metavar="NAME|PATH",
+        help="robot name or spec file (default active)",
+    )
     p.add_argument("--seed", type=int, default=0, metavar="N", help="pushes' seed (default 0)")
     p.add_argument(
         "--push-interval-s", type=float, default=5.0, metavar="S", help="default 5 s (wall)"

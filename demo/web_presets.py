@@ -16,7 +16,7 @@ from controllers.walking import WalkingController
 from demo.scenarios import SCENARIOS, ScenarioConfig
 from demo.simulation import Push, Simulation
 from robots.model import RobotModels, load_robot
-from robots.spec import ROBOTS
+from robots.spec import get_robot_spec
 
 
 @dataclass(frozen=True)
@@ -102,5 +102,15 @@ def default_simulation_factory(setup: RunSetup) -> Simulation:
 def preset_setup(name: str) -> RunSetup:
     """The setup of preset `name`: its robot, hierarchy, gait parameters and push."""
     config = WEB_PRESETS[name].config
-    hierarchy = get_preset(config.hierarchy or ROBOTS[config.robot].default_hierarchy)
+    hierarchy = get_preset(config.hierarchy or get_robot_spec(config.robot).default_hierarchy)
     return RunSetup(config.robot, config.gait_parameters, hierarchy, name, config.push())
+
+
+def robot_setup(robot: str) -> RunSetup:
+    """The setup a robot starts with: its default preset, or for a robot without one the
+    `walk` preset's run on that robot (its own gait defaults and hierarchy)."""
+    if robot in DEFAULT_PRESET:
+        return preset_setup(DEFAULT_PRESET[robot])
+    config = replace(WEB_PRESETS["walk"].config, robot=robot)
+    hierarchy = get_preset(get_robot_spec(robot).default_hierarchy)
+    return RunSetup(robot, config.gait_parameters, hierarchy, "walk", config.push())

@@ -1,19 +1,33 @@
 """One loader for both models: MuJoCo simulates the scene, Pinocchio models the same robot file.
 
-Pinocchio's MJCF parser cannot follow `<include>`, so it reads the robot file (`biped.xml`,
-no floor) while MuJoCo reads `scene.xml`, which includes that very file. The free joint becomes
-Pinocchio's free flyer; MJCF sites (the soles) become Pinocchio frames.
+A robot is a spec file (`robots.spec_file`) beside an MJCF robot file and its scene, or
+pointing at a URDF, from which both are generated (`robots.urdf_scene`) into a cache folder.
+Pinocchio's MJCF parser cannot follow `<include>`, so it reads the robot file (no floor) while
+MuJoCo reads the scene, which includes that very file. The free joint becomes Pinocchio's free
+flyer; MJCF sites become Pinocchio frames. The spec is then completed from the model
+(`robots.model_numbers`): mass, CoM height, leg length, hip width, ankle torque.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
 from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
 
 import mujoco
 import numpy as np
 import pinocchio as pin
 
-from robots.spec import RobotSpec, get_robot_spec
+from robots.model_numbers import complete_spec
+from robots.registry import distribution_file, package_roots, spec_path
+from robots.spec import RobotSpec
+from robots.spec_file import SpecError, SpecFile, read_spec_file
+from robots.urdf_scene import robot_mjcf, scene_mjcf
+
+GENERATOR_VERSION = "1"  # bump when robots.urdf_scene writes different files
 
 
 @dataclass(frozen=True)
@@ -46,34 +60,117 @@ class RobotModels:
         return self.pin_model.getFrameId(self.spec.foot(side).sole_frame)
 
 
-def _check_same_joints(spec: RobotSpec, mj_model: mujoco.MjModel, pin_model: pin.Model) -> None:
-    mj_names = [
+def _model_file(source: SpecFile) -> Path:
+    """The model file a spec file names: relative to the spec, or 'distribution:relative'."""
+    text = source.model_file
+    distribution, sep, relative = text.partition(":")
+    if sep and len(distribution) > 1:  # not a Windows drive letter
+        return distribution_file(distribution, relative)
+    path = (source.path.parent / text).resolve()
+    if not path.is_file():
+        raise SpecError(f"{source.path} [model]: model file {path} does not exist")
+    return path
+
+
+def _cache_dir() -> Path:
+    user = os.environ.get("USER") or str(os.getuid() if hasattr(os, "getuid") else "user")
+    return Path(tempfile.gettempdir()) / f"dcm-stepping-{user}"
+
+
+def _write_once(path: Path, text: str) -> None:
+    if path.is_file() and path.read_text() == text:
+        return
+    tmp = path.with_suffix(f".{os.getpid()}.tmp")
+    tmp.write_text(text)
+    tmp.replace(path)
+
+
+def _generated_files(source: SpecFile, urdf: Path) -> tuple[Path, Path | None]:
+    """The robot MJCF generated from the URDF (cached by content) and its scene's path."""
+    distribution, sep, relative = source.model_file.partition(":")
+    roots = package_roots(distribution, relative) if sep and len(distribution) > 1 else {}
+    key = hashlib.sha256(
+        "\n".join(
+            [GENERATOR_VERSION, mujoco.__version__, source.path.read_text(), urdf.read_text()]
+        ).encode()
+    ).hexdigest()[:16]
+    folder = _cache_dir() / f"{source.name}-{key}"
+    folder.mkdir(parents=True, exist_ok=True)
+    robot_file = folder / "robot.xml"
+    if not robot_file.is_file():
+        _write_once(robot_file, robot_mjcf(source, urdf, roots))
+    return robot_file, folder / "scene.xml"
+
+
+def _check_same_joints(name: str, mj_model: mujoco.MjModel, pin_model: pin.Model) -> tuple:
+    if mj_model.njnt == 0 or mj_model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE:
+        raise SpecError(f"{name}: the first joint must be the base's free joint")
+    kinds = set(mj_model.jnt_type[1:].tolist())
+    if not kinds <= {mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE}:
+        raise SpecError(f"{name}: only hinge and slide joints are supported after the free joint")
+    mj_names = tuple(
         mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(1, mj_model.njnt)
-    ]
-    pin_names = list(pin_model.names[2:])
-    if mj_names != list(spec.joints) or pin_names != list(spec.joints):
-        raise ValueError(
-            f"{spec.name}: joint order differs: spec {spec.joints}, MuJoCo {mj_names}, "
-            f"Pinocchio {pin_names}"
-        )
-    if mj_model.jnt_type[0] != mujoco.mjtJoint.mjJNT_FREE or pin_model.nv != mj_model.nv:
-        raise ValueError(f"{spec.name}: the first joint must be a free joint")
+    )
+    pin_names = tuple(pin_model.names[2:])
+    if mj_names != pin_names or pin_model.nv != mj_model.nv:
+        raise SpecError(f"{name}: joint order differs: MuJoCo {mj_names}, Pinocchio {pin_names}")
+    return mj_names
 
 
-def load_robot(name: str) -> RobotModels:
-    """Build the MuJoCo scene and the Pinocchio model of robot `name` from the same MJCF file."""
-    spec = get_robot_spec(name)
+@cache
+def _load(path: Path, mtime_ns: int) -> tuple[RobotSpec, Path, Path]:
+    source = read_spec_file(path)
+    model_file = _model_file(source)
+    if source.model_kind == "mjcf":
+        robot_file = model_file
+        scene_file = (source.path.parent / source.scene_file).resolve()
+        if not scene_file.is_file():
+            raise SpecError(f"{source.path} [model]: scene file {scene_file} does not exist")
+        pin_model = pin.buildModelFromMJCF(str(robot_file))
+        mj_model = mujoco.MjModel.from_xml_path(str(scene_file))
+    else:
+        robot_file, scene_file = _generated_files(source, model_file)
+        pin_model = pin.buildModelFromMJCF(str(robot_file))
+        mj_model = None
+    joints = _check_same_joints(source.name, mj_model, pin_model) if mj_model else None
+    spec = complete_spec(source, pin_model, mj_model, robot_file, scene_file, joints)
+    if mj_model is None:  # a generated scene: its keyframe is the completed nominal posture
+        base = [0.0, 0.0, spec.nominal_base_height_m, 1.0, 0.0, 0.0, 0.0]
+        qpos = np.concatenate([base, spec.nominal_joint_positions_rad])
+        height = spec.nominal_base_height_m + 0.5
+        text = scene_mjcf(spec.name, robot_file.name, qpos, spec.contact.friction, height)
+        _write_once(scene_file, text)
+    return spec, robot_file, scene_file
+
+
+def load_robot_spec(robot: str) -> RobotSpec:
+    """The completed spec of `robot` (a built-in name or a spec file's path), cached."""
+    path = spec_path(robot)
+    return _load(path, path.stat().st_mtime_ns)[0]
+
+
+def load_robot(robot: str) -> RobotModels:
+    """Build the MuJoCo scene and the Pinocchio model of `robot` (name or spec file path)."""
+    spec = load_robot_spec(robot)
     mj_model = mujoco.MjModel.from_xml_path(str(spec.scene_xml))
     pin_model = pin.buildModelFromMJCF(str(spec.robot_xml))
-    _check_same_joints(spec, mj_model, pin_model)
+    joints = _check_same_joints(spec.name, mj_model, pin_model)
+    if joints != spec.joints:
+        raise SpecError(f"{spec.name}: the model's joints changed since its spec was read")
     v_index = {j: 6 + k for k, j in enumerate(spec.joints)}
     actuator_of_joint = []
-    for joint in spec.actuated_joints:
+    for joint, limit in zip(spec.actuated_joints, spec.torque_limits_nm, strict=True):
         joint_id = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, joint)
         matches = np.flatnonzero(mj_model.actuator_trnid[:, 0] == joint_id)
         if len(matches) != 1:
-            raise ValueError(
+            raise SpecError(
                 f"{spec.name}: joint {joint} needs exactly one motor, has {len(matches)}"
+            )
+        ctrl = mj_model.actuator_ctrlrange[matches[0]]
+        if not (mj_model.actuator_ctrllimited[matches[0]] and np.allclose(ctrl, [-limit, limit])):
+            raise SpecError(
+                f"{spec.name}: [motors] {joint} = {limit} N m, but its MuJoCo motor's ctrlrange "
+                f"is {ctrl.tolist()}"
             )
         actuator_of_joint.append(int(matches[0]))
     return RobotModels(

@@ -1,31 +1,38 @@
 """Typed robot specifications: the single place that names frames, joints and limits.
 
 A `RobotSpec` tells the controller everything it must know about a biped that the rigid-body
-model alone does not say: which frames are the soles, where the contact corners are, which
-joints carry a motor, their torque limits, the viscous damping of unactuated joints (the
-controller models it, so there are no hidden forces) and the nominal standing posture.
-The numbers are checked against the MJCF files by the tests.
+model alone does not say: which frames are the soles and how each foot touches the ground
+(a flat polygon with its corners, or a point), which joints carry a motor, their torque limits,
+the viscous damping of unactuated joints (the controller models it, so there are no hidden
+forces), the nominal standing posture and the robot-scaled gait defaults.
+
+Specs are read from TOML spec files (`robots.spec_file`, format in the README) and completed
+with the numbers measured on the model (`robots.model.load_robot`: mass, CoM height, whether
+the ankles can exert a moment); nothing here is keyed on a joint's name.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-ROBOTS_DIR = Path(__file__).resolve().parent
-LEG_JOINTS = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ankle_pitch", "ankle_roll")
 SIDES = ("left", "right")
+FOOT_CONTACTS = ("flat", "point")
+FRICTION_CONES = ("pyramidal", "elliptic")
 
 
 @dataclass(frozen=True)
 class FootSpec:
-    """One foot: its body, its sole frame (an MJCF site) and its contact corners.
+    """One foot: its body, its sole frame and how it touches the ground.
 
-    `corners_sole` are the four contact points in the sole frame (m), toe-left, toe-right,
-    heel-left, heel-right; the sole frame sits under the ankle, on the sole surface, axes
-    aligned with the foot body.
+    `contact` is "flat" (a sole polygon: the CoP may move inside it, Sec. IV-C) or "point"
+    (a 3-D force in a friction cone, no moment). `corners_sole` are the contact points in the
+    sole frame (m): four for a flat foot (toe-left, toe-right, heel-left, heel-right), one for a
+    point foot (its origin). The sole frame sits on the sole surface, axes aligned with the foot.
+    `ankle_height_m`: the ankle joints' axes above the sole frame (the lever a swinging foot on
+    passive ankles is steered by).
     """
 
     side: str
@@ -34,7 +41,65 @@ class FootSpec:
     corners_sole: tuple[tuple[float, float, float], ...]
     half_length_m: float
     half_width_m: float
-    ankle_height_m: float = 0.06  # the ankle joints' axes above the sole frame
+    ankle_height_m: float = 0.06
+    contact: str = "flat"
+    contact_radius_m: float = 0.01  # radius of the contact spheres of a generated scene
+
+
+@dataclass(frozen=True)
+class GaitDefaults:
+    """Robot-scaled gait numbers: the defaults of `GaitParameters` for this robot, the ranges the
+    web page offers, and the double-support times (s, m)."""
+
+    step_duration_s: float = 0.5
+    walk_step_length_m: float = 0.15  # the `walk` scenarios' step length
+    step_length_range_m: tuple[float, float] = (-0.2, 0.35)
+    step_width_m: float = 0.2
+    step_width_range_m: tuple[float, float] = (0.1, 0.4)
+    swing_apex_m: float = 0.05
+    dcm_gain_per_s: float = 3.0
+    stand_before_walk_s: float = 0.5
+    transfer_duration_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class ReachRegion:
+    """Where a swing foot may land (m): half-sizes of a box around the nominal footprint, and the
+    least lateral distance from the stance foot (the feet never cross)."""
+
+    forward_m: float = 0.25
+    lateral_m: float = 0.15
+    min_separation_m: float = 0.1
+
+
+@dataclass(frozen=True)
+class SwingDefaults:
+    """How this robot's swing foot lands: its downward speed at touch-down (m/s; feet on passive
+    ankles land moving down) and the last fraction of the step without re-planning."""
+
+    landing_speed_m_s: float = 0.0
+    freeze_fraction: float = 0.1
+
+
+@dataclass(frozen=True)
+class ContactSettings:
+    """The simulated contact: MuJoCo's friction cone, impratio, and the friction coefficient
+    (also the controller's)."""
+
+    cone: str = "pyramidal"
+    impratio: float = 1.0
+    friction: float = 1.0
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """Where the robot's model comes from: an MJCF robot file (what Pinocchio reads) with its
+    MuJoCo scene, or a URDF from which both are generated (`robots.urdf_scene`)."""
+
+    robot_file: Path
+    scene_file: Path | None = None  # MJCF only: the scene that includes robot_file
+    kind: str = "mjcf"  # "mjcf" or "urdf"
+    locked_joints: tuple[str, ...] = ()  # URDF only: joints welded at zero
 
 
 @dataclass(frozen=True)
@@ -43,7 +108,6 @@ class RobotSpec:
 
     name: str
     title: str
-    folder: str
     base_body: str
     feet: tuple[FootSpec, FootSpec]
     joints: tuple[str, ...]
@@ -60,6 +124,16 @@ class RobotSpec:
     # w of the LIPM (Eq. 1-8, 12-14) when sqrt(g / com_height_m) does not describe the robot as
     # it is controlled; None: sqrt(g / com_height_m)
     pendulum_frequency_rad_s: float | None = None
+    # True when every joint between the base and each sole has a motor and the feet are flat:
+    # the foot can be oriented and its CoP moved (measured on the model, not read from names)
+    has_ankle_torque: bool = True
+    model: ModelSource | None = None
+    gait: GaitDefaults = field(default_factory=GaitDefaults)
+    reach: ReachRegion = field(default_factory=ReachRegion)
+    swing: SwingDefaults = field(default_factory=SwingDefaults)
+    contact: ContactSettings = field(default_factory=ContactSettings)
+    cop_margin_m: float = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this
+    description: str = ""  # what differs about this robot, for the Learn tab
 
     def __post_init__(self) -> None:
         if len(self.torque_limits_nm) != len(self.actuated_joints):
@@ -80,18 +154,16 @@ class RobotSpec:
     @property
     def robot_xml(self) -> Path:
         """The robot MJCF (no floor): what Pinocchio reads."""
-        return ROBOTS_DIR / self.folder / "biped.xml"
+        return self.model.robot_file
 
     @property
     def scene_xml(self) -> Path:
         """The scene MJCF (robot, floor, lights): what MuJoCo simulates."""
-        return ROBOTS_DIR / self.folder / "scene.xml"
+        return self.model.scene_file
 
     @property
-    def has_ankle_torque(self) -> bool:
-        return all(
-            f"{s}_ankle_{a}" in self.actuated_joints for s in SIDES for a in ("pitch", "roll")
-        )
+    def point_feet(self) -> bool:
+        return all(f.contact == "point" for f in self.feet)
 
     def foot(self, side: str) -> FootSpec:
         """The foot on `side` ('left' or 'right')."""
@@ -104,90 +176,9 @@ class RobotSpec:
         return np.asarray(self.torque_limits_nm, dtype=float)
 
 
-def _foot(side: str) -> FootSpec:
-    half_length_m, half_width_m = 0.10, 0.05
-    corners = tuple(
-        (sx * half_length_m, sy * half_width_m, 0.0) for sx in (1.0, -1.0) for sy in (1.0, -1.0)
-    )
-    return FootSpec(
-        side=side,
-        body=f"{side}_foot",
-        sole_frame=f"{side}_sole",
-        corners_sole=corners,
-        half_length_m=half_length_m,
-        half_width_m=half_width_m,
-    )
-
-
-_JOINTS = tuple(f"{side}_{j}" for side in SIDES for j in LEG_JOINTS)
-_LEG_TORQUE_NM = {
-    "hip_yaw": 80.0,
-    "hip_roll": 150.0,
-    "hip_pitch": 200.0,
-    "knee": 250.0,
-    "ankle_pitch": 100.0,
-    "ankle_roll": 60.0,
-}
-_KNEE_BEND_RAD = 0.421442  # hip pitch -a, knee 2a, ankle pitch -a: soles flat under the hips
-_NOMINAL_LEG = (0.0, 0.0, -_KNEE_BEND_RAD, 2 * _KNEE_BEND_RAD, -_KNEE_BEND_RAD, 0.0)
-
-
-# The passive robot pivots on its ankle, 6 cm above the sole, and its legs weigh 11 kg each:
-# identified from its own stepping in place (`python -m demo.identify_pendulum`: least squares of
-# the lateral CoM acceleration against the CoM's offset from the stance ankle, single support).
-# sqrt(g / z) would say 3.58 (z from the sole) or 3.72 (z from the ankle).
-PASSIVE_PENDULUM_FREQUENCY_RAD_S = 3.43
-
-
-def _spec(
-    name: str,
-    title: str,
-    folder: str,
-    ankle_motors: bool,
-    hierarchy: str,
-    pendulum_frequency_rad_s: float | None = None,
-) -> RobotSpec:
-    actuated = tuple(j for j in _JOINTS if ankle_motors or "ankle" not in j)
-    n_passive = len(_JOINTS) - len(actuated)
-    return RobotSpec(
-        name=name,
-        title=title,
-        folder=folder,
-        base_body="pelvis",
-        feet=(_foot("left"), _foot("right")),
-        joints=_JOINTS,
-        actuated_joints=actuated,
-        torque_limits_nm=tuple(_LEG_TORQUE_NM[j.split("_", 1)[1]] for j in actuated),
-        passive_joint_damping_nms=(0.3,) * n_passive,
-        nominal_joint_positions_rad=_NOMINAL_LEG * 2,
-        nominal_base_height_m=0.84,
-        com_height_m=0.7672,
-        mass_kg=55.0,
-        leg_length_m=0.86,
-        hip_width_m=0.20,
-        default_hierarchy=hierarchy,
-        pendulum_frequency_rad_s=pendulum_frequency_rad_s,
-    )
-
-
-ROBOTS: dict[str, RobotSpec] = {
-    "active": _spec("active", "active ankles (Hermes role)", "active_ankles", True, "dcm-first"),
-    "passive": _spec(
-        "passive",
-        "passive ankles (Athena role)",
-        "passive_ankles",
-        False,
-        "posture-first",
-        PASSIVE_PENDULUM_FREQUENCY_RAD_S,
-    ),
-}
-
-
 def get_robot_spec(name: str) -> RobotSpec:
-    """The spec of robot `name`; an unknown name is an error that lists the known ones."""
-    try:
-        return ROBOTS[name]
-    except KeyError:
-        raise ValueError(
-            f"unknown robot {name!r}; known robots: {', '.join(sorted(ROBOTS))}"
-        ) from None
+    """The spec of robot `name` (a built-in name or a spec file's path), completed from its
+    model; an unknown name is an error that lists the known ones."""
+    from robots.model import load_robot_spec
+
+    return load_robot_spec(name)
