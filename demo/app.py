@@ -208,8 +208,12 @@ class DemoApp:
         snapshot = self.sim.latest()
         if snapshot.robot != self.scene.robot_name:
             if snapshot.robot not in self._models:
-                self._models[snapshot.robot] = load_robot(snapshot.robot).mj_model
-            robot = self.scene.set_robot(snapshot.robot, self._models[snapshot.robot])
+                self._models[snapshot.robot] = load_robot(snapshot.robot)
+            models = self._models[snapshot.robot]
+            foot = models.spec.feet[0]
+            robot = self.scene.set_robot(
+                snapshot.robot, models.mj_model, (2 * foot.half_length_m, 2 * foot.half_width_m)
+            )
             for mesh in robot.meshes:
                 mesh.on_drag("left")(self.on_robot_drag)
             self._last_seq = -1

@@ -1,9 +1,12 @@
 """The 3D scene: the robot from its MJCF geoms, the floor, footprints, markers, the push arrow.
 
 The robot is drawn from the MuJoCo model's visual geoms (box, capsule, cylinder, sphere,
-colours from `geom_rgba`) as trimesh meshes, one scene frame per body; `SceneView.update`
-moves every frame and marker from one `Snapshot`, inside one `server.atomic()` batch.
-Collision-only geoms (group 3, the sole corner spheres) and the floor plane are not drawn.
+ellipsoid, and meshes from MuJoCo's own mesh data: the STL/OBJ files a URDF names, already
+loaded, centred and scaled by MuJoCo; colours from `geom_rgba` or the geom's material) as
+trimesh meshes, one scene frame per body; `SceneView.update` moves every frame and marker from
+one `Snapshot`, inside one `server.atomic()` batch. Collision-only geoms (group 3, the sole
+contact spheres) and the floor plane are not drawn. Footprint markers have the robot's foot size
+(`SceneView.set_robot`).
 """
 
 from __future__ import annotations
@@ -32,10 +35,36 @@ COLORS = {
 }
 
 
-def geom_mesh(geom_type: int, size: np.ndarray, rgba: np.ndarray) -> trimesh.Trimesh | None:
-    """A trimesh of one MuJoCo geom in its own frame, coloured; None for unsupported types."""
+def mujoco_mesh(model: mujoco.MjModel, mesh_id: int) -> trimesh.Trimesh:
+    """MuJoCo's mesh `mesh_id` (vertices in the geom's frame) as a trimesh."""
+    v0, nv = model.mesh_vertadr[mesh_id], model.mesh_vertnum[mesh_id]
+    f0, nf = model.mesh_faceadr[mesh_id], model.mesh_facenum[mesh_id]
+    return trimesh.Trimesh(
+        vertices=model.mesh_vert[v0 : v0 + nv].astype(float),
+        faces=model.mesh_face[f0 : f0 + nf],
+        process=False,
+    )
+
+
+def geom_color(model: mujoco.MjModel, geom: int) -> np.ndarray:
+    """The geom's RGBA: its material's when it has one, else `geom_rgba`."""
+    material = int(model.geom_matid[geom])
+    return model.mat_rgba[material] if material >= 0 else model.geom_rgba[geom]
+
+
+def geom_mesh(
+    geom_type: int,
+    size: np.ndarray,
+    rgba: np.ndarray,
+    model: mujoco.MjModel | None = None,
+    mesh_id: int = -1,
+) -> trimesh.Trimesh | None:
+    """A trimesh of one MuJoCo geom in its own frame, coloured; None for unsupported types
+    (a mesh geom needs `model` and its `mesh_id`)."""
     t = mujoco.mjtGeom
-    if geom_type == t.mjGEOM_BOX:
+    if geom_type == t.mjGEOM_MESH and model is not None and mesh_id >= 0:
+        mesh = mujoco_mesh(model, mesh_id)
+    elif geom_type == t.mjGEOM_BOX:
         mesh = trimesh.creation.box(extents=2.0 * size[:3])
     elif geom_type == t.mjGEOM_CAPSULE:
         mesh = trimesh.creation.capsule(height=2.0 * size[1], radius=size[0], count=[16, 16])
@@ -69,10 +98,15 @@ class RobotMeshes:
             self.frames[body] = server.scene.add_frame(f"{root}/{name}", show_axes=False)
         for geom in range(model.ngeom):
             body = int(model.geom_bodyid[geom])
-            if body == 0 or model.geom_group[geom] >= 3 or model.geom_rgba[geom, 3] <= 0:
+            rgba = geom_color(model, geom)
+            if body == 0 or model.geom_group[geom] >= 3 or rgba[3] <= 0:
                 continue
             mesh = geom_mesh(
-                int(model.geom_type[geom]), model.geom_size[geom], model.geom_rgba[geom]
+                int(model.geom_type[geom]),
+                model.geom_size[geom],
+                rgba,
+                model,
+                int(model.geom_dataid[geom]),
             )
             if mesh is None:
                 continue
@@ -116,20 +150,10 @@ class SceneView:
         scene.add_grid("/floor", width=40.0, height=40.0, cell_size=0.1, section_size=1.0)
         self.robot: RobotMeshes | None = None
         self.robot_name = ""
-        box = (*FOOT_SIZE_M, 0.004)
-        self.planned = [
-            scene.add_box(
-                f"/footprints/planned{k}", COLORS["planned"], box, opacity=0.55, visible=False
-            )
-            for k in range(N_FOOTPRINTS)
-        ]
-        self.adjusted = scene.add_box(
-            "/footprints/adjusted",
-            COLORS["adjusted"],
-            (*FOOT_SIZE_M, 0.008),
-            opacity=0.85,
-            visible=False,
-        )
+        self.foot_size_m: tuple[float, float] | None = None
+        self.planned: list = []
+        self.adjusted = None
+        self._add_footprints(FOOT_SIZE_M)
         self.com = scene.add_icosphere("/markers/com", 0.045, COLORS["com"])
         self.dcm = scene.add_icosphere("/markers/dcm", 0.035, COLORS["dcm"])
         self.dcm_desired = scene.add_icosphere("/markers/dcm_desired", 0.035, COLORS["dcm_desired"])
@@ -151,11 +175,43 @@ class SceneView:
             visible=False,
         )
 
-    def set_robot(self, name: str, model: mujoco.MjModel) -> RobotMeshes:
+    def _add_footprints(self, foot_size_m: tuple[float, float]) -> None:
+        """The planned and adjusted footprint markers, `foot_size_m` (length, width) in size."""
+        for box in (*self.planned, self.adjusted):
+            if box is not None:
+                box.remove()
+        scene = self.server.scene
+        self.foot_size_m = foot_size_m
+        self.planned = [
+            scene.add_box(
+                f"/footprints/planned{k}",
+                COLORS["planned"],
+                (*foot_size_m, 0.004),
+                opacity=0.55,
+                visible=False,
+            )
+            for k in range(N_FOOTPRINTS)
+        ]
+        self.adjusted = scene.add_box(
+            "/footprints/adjusted",
+            COLORS["adjusted"],
+            (*foot_size_m, 0.008),
+            opacity=0.85,
+            visible=False,
+        )
+
+    def set_robot(
+        self, name: str, model: mujoco.MjModel, foot_size_m: tuple[float, float] = FOOT_SIZE_M
+    ) -> RobotMeshes:
+        """Draw robot `name` from `model`; footprints of `foot_size_m` (length, width; a point
+        foot gets a small square)."""
         if self.robot is not None:
             self.robot.remove()
         self.robot = RobotMeshes(self.server, model, f"/robot_{name}")
         self.robot_name = name
+        size = (max(foot_size_m[0], 0.03), max(foot_size_m[1], 0.03))
+        if size != self.foot_size_m:
+            self._add_footprints(size)
         return self.robot
 
     def update(self, snapshot: Snapshot) -> None:

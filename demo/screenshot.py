@@ -1,9 +1,11 @@
 """A screenshot of the web demo mid-walk (robot, footprints, plots) for the README.
 
     python -m demo.screenshot static/screenshot.png [--preset walk-push] [--sim-seconds S]
+    python -m demo.screenshot static/talos.png --robot talos --tab Controls
 
 Starts the demo on a free local port, lets the simulation run to `--sim-seconds` (default:
-0.2 s into the preset's push, or 4.8 s without one), pauses it there, opens the page in
+0.2 s into the preset's push, or 4.8 s without one; `--robot`: that robot walking, the `walk`
+preset's run with its own gait defaults), pauses it there, opens the page in
 headless Chromium (/usr/bin/chromium, software WebGL), shows the plots tab and saves the page
 as PNG.
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from demo.web_presets import WEB_PRESETS
@@ -36,6 +39,7 @@ def take_screenshot(
     width: int = 1600,
     height: int = 900,
     tab: str = "Plots",
+    robot: str | None = None,
 ) -> Path:
     from playwright.sync_api import sync_playwright
 
@@ -45,11 +49,13 @@ def take_screenshot(
     if not Path(CHROMIUM).exists():
         raise RuntimeError(f"{CHROMIUM} is missing: apt-get install -y chromium")
     config = WEB_PRESETS[preset].config
+    if robot is not None:  # that robot walking (its own gait defaults), no preset's push
+        config = replace(WEB_PRESETS["walk"].config, robot=robot)
+        preset = None
     if sim_seconds is None:
         push = config.push()
         sim_seconds = 4.8 if push is None else push.start_s + 0.2
-    robot = config.robot
-    app = DemoApp(port=0, robot=robot, preset=preset)
+    app = DemoApp(port=0, robot=config.robot, preset=preset)
     app.start()
     try:
         reached = app.sim.wait_for(lambda s: s.t_s >= sim_seconds, timeout_s=60 + 20 * sim_seconds)
@@ -79,9 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--preset", choices=list(WEB_PRESETS), default="walk-push")
     parser.add_argument("--sim-seconds", type=float, help="simulated time to show")
     parser.add_argument("--tab", choices=("Controls", "Plots", "Learn"), default="Plots")
+    parser.add_argument("--robot", metavar="NAME|PATH", help="that robot walking, not a preset")
     args = parser.parse_args(argv)
     try:
-        path = take_screenshot(args.out, args.preset, args.sim_seconds, tab=args.tab)
+        path = take_screenshot(
+            args.out, args.preset, args.sim_seconds, tab=args.tab, robot=args.robot
+        )
     except RuntimeError as error:
         print(f"screenshot: {error}", file=sys.stderr)
         return 1

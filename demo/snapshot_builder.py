@@ -25,12 +25,16 @@ def body_names(model: mujoco.MjModel) -> tuple[str, ...]:
 
 
 def _feet_from_data(sim: Simulation) -> dict[str, np.ndarray]:
+    """Each sole frame's position: an MJCF site, or a body (a URDF link) of that name."""
     feet = {}
     for side in SIDES:
-        site = mujoco.mj_name2id(
-            sim.model, mujoco.mjtObj.mjOBJ_SITE, sim.models.spec.foot(side).sole_frame
-        )
-        feet[side] = frozen(sim.data.site_xpos[site])
+        name = sim.models.spec.foot(side).sole_frame
+        site = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_SITE, name)
+        if site >= 0:
+            feet[side] = frozen(sim.data.site_xpos[site])
+        else:
+            body = mujoco.mj_name2id(sim.model, mujoco.mjtObj.mjOBJ_BODY, name)
+            feet[side] = frozen(sim.data.xpos[body])
     return feet
 
 

@@ -1,7 +1,7 @@
 """Where robots come from: the built-in spec files, a spec file's path, installed packages.
 
 `--robot` takes a built-in name or the path of a spec file (TOML). The built-ins `active` and
-`passive` are the bipeds written for this project; `talos` and `bolt` are built at run time
+`passive` are the bipeds written for this project; `talos` is built at run time
 from the `example-robot-data` package (an optional extra: none of its files are copied here).
 A model file written `package-name:relative/path` in a spec file is found among the installed
 files of that distribution (its RECORD), and so are the URDF's `package://` mesh URIs.
@@ -20,7 +20,6 @@ ROBOTS: dict[str, Path] = {
     "active": ROBOTS_DIR / "active_ankles" / "robot.toml",
     "passive": ROBOTS_DIR / "passive_ankles" / "robot.toml",
     "talos": ROBOTS_DIR / "talos" / "robot.toml",
-    "bolt": ROBOTS_DIR / "bolt" / "robot.toml",
 }
 EXTRA_OF_PACKAGE = {"example-robot-data": "robots"}
 
