@@ -154,22 +154,21 @@ def load_robot(robot: str) -> RobotModels:
     spec = load_robot_spec(robot)
     mj_model = mujoco.MjModel.from_xml_path(str(spec.scene_xml))
     pin_model = pin.buildModelFromMJCF(str(spec.robot_xml))
-    joints = _check_same_joints(spec.name, mj_model, pin_model)
+    where = str(spec.model.spec_file or spec.name)
+    joints = _check_same_joints(where, mj_model, pin_model)
     if joints != spec.joints:
-        raise SpecError(f"{spec.name}: the model's joints changed since its spec was read")
+        raise SpecError(f"{where}: the model's joints changed since its spec was read")
     v_index = {j: 6 + k for k, j in enumerate(spec.joints)}
     actuator_of_joint = []
     for joint, limit in zip(spec.actuated_joints, spec.torque_limits_nm, strict=True):
         joint_id = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT, joint)
         matches = np.flatnonzero(mj_model.actuator_trnid[:, 0] == joint_id)
         if len(matches) != 1:
-            raise SpecError(
-                f"{spec.name}: joint {joint} needs exactly one motor, has {len(matches)}"
-            )
+            raise SpecError(f"{where}: joint {joint} needs exactly one motor, has {len(matches)}")
         ctrl = mj_model.actuator_ctrlrange[matches[0]]
         if not (mj_model.actuator_ctrllimited[matches[0]] and np.allclose(ctrl, [-limit, limit])):
             raise SpecError(
-                f"{spec.name}: [motors] {joint} = {limit} N m, but its MuJoCo motor's ctrlrange "
+                f"{where}: [motors] {joint} = {limit} N m, but its MuJoCo motor's ctrlrange "
                 f"is {ctrl.tolist()}"
             )
         actuator_of_joint.append(int(matches[0]))

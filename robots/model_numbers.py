@@ -67,7 +67,7 @@ def _posture(source, pin_model, mj_model, joints, sole_ids) -> tuple[np.ndarray,
     if abs(heights[0] - heights[1]) > HEIGHT_TOLERANCE_M:
         raise SpecError(
             f"{source.path} [posture]: the nominal posture puts the soles at different heights "
-            f"({heights[0]:.4f} m and {heights[1]:.4f} m below the base)"
+            f"(z = {heights[0]:.4f} m and {heights[1]:.4f} m in the base frame)"
         )
     for side in SIDES:
         tilt = np.arccos(np.clip(data.oMf[sole_ids[side]].rotation[2, 2], -1.0, 1.0))
@@ -180,7 +180,9 @@ def complete_spec(
         default_hierarchy=source.default_hierarchy,
         pendulum_frequency_rad_s=source.pendulum_frequency_rad_s,
         has_ankle_torque=flat and all_motors,
-        model=ModelSource(robot_file, scene_file, source.model_kind, source.locked_joints),
+        model=ModelSource(
+            robot_file, scene_file, source.model_kind, source.locked_joints, source.path
+        ),
         gait=source.gait,
         reach=source.reach,
         swing=source.swing,

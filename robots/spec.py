@@ -100,6 +100,7 @@ class ModelSource:
     scene_file: Path | None = None  # MJCF only: the scene that includes robot_file
     kind: str = "mjcf"  # "mjcf" or "urdf"
     locked_joints: tuple[str, ...] = ()  # URDF only: joints welded at zero
+    spec_file: Path | None = None  # the spec file it was read from
 
 
 @dataclass(frozen=True)

@@ -51,16 +51,20 @@ SCENE_TEMPLATE = """<mujoco model="{name} scene">
 
 
 def urdf_text_for_mujoco(urdf: Path, package_roots: dict[str, Path]) -> str:
-    """The URDF's text with every mesh path absolute (package:// URIs through
-    `package_roots`) and MuJoCo's compiler options that keep visuals, paths and static links."""
+    """The URDF's text with every mesh path absolute (package://NAME/ URIs through
+    `package_roots`, else the folder NAME above the URDF) and MuJoCo's compiler options that
+    keep visuals, paths and static links."""
     text = urdf.read_text()
 
     def package(match: re.Match) -> str:
         name, rest = match.group(1), match.group(2)
-        if name not in package_roots:
+        if name not in package_roots:  # ROS's layout: the package is a folder above the URDF
+            for folder in urdf.resolve().parents:
+                if folder.name == name:
+                    return f'filename="{folder / rest}"'
             raise SpecError(
                 f"{urdf}: mesh URI package://{name}/... names an unknown package; "
-                f"known: {', '.join(package_roots) or 'none'}"
+                f"known: {', '.join(package_roots) or 'none'}, and no folder {name} above the URDF"
             )
         return f'filename="{package_roots[name] / rest}"'
 

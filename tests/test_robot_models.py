@@ -1,4 +1,5 @@
-"""The two bipeds: MJCF compiles, MuJoCo and Pinocchio agree, the spec matches the files."""
+"""The bipeds (home-made, and Talos from example-robot-data when installed): the scene steps,
+MuJoCo and Pinocchio agree to 1e-8, the completed spec matches the model files."""
 
 import mujoco
 import numpy as np
@@ -6,21 +7,27 @@ import pinocchio as pin
 import pytest
 
 from robots.model import load_robot
-from robots.spec import ROBOTS, ROBOTS_DIR, get_robot_spec
+from robots.model_numbers import LEVEL_TOLERANCE_RAD
+from robots.registry import available_robots
+from robots.spec import get_robot_spec
 from robots.state import (
     mujoco_to_pinocchio,
     pinocchio_to_mujoco,
     velocity_map_pinocchio_to_mujoco,
 )
 
-ROBOT_NAMES = sorted(ROBOTS)
+ROBOT_NAMES = available_robots()
+HOME_MADE = ("active", "passive")
 
 
-@pytest.mark.parametrize(
-    "scene", sorted(ROBOTS_DIR.glob("*/scene.xml")), ids=lambda p: p.parent.name
-)
-def test_scene_steps_one_second_at_zero_torque(scene):
-    model = mujoco.MjModel.from_xml_path(str(scene))
+def test_the_robots_of_example_robot_data_are_available():
+    """The test extra installs example-robot-data: CI covers Talos."""
+    assert "talos" in ROBOT_NAMES
+
+
+@pytest.mark.parametrize("name", ROBOT_NAMES)
+def test_scene_steps_one_second_at_zero_torque(name):
+    model = mujoco.MjModel.from_xml_path(str(get_robot_spec(name).scene_xml))
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     assert model.opt.timestep == pytest.approx(0.001)
@@ -81,14 +88,18 @@ def test_mujoco_and_pinocchio_agree_at_random_states(name):
         ]
         for side in ("left", "right"):
             frame = models.spec.foot(side).sole_frame
-            site_id = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame)
             frame_id = pm.getFrameId(frame)
-            errors.append(_relative_error(pd.oMf[frame_id].translation, mj_data.site_xpos[site_id]))
-            errors.append(
-                _relative_error(pd.oMf[frame_id].rotation, mj_data.site_xmat[site_id].reshape(3, 3))
-            )
             jac_pos, jac_rot = np.zeros((3, pm.nv)), np.zeros((3, pm.nv))
-            mujoco.mj_jacSite(mj_model, mj_data, jac_pos, jac_rot, site_id)
+            site_id = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_SITE, frame)
+            if site_id >= 0:  # an MJCF site
+                p_mj, r_mj = mj_data.site_xpos[site_id], mj_data.site_xmat[site_id]
+                mujoco.mj_jacSite(mj_model, mj_data, jac_pos, jac_rot, site_id)
+            else:  # a URDF link: a body of the generated MJCF
+                body_id = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_BODY, frame)
+                p_mj, r_mj = mj_data.xpos[body_id], mj_data.xmat[body_id]
+                mujoco.mj_jacBody(mj_model, mj_data, jac_pos, jac_rot, body_id)
+            errors.append(_relative_error(pd.oMf[frame_id].translation, p_mj))
+            errors.append(_relative_error(pd.oMf[frame_id].rotation, r_mj.reshape(3, 3)))
             jac_pin = pin.getFrameJacobian(pm, pd, frame_id, pin.LOCAL_WORLD_ALIGNED)
             errors.append(_relative_error(jac_pin, np.vstack([jac_pos, jac_rot]) @ t))
         com_pin = pin.centerOfMass(pm, pd, q)
@@ -135,12 +146,16 @@ def test_spec_matches_model_files(name):
     pd = pm.createData()
     com = pin.centerOfMass(pm, pd, q)
     assert com[2] == pytest.approx(spec.com_height_m, abs=1e-4)
-    assert abs(com[0]) < 1e-3 and abs(com[1]) < 1e-9
+    # the CoM above the support: the middle of the feet, within the sole's half length
+    assert abs(com[0]) < spec.feet[0].half_length_m and abs(com[1]) < 0.25 * spec.hip_width_m
+    if name in HOME_MADE:  # built so: the CoM right above the ankles
+        assert abs(com[0]) < 1e-3 and abs(com[1]) < 1e-9
     pin.framesForwardKinematics(pm, pd, q)
     for side in ("left", "right"):
         sole = pd.oMf[models.sole_frame_id(side)]
         assert abs(sole.translation[2]) < 1e-6
-        np.testing.assert_allclose(sole.rotation, np.eye(3), atol=1e-9)
+        tilt = np.arccos(np.clip(sole.rotation[2, 2], -1, 1))
+        assert tilt <= (1e-9 if name in HOME_MADE else LEVEL_TOLERANCE_RAD)
 
 
 def test_passive_robot_has_no_ankle_actuator():
@@ -158,5 +173,5 @@ def test_passive_robot_has_no_ankle_actuator():
 
 
 def test_unknown_robot_lists_the_known_ones():
-    with pytest.raises(ValueError, match="known robots: active, passive"):
+    with pytest.raises(ValueError, match="known robots: active, passive, talos"):
         load_robot("atlas")
