@@ -53,6 +53,7 @@ class BenchSettings:
     scenarios: tuple[str, ...] = BENCH_SCENARIOS
     qp_solvers: tuple[str, ...] = ("osqp",)
     repeat: int = 1  # runs of each scenario and back end; the median one is reported
+    robot: str | None = None  # every scenario on this robot (name or spec file); None: its own
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 600):
@@ -122,12 +123,15 @@ def _use_qp_solver(sim, name: str) -> None:
         raise ValueError(f"this controller has only the osqp back end, not {name!r}")
 
 
-def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> dict:
+def run_closed_loop(
+    name: str, duration_s: float, qp_solver: str = "osqp", robot: str | None = None
+) -> dict:
     """One scenario headless, timed part by part; the numbers of ``scenarios.<name>``."""
     from demo.scenarios import build_simulation, scenario_config
     from demo.simulation import check_fall
 
-    config = scenario_config(name, duration_s=duration_s, **BENCH_OVERRIDES.get(name, {}))
+    overrides = {**BENCH_OVERRIDES.get(name, {}), "robot": robot}
+    config = scenario_config(name, duration_s=duration_s, **overrides)
     sim = build_simulation(config)
     _use_qp_solver(sim, qp_solver)
     push = config.push()
@@ -296,7 +300,9 @@ def run_bench(
                 if progress is not None:
                     counter = f", run {k + 1}/{rounds}" if rounds > 1 else ""
                     progress(f"{name} ({solver}{counter}) ...")
-                all_runs[solver][name].append(run_closed_loop(name, settings.duration_s, solver))
+                all_runs[solver][name].append(
+                    run_closed_loop(name, settings.duration_s, solver, settings.robot)
+                )
     by_solver = {
         solver: {name: median_run(runs) for name, runs in scenario_runs.items()}
         for solver, scenario_runs in all_runs.items()

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from demo.bench import BENCH_SCENARIOS, DEFAULT_DURATION_S
+from robots.registry import validate_robot_argument
 
 
 def _names(value: str) -> tuple[str, ...]:
@@ -53,6 +54,12 @@ def add_parser(sub) -> None:
         help=f"scenarios to run (default {','.join(BENCH_SCENARIOS)})",
     )
     p.add_argument(
+        "--robot",
+        type=validate_robot_argument,
+        metavar="NAME|PATH",
+        help="run every scenario on this robot (default: each scenario's own)",
+    )
+    p.add_argument(
         "--repeat",
         type=int,
         default=1,
@@ -74,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     for name in args.qp_solver:
         check_backend(name)
     settings = BenchSettings(
-        args.duration_s, tuple(args.scenarios), tuple(args.qp_solver), args.repeat
+        args.duration_s, tuple(args.scenarios), tuple(args.qp_solver), args.repeat, args.robot
     )
 
     def progress(message: str) -> None:

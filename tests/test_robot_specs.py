@@ -176,3 +176,14 @@ def test_talos_recovers_from_the_papers_push_only_with_step_adjustment():
         )
     )
     assert off["fell"]
+
+
+def test_the_learn_tab_says_what_differs_about_each_robot():
+    from demo.teaching import load_topic
+
+    text = load_topic("robots")
+    assert (
+        "| **talos** (Talos legs (example-robot-data)) | flat, 0.20 x 0.13 m | ankle torque" in text
+    )
+    assert "| **passive** (passive ankles (Athena role)) | flat, 0.20 x 0.10 m | no ankle" in text
+    assert "| 55.0 kg | 0.767 m | 3.43 rad/s |" in text
