@@ -187,3 +187,19 @@ def test_the_learn_tab_says_what_differs_about_each_robot():
     )
     assert "| **passive** (passive ankles (Athena role)) | flat, 0.20 x 0.10 m | no ankle" in text
     assert "| 55.0 kg | 0.767 m | 3.43 rad/s |" in text
+
+
+def test_point_feet_are_refused_by_the_controller_with_a_clear_error(tmp_path):
+    from controllers.walking import WalkingController
+
+    path = _active_copy(
+        tmp_path,
+        (
+            'contact = "flat"\nhalf_length_m = 0.10\nhalf_width_m = 0.05\nankle_height_m = 0.06',
+            'contact = "point"',
+        ),
+    )
+    models = load_robot(str(path))
+    assert models.spec.point_feet and not models.spec.has_ankle_torque
+    with pytest.raises(ValueError, match="point feet are not supported"):
+        WalkingController(models.pin_model, models.spec)
