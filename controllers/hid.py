@@ -39,6 +39,7 @@ from controllers.tasks import (
     TaskLevels,
     TaskMap,
     base_orientation_task,
+    com_height_task,
     com_task,
     posture_task,
     swing_foot_task,
@@ -134,6 +135,7 @@ class HierarchicalInverseDynamics:
         """The affine map of every task at this tick (only those the hierarchy uses)."""
         builders = {
             "com": lambda: com_task(self.model, terms, refs, self.gains),
+            "com_height": lambda: com_height_task(self.model, terms, refs, self.gains),
             "swing_foot": lambda: swing_foot_task(
                 self.model, terms, refs, self.gains, self.model.spec.has_ankle_torque
             ),

@@ -12,12 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-TASK_NAMES = ("com", "swing_foot", "posture", "base_orientation")
+TASK_NAMES = ("com", "swing_foot", "posture", "base_orientation", "com_height")
 TASK_HINTS = {
     "com": "DCM tracking through the CoM (Eq. 12-14)",
     "swing_foot": "swing foot trajectory (Eq. 10)",
     "posture": "joint posture (Eq. 15)",
     "base_orientation": "upright base (Eq. 16)",
+    "com_height": "CoM height alone (Eq. 14's vertical row), for feet that cannot move the CoP",
 }
 
 
@@ -152,6 +153,22 @@ PRESETS: dict[str, Hierarchy] = {
         "posture-first",
         (
             (TaskEntry("swing_foot", 10.0), TaskEntry("base_orientation", 1.0)),
+            (TaskEntry("posture", 1.0),),
+        ),
+    ),
+    # Point feet (Bolt): no CoP to move, so the horizontal CoM (DCM) is the landing point's
+    # business alone (Eq. 6-8), as for passive ankles. A 3-joint stance leg can hold three
+    # things: the CoM height (Eq. 14's vertical row, weighted like the swing foot) and the
+    # base's tilt, traded by weight against its yaw, which no joint of a point-foot stance leg
+    # can turn. Posture below.
+    "point-feet": Hierarchy(
+        "point-feet",
+        (
+            (
+                TaskEntry("swing_foot", 10.0),
+                TaskEntry("com_height", 10.0),
+                TaskEntry("base_orientation", 0.1),
+            ),
             (TaskEntry("posture", 1.0),),
         ),
     ),

@@ -54,11 +54,25 @@ def _fill_passive(a, b, model, terms, jc_t) -> None:
 
 def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> None:
     """Eq. 11 rows of the stance soles; those of a sole that is not in stance are 0 = 0
-    (written only with `clear_swing`: they stay so while the contact state does)."""
+    (written only with `clear_swing`: they stay so while the contact state does).
+
+    A point foot in stance: Eq. 11 on the contact point's linear acceleration only (the foot
+    may roll about it), and its wrench's moment held at zero (a point transmits no moment), so
+    each foot keeps its 6 rows."""
     nv = model.nv
     for k, side in enumerate(SIDES):
         r = slice(6 * k, 6 * k + 6)
-        if side in refs.stance_sides:
+        if side in refs.stance_sides and model.point_contact[side]:
+            foot = terms.feet[side]
+            a[r] = 0.0
+            a[6 * k : 6 * k + 3, :nv] = foot.jacobian[:3]
+            moments = model.wrench_slice(side)
+            a[np.arange(6 * k + 3, 6 * k + 6), np.arange(moments.start + 3, moments.stop)] = 1.0
+            b[r] = 0.0
+            b[6 * k : 6 * k + 3] = (
+                -foot.drift[:3] - gains.stance_damping * foot.twist_sole_world[:3]
+            )
+        elif side in refs.stance_sides:
             foot = terms.feet[side]
             a[r, :nv] = foot.jacobian
             if gains.stance_damping:
@@ -66,7 +80,7 @@ def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> N
             else:
                 np.negative(foot.drift, out=b[r])
         elif clear_swing:
-            a[r, :nv] = 0.0
+            a[r] = 0.0
             b[r] = 0.0
 
 

@@ -57,6 +57,25 @@ def com_task(
     return TaskMap("com", a, b)
 
 
+def fill_com_height(a, b, model, terms, refs, gains) -> None:
+    """Eq. 14's vertical row alone into a (1 x n), b (1): z''_com held by the height PD."""
+    a[0, : model.nv] = terms.com_jacobian[2]
+    v_z = float(terms.v_com_world[2])
+    z = float(terms.p_com_world[2])
+    vertical = gains.com_height_kp * (refs.com_height_m - z) - gains.com_height_kd * v_z
+    b[0] = vertical - float(terms.com_drift[2])
+
+
+def com_height_task(
+    model: WholeBodyModel, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
+) -> TaskMap:
+    """Implements the vertical row of Eq. 14 (J_com,z q'' + J_com,z' q' = PD on the height),
+    for robots whose CoP cannot move (point feet): no horizontal CoM acceleration asked."""
+    a, b = np.zeros((1, model.n_variables)), np.zeros(1)
+    fill_com_height(a, b, model, terms, refs, gains)
+    return TaskMap("com_height", a, b)
+
+
 def orientation_error_world(
     rotation_world_current: np.ndarray, rotation_world_desired: np.ndarray
 ) -> np.ndarray:
@@ -217,6 +236,7 @@ def task_rows(model: WholeBodyModel, name: str) -> int:
     """Rows of the task `name` for this robot (fixed whatever the contact state)."""
     return {
         "com": 3,
+        "com_height": 1,
         "swing_foot": swing_rows(model.spec.has_ankle_torque),
         "posture": len(model.v_index_actuated),
         "base_orientation": 3,
@@ -234,6 +254,7 @@ def task_filler(model: WholeBodyModel, name: str) -> Callable:
         return swing
     return {
         "com": fill_com,
+        "com_height": fill_com_height,
         "posture": fill_posture,
         "base_orientation": fill_base_orientation,
     }[name]

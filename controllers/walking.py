@@ -9,7 +9,11 @@ without the DCM (CoM) task, like the paper's posture-first one for passive ankle
 the DCM onto the first stance foot before lift-off; during double support (stand, transfer)
 the controller therefore puts the CoM task alone at a new rank 1, above the others (at the same
 rank as the posture task it would be traded against the posture and the DCM would barely
-move). In single support the hierarchy is used exactly as given.
+move). In single support the hierarchy is used exactly as given. A robot on two point feet
+cannot do this: with its CoM held, its pitch about the line through the feet is left to its
+angular momentum alone (no contact moment can act about that line), so its spec puts the CoM
+task into rank 1 instead (`RobotSpec.double_support_com = "rank-1"`), weighed against the
+base orientation: the CoP can still move along the line between the feet, laterally.
 
 The CoM task (Eq. 14) gets Eq. 13's CoP before projection: the QP's rank-0 CoP constraint does
 the projection onto the sole (Sec. IV-C), and whatever CoM acceleration the CoP cannot give may
@@ -145,7 +149,9 @@ class WalkingController:
     def set_hierarchy(self, hierarchy: Hierarchy) -> None:
         """Use `hierarchy` from the next tick on."""
         self._hierarchy = hierarchy
-        if hierarchy.rank_of("com") is None:
+        if hierarchy.rank_of("com") is None and self.spec.double_support_com == "rank-1":
+            self._double_support_hierarchy = hierarchy.with_task_at("com", 1)
+        elif hierarchy.rank_of("com") is None:
             self._double_support_hierarchy = hierarchy.with_task_on_top("com")
         else:
             self._double_support_hierarchy = hierarchy

@@ -57,15 +57,11 @@ class WholeBodyModel:
     """Pinocchio model and data of the controller, plus the frames the tasks use."""
 
     def __init__(self, pin_model: pin.Model, spec: RobotSpec) -> None:
-        point = [f.side for f in spec.feet if f.contact != "flat"]
-        if point:
-            raise ValueError(
-                f"{spec.name}: the {' and '.join(point)} foot has a point contact; the controller "
-                "models flat soles only (their 6-D contact wrench): point feet are not supported"
-            )
         self.model = pin_model
         self.data = pin_model.createData()
         self.spec = spec
+        # a point foot: its wrench's moment is held at zero (rank 0), its force in the cone
+        self.point_contact = {f.side: f.contact == "point" for f in spec.feet}
         self.nv = pin_model.nv
         self.n_forces = WRENCH_SIZE * len(SIDES)
         self.n_variables = self.nv + self.n_forces

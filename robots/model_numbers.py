@@ -71,7 +71,7 @@ def _posture(source, pin_model, mj_model, joints, sole_ids) -> tuple[np.ndarray,
         )
     for side in SIDES:
         tilt = np.arccos(np.clip(data.oMf[sole_ids[side]].rotation[2, 2], -1.0, 1.0))
-        if tilt > LEVEL_TOLERANCE_RAD:
+        if tilt > LEVEL_TOLERANCE_RAD and source.feet[side]["contact"] == "flat":
             raise SpecError(
                 f"{source.path} [posture]: the nominal posture tilts the {side} sole by "
                 f"{tilt:.3f} rad (at most {LEVEL_TOLERANCE_RAD} rad)"
@@ -188,5 +188,6 @@ def complete_spec(
         swing=source.swing,
         contact=contact,
         cop_margin_m=source.cop_margin_m,
+        double_support_com=source.double_support_com,
         description=source.description,
     )

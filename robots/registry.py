@@ -20,6 +20,7 @@ ROBOTS: dict[str, Path] = {
     "active": ROBOTS_DIR / "active_ankles" / "robot.toml",
     "passive": ROBOTS_DIR / "passive_ankles" / "robot.toml",
     "talos": ROBOTS_DIR / "talos" / "robot.toml",
+    "bolt": ROBOTS_DIR / "bolt" / "robot.toml",
 }
 EXTRA_OF_PACKAGE = {"example-robot-data": "robots"}
 

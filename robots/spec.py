@@ -44,6 +44,8 @@ class FootSpec:
     ankle_height_m: float = 0.06
     contact: str = "flat"
     contact_radius_m: float = 0.01  # radius of the contact spheres of a generated scene
+    # URDF only: the sole frame is a new site on `body` at this offset (m, body frame)
+    sole_offset_m: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,9 @@ class RobotSpec:
     swing: SwingDefaults = field(default_factory=SwingDefaults)
     contact: ContactSettings = field(default_factory=ContactSettings)
     cop_margin_m: float = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this
+    # a hierarchy without the CoM task gets it in double support (controllers.walking): in a
+    # rank of its own above the others ("own-rank") or in rank 1 ("rank-1")
+    double_support_com: str = "own-rank"
     description: str = ""  # what differs about this robot, for the Learn tab
 
     def __post_init__(self) -> None:

@@ -29,7 +29,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-HIERARCHIES = ("dcm-first", "posture-first")
+HIERARCHIES = ("dcm-first", "posture-first", "point-feet")  # controllers.hierarchy.PRESETS
 
 
 class SpecError(ValueError):
@@ -64,6 +64,7 @@ class SpecFile:
     reach: ReachRegion
     swing: SwingDefaults
     cop_margin_m: float
+    double_support_com: str
 
 
 class _Table:
@@ -165,7 +166,20 @@ _FOOT_FIELDS = (
     "half_width_m",
     "ankle_height_m",
     "contact_radius_m",
+    "sole_offset_m",
 )
+
+
+def _offset(t: _Table) -> tuple[float, float, float] | None:
+    value = t.data.get("sole_offset_m")
+    if value is None:
+        return None
+    ok = isinstance(value, list) and len(value) == 3
+    if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise SpecError(f"{t.where}: sole_offset_m must be [x, y, z] in m, got {value!r}")
+    if not all(abs(v) <= 1.0 for v in value):
+        raise SpecError(f"{t.where}: sole_offset_m must be within 1 m of the body, got {value}")
+    return tuple(float(v) for v in value)
 
 
 def _feet(top: _Table) -> dict[str, dict]:
@@ -201,6 +215,7 @@ def _feet(top: _Table) -> dict[str, dict]:
             "corners_sole": corners,
             "ankle_height_m": t.number("ankle_height_m", 0.0 if point else ..., 0.0, 1.0, "m"),
             "contact_radius_m": t.number("contact_radius_m", 0.01, 0.001, 0.1, "m"),
+            "sole_offset_m": _offset(t),
         }
     return result
 
@@ -212,6 +227,7 @@ _TOP_FIELDS = (
     "default_hierarchy",
     "pendulum_frequency_rad_s",
     "cop_margin_m",
+    "double_support_com",
     "model",
     "feet",
     "motors",
@@ -300,4 +316,5 @@ def read_spec_file(path: Path) -> SpecFile:
             top.table("swing", tuple(_SWING_RANGES)), SwingDefaults, _SWING_RANGES
         ),
         cop_margin_m=top.number("cop_margin_m", 0.01, 0.0, 0.2, "m"),
+        double_support_com=top.text("double_support_com", "own-rank", ("own-rank", "rank-1")),
     )

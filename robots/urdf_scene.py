@@ -126,14 +126,20 @@ def robot_mjcf(source: SpecFile, urdf: Path, package_roots: dict[str, Path]) -> 
     friction = source.contact.friction
     for side in SIDES:
         foot = source.feet[side]
-        sole = _body(spec, foot["sole_frame"], f"{source.path} [feet.{side}] sole_frame")
+        where = f"{source.path} [feet.{side}]"
+        offset = foot["sole_offset_m"]
+        if offset is None:  # the sole frame is a link of the URDF
+            sole, offset = _body(spec, foot["sole_frame"], f"{where} sole_frame"), (0.0, 0.0, 0.0)
+        else:  # a new site on the foot's body (Pinocchio reads MJCF sites as frames)
+            sole = _body(spec, foot["body"], f"{where} body")
+            sole.add_site(name=foot["sole_frame"], pos=list(offset))
         r = foot["contact_radius_m"]
         for k, corner in enumerate(foot["corners_sole"]):
             sole.add_geom(
                 name=f"{side}_contact{k}",
                 type=mujoco.mjtGeom.mjGEOM_SPHERE,
                 size=[r, 0, 0],
-                pos=np.add(corner, (0.0, 0.0, r)),
+                pos=np.add(np.add(corner, offset), (0.0, 0.0, r)),
                 contype=1,
                 conaffinity=1,
                 condim=3,

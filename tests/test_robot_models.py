@@ -22,7 +22,7 @@ HOME_MADE = ("active", "passive")
 
 def test_the_robots_of_example_robot_data_are_available():
     """The test extra installs example-robot-data: CI covers Talos."""
-    assert "talos" in ROBOT_NAMES
+    assert "talos" in ROBOT_NAMES and "bolt" in ROBOT_NAMES
 
 
 @pytest.mark.parametrize("name", ROBOT_NAMES)
@@ -146,8 +146,12 @@ def test_spec_matches_model_files(name):
     pd = pm.createData()
     com = pin.centerOfMass(pm, pd, q)
     assert com[2] == pytest.approx(spec.com_height_m, abs=1e-4)
-    # the CoM above the support: the middle of the feet, within the sole's half length
-    assert abs(com[0]) < spec.feet[0].half_length_m and abs(com[1]) < 0.25 * spec.hip_width_m
+    # the CoM above the support: the middle of the feet, within the sole's half length (a
+    # point foot: within 1 cm)
+    pin.framesForwardKinematics(pm, pd, q)
+    feet_x = np.mean([pd.oMf[models.sole_frame_id(s)].translation[0] for s in ("left", "right")])
+    reach_x = max(spec.feet[0].half_length_m, 0.01)
+    assert abs(com[0] - feet_x) < reach_x and abs(com[1]) < 0.25 * spec.hip_width_m
     if name in HOME_MADE:  # built so: the CoM right above the ankles
         assert abs(com[0]) < 1e-3 and abs(com[1]) < 1e-9
     pin.framesForwardKinematics(pm, pd, q)
@@ -155,7 +159,8 @@ def test_spec_matches_model_files(name):
         sole = pd.oMf[models.sole_frame_id(side)]
         assert abs(sole.translation[2]) < 1e-6
         tilt = np.arccos(np.clip(sole.rotation[2, 2], -1, 1))
-        assert tilt <= (1e-9 if name in HOME_MADE else LEVEL_TOLERANCE_RAD)
+        if spec.foot(side).contact == "flat":  # a point foot may sit at any angle
+            assert tilt <= (1e-9 if name in HOME_MADE else LEVEL_TOLERANCE_RAD)
 
 
 def test_passive_robot_has_no_ankle_actuator():
@@ -173,5 +178,5 @@ def test_passive_robot_has_no_ankle_actuator():
 
 
 def test_unknown_robot_lists_the_known_ones():
-    with pytest.raises(ValueError, match="known robots: active, passive, talos"):
+    with pytest.raises(ValueError, match="known robots: active, bolt, passive, talos"):
         load_robot("atlas")

@@ -9,6 +9,7 @@ import importlib.metadata
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from demo.metrics import scenario_metrics
@@ -114,7 +115,7 @@ def test_a_wrong_field_is_an_error_that_names_it(tmp_path, replace, append, mess
 def test_a_missing_spec_file_and_an_unknown_name_are_clear(tmp_path):
     with pytest.raises(SpecError, match="does not exist"):
         load_robot_spec(str(tmp_path / "nothing.toml"))
-    with pytest.raises(SpecError, match="known robots: active, passive, talos"):
+    with pytest.raises(SpecError, match="known robots: active, bolt, passive, talos"):
         load_robot_spec("atlas")
 
 
@@ -189,17 +190,30 @@ def test_the_learn_tab_says_what_differs_about_each_robot():
     assert "| 55.0 kg | 0.767 m | 3.43 rad/s |" in text
 
 
-def test_point_feet_are_refused_by_the_controller_with_a_clear_error(tmp_path):
+def test_a_point_foot_in_stance_transmits_no_moment_and_does_not_accelerate():
+    """Rank 0 for Bolt standing: Eq. 11 on the contact point's linear rows, zero moment."""
+    from controllers.physics_constraints import stance_contact
+    from controllers.references import TaskGains
     from controllers.walking import WalkingController
 
-    path = _active_copy(
-        tmp_path,
-        (
-            'contact = "flat"\nhalf_length_m = 0.10\nhalf_width_m = 0.05\nankle_height_m = 0.06',
-            'contact = "point"',
-        ),
-    )
-    models = load_robot(str(path))
+    models = load_robot("bolt")
     assert models.spec.point_feet and not models.spec.has_ankle_torque
-    with pytest.raises(ValueError, match="point feet are not supported"):
-        WalkingController(models.pin_model, models.spec)
+    controller = WalkingController(models.pin_model, models.spec)
+    q = models.nominal_q_pin()
+    v = np.zeros(models.nv)
+    controller.reset(q, v)
+    output = controller.compute(0.0, q, v)
+    assert output.hid.solved
+    np.testing.assert_allclose(output.hid.contact_wrenches[:, 3:], 0.0, atol=1e-9)
+    weight = models.spec.mass_kg * 9.81
+    assert np.sum(output.hid.contact_wrenches[:, 2]) == pytest.approx(weight, rel=1e-3)
+    model, terms = controller.model, controller.model.compute(q, v)
+    refs = type("Refs", (), {"stance_sides": ("left", "right")})()
+    task = stance_contact(model, terms, refs, TaskGains())
+    for k, side in enumerate(("left", "right")):
+        rows = task.A[6 * k : 6 * k + 6]
+        np.testing.assert_array_equal(rows[:3, : model.nv], terms.feet[side].jacobian[:3])
+        moment_columns = np.arange(
+            model.wrench_slice(side).start + 3, model.wrench_slice(side).stop
+        )
+        np.testing.assert_array_equal(rows[3:][:, moment_columns], np.eye(3))
