@@ -28,6 +28,7 @@ from demo.web_presets import (
     RunSetup,
     SimulationFactory,
     preset_setup,
+    robot_setup,
 )
 from robots.spec import get_robot_spec
 
@@ -186,8 +187,11 @@ class SimRunner:
         elif isinstance(command, cmd.Reset):
             self.restart()
         elif isinstance(command, cmd.SwitchRobot):
-            hierarchy = get_preset(get_robot_spec(command.robot).default_hierarchy)
-            self.setup = RunSetup(command.robot, self.setup.parameters, hierarchy, "custom")
+            if command.robot in DEFAULT_PRESET:  # the two of a size: the parameters stay
+                hierarchy = get_preset(get_robot_spec(command.robot).default_hierarchy)
+                self.setup = RunSetup(command.robot, self.setup.parameters, hierarchy, "custom")
+            else:  # another robot: its own gait defaults and start (its spec)
+                self.setup = robot_setup(command.robot)
             self.restart()
             self.event("info", f"robot: {self.sim.models.spec.title}")
         elif isinstance(command, cmd.LoadScenario):

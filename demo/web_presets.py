@@ -108,9 +108,12 @@ def preset_setup(name: str) -> RunSetup:
 
 def robot_setup(robot: str) -> RunSetup:
     """The setup a robot starts with: its default preset, or for a robot without one the
-    `walk` preset's run on that robot (its own gait defaults and hierarchy)."""
+    run its spec starts with (`GaitDefaults.start`: `walk`, or `step-in-place` with step
+    adjustment), on that robot with its own gait defaults and hierarchy."""
     if robot in DEFAULT_PRESET:
         return preset_setup(DEFAULT_PRESET[robot])
-    config = replace(WEB_PRESETS["walk"].config, robot=robot)
-    hierarchy = get_preset(get_robot_spec(robot).default_hierarchy)
-    return RunSetup(robot, config.gait_parameters, hierarchy, "walk", config.push())
+    spec = get_robot_spec(robot)
+    scenario = spec.gait.start
+    config = replace(SCENARIOS[scenario], robot=robot, step_adjustment=True)
+    hierarchy = get_preset(spec.default_hierarchy)
+    return RunSetup(robot, config.gait_parameters, hierarchy, scenario, config.push())

@@ -62,6 +62,7 @@ class GaitDefaults:
     dcm_gain_per_s: float = 3.0
     stand_before_walk_s: float = 0.5
     transfer_duration_s: float = 1.0
+    start: str = "walk"  # what the web demo starts this robot with: "walk" or "step-in-place"
 
 
 @dataclass(frozen=True)

@@ -132,8 +132,11 @@ def _dataclass_from(table: _Table, cls, ranges: dict) -> object:
     default = cls()
     values = {}
     for f in fields(cls):
-        low, high, unit = ranges[f.name]
         current = getattr(default, f.name)
+        if isinstance(current, str):  # a choice: its options in place of the range
+            values[f.name] = table.text(f.name, current, ranges[f.name])
+            continue
+        low, high, unit = ranges[f.name]
         if isinstance(current, tuple):
             values[f.name] = table.pair(f.name, current, low, high, unit)
         else:
@@ -151,6 +154,7 @@ _GAIT_RANGES = {  # within controllers.gait_parameters.PARAMETER_RANGES
     "dcm_gain_per_s": (0.0, 20.0, "1/s"),
     "stand_before_walk_s": (0.0, 10.0, "s"),
     "transfer_duration_s": (0.3, 3.0, "s"),
+    "start": ("walk", "step-in-place"),
 }
 _REACH_RANGES = {
     "forward_m": (0.0, 2.0, "m"),

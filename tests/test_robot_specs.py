@@ -7,6 +7,7 @@ survives the paper's push (10 % of its own weight), and falls without step adjus
 
 import importlib.metadata
 import re
+import time
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +218,40 @@ def test_a_point_foot_in_stance_transmits_no_moment_and_does_not_accelerate():
             model.wrench_slice(side).start + 3, model.wrench_slice(side).stop
         )
         np.testing.assert_array_equal(rows[3:][:, moment_columns], np.eye(3))
+
+
+def test_bolt_steps_in_place_with_step_adjustment_and_falls_without():
+    """Point feet: the landing point is Bolt's only means of balance (Eq. 6-8)."""
+    on = scenario_metrics(
+        run_scenario(
+            scenario_config("step-in-place", robot="bolt", step_adjustment=True, duration_s=6.0)
+        )
+    )
+    assert not on["fell"], on["fall_reason"]
+    assert on["steps_taken"] >= 20 and on["max_dcm_error_m"] < 0.1 and on["qp_failures"] == 0
+    off = scenario_metrics(
+        run_scenario(
+            scenario_config("step-in-place", robot="bolt", step_adjustment=False, duration_s=6.0)
+        )
+    )
+    assert off["fell"] and off["time_to_fall_s"] < 3.0
+
+
+def test_the_web_loop_switches_to_talos_with_its_own_gait_and_weight():
+    from demo import sim_commands as cmd
+    from demo.sim_thread import SimThread
+
+    thread = SimThread("active", preset="walk")
+    thread.start()
+    try:
+        assert thread.submit(cmd.SetPaused(True)).accepted
+        assert thread.submit(cmd.SwitchRobot("talos")).accepted
+        deadline = time.monotonic() + 30.0
+        while thread.latest().robot != "talos" and time.monotonic() < deadline:
+            time.sleep(0.05)
+        s = thread.latest()
+        assert s.robot == "talos" and s.robot_title == "Talos legs (example-robot-data)"
+        assert s.parameters.step_width_m == pytest.approx(0.18)  # Talos's spec, not active's
+        assert s.hierarchy.name == "dcm-first"
+    finally:
+        thread.stop()
