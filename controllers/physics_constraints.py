@@ -92,6 +92,40 @@ def _fill_unloaded(a, b, model, refs) -> None:
     b[:] = 0.0
 
 
+# Joint-position limits as acceleration bounds (velocity-damped): q'' in
+# [Kp (q_min - q) - Kd q', Kp (q_max - q) - Kd q'], a critically damped approach at 20 rad/s,
+# so a joint brakes before its limit and is pushed back when past it; far from the limits
+# (0.5 rad: 200 rad/s^2 of room at rest) they are inactive.
+JOINT_LIMIT_KP = 400.0
+JOINT_LIMIT_KD = 40.0
+
+
+def _fill_joint_limit_rows(c, model) -> None:
+    """The rows of the joint-limit bounds: q'' of each actuated joint (the same every tick)."""
+    c[np.arange(len(model.v_index_actuated)), model.v_index_actuated] = 1.0
+
+
+def _fill_joint_limit_bounds(lo, hi, model, terms) -> None:
+    rows = model.v_index_actuated
+    q = terms.q.take(rows + 1)  # q has the quaternion: joint k at 7 + k, its velocity at 6 + k
+    v = terms.v.take(rows)
+    np.subtract(model.joint_lower, q, out=lo)
+    lo *= JOINT_LIMIT_KP
+    lo -= JOINT_LIMIT_KD * v
+    np.subtract(model.joint_upper, q, out=hi)
+    hi *= JOINT_LIMIT_KP
+    hi -= JOINT_LIMIT_KD * v
+
+
+def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
+    """Joint-position limits of the actuated joints as velocity-damped bounds on q''."""
+    rows = len(model.v_index_actuated)
+    c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
+    _fill_joint_limit_rows(c, model)
+    _fill_joint_limit_bounds(lo, hi, model, terms)
+    return InequalityTask("joint_limits", c, lo, hi)
+
+
 def _fill_torque_limits(c, lo, hi, model, terms, jc_t) -> None:
     _fill_dynamics(c, lo, model, terms, model.v_index_actuated, jc_t)
     np.add(lo, model.torque_limits, out=hi)
@@ -169,11 +203,12 @@ def physics_levels(
         stance_contact(model, terms, refs, gains),
         swing_foot_unloaded(model, refs),
     ]
+    inequalities = [torque_limits(model, terms), contact_wrench_cones(model, terms, gains)]
+    if model.joint_limits:
+        inequalities.append(joint_position_limits(model, terms))
     return (
         Level(equalities=tuple(t for t in equalities if t is not None)),
-        Level(
-            inequalities=(torque_limits(model, terms), contact_wrench_cones(model, terms, gains))
-        ),
+        Level(inequalities=tuple(inequalities)),
     )
 
 
@@ -197,10 +232,14 @@ class PhysicsLevels:
         equalities += [("stance_contact", 12, 1.0), ("swing_foot_unloaded", 2 * WRENCH_SIZE, 1.0)]
         n_act = len(model.v_index_actuated)
         inequalities = [("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
+        if model.joint_limits:
+            inequalities.append(("joint_limits", n_act, 1.0))
         self.equations, self.inequalities = Level.group_from_buffers(
             n, [(equalities,), ((), inequalities)]
         )
         self._cone_rows = cone_rows(model, gains)
+        if model.joint_limits:
+            _fill_joint_limit_rows(self.inequalities.task("joint_limits").C, model)
         cones = self.inequalities.task("contact_wrench_cones")
         cones.upper[:] = 0.0  # lower stays -inf
         self._cones = cone_view(cones.C, nv)
@@ -255,7 +294,10 @@ class PhysicsLevels:
         if switched:
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
-        limits, cones = self.inequalities.inequalities
+        limits, cones = self.inequalities.inequalities[:2]
+        if model.joint_limits:
+            joints = self.inequalities.inequalities[2]
+            _fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
         dyn.take(self._actuated_rows, axis=0, out=limits.C)
         bias.take(self._actuated_rows, out=limits.lower)
         np.add(limits.lower, model.torque_limits, out=limits.upper)

@@ -189,5 +189,6 @@ def complete_spec(
         contact=contact,
         cop_margin_m=source.cop_margin_m,
         double_support_com=source.double_support_com,
+        joint_limits_in_qp=source.joint_limits_in_qp,
         description=source.description,
     )

@@ -140,6 +140,8 @@ class RobotSpec:
     # a hierarchy without the CoM task gets it in double support (controllers.walking): in a
     # rank of its own above the others ("own-rank") or in rank 1 ("rank-1")
     double_support_com: str = "own-rank"
+    # the actuated joints' position limits as velocity-damped acceleration bounds in rank 0
+    joint_limits_in_qp: bool = True
     description: str = ""  # what differs about this robot, for the Learn tab
 
     def __post_init__(self) -> None:

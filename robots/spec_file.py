@@ -65,6 +65,7 @@ class SpecFile:
     swing: SwingDefaults
     cop_margin_m: float
     double_support_com: str
+    joint_limits_in_qp: bool
 
 
 class _Table:
@@ -92,6 +93,12 @@ class _Table:
             raise SpecError(
                 f"{self.where}: {key} must be one of {', '.join(choices)}; got {value!r}"
             )
+        return value
+
+    def flag(self, key: str, default: bool) -> bool:
+        value = self.data.get(key, default)
+        if not isinstance(value, bool):
+            raise SpecError(f"{self.where}: {key} must be true or false, got {value!r}")
         return value
 
     def number(self, key: str, default=..., low=-math.inf, high=math.inf, unit: str = ""):
@@ -232,6 +239,7 @@ _TOP_FIELDS = (
     "pendulum_frequency_rad_s",
     "cop_margin_m",
     "double_support_com",
+    "joint_limits_in_qp",
     "model",
     "feet",
     "motors",
@@ -321,4 +329,5 @@ def read_spec_file(path: Path) -> SpecFile:
         ),
         cop_margin_m=top.number("cop_margin_m", 0.01, 0.0, 0.2, "m"),
         double_support_com=top.text("double_support_com", "own-rank", ("own-rank", "rank-1")),
+        joint_limits_in_qp=top.flag("joint_limits_in_qp", True),
     )

@@ -255,3 +255,32 @@ def test_the_web_loop_switches_to_talos_with_its_own_gait_and_weight():
         assert s.hierarchy.name == "dcm-first"
     finally:
         thread.stop()
+
+
+@pytest.mark.parametrize("in_qp", [True, False])
+def test_a_joint_moving_into_its_limit_is_braked_in_rank_0(tmp_path, in_qp):
+    """Talos's knee 0.05 rad above its lower limit (0), closing at 3 rad/s: with the limits in
+    the QP its acceleration is at least Kp (0 - 0.05) - Kd (-3) = 100 rad/s^2 (velocity-damped
+    bound); without, nothing asks for it and the controller lets it close."""
+    from controllers.physics_constraints import JOINT_LIMIT_KD, JOINT_LIMIT_KP
+    from controllers.walking import WalkingController
+
+    path = _talos_copy(
+        tmp_path,
+        ('name = "my-talos"', f'name = "my-talos"\njoint_limits_in_qp = {str(in_qp).lower()}'),
+    )
+    models = load_robot(str(path))
+    assert models.spec.joint_limits_in_qp is in_qp
+    controller = WalkingController(models.pin_model, models.spec)
+    q, v = models.nominal_q_pin(), np.zeros(models.nv)
+    controller.reset(q, v)
+    knee = models.spec.joints.index("leg_left_4_joint")
+    q[7 + knee], v[6 + knee] = 0.05, -3.0
+    output = controller.compute(0.0, q, v)
+    assert output.hid.solved
+    bound = JOINT_LIMIT_KP * (0.0 - 0.05) - JOINT_LIMIT_KD * (-3.0)
+    assert bound == pytest.approx(100.0)
+    if in_qp:
+        assert output.hid.qdd[6 + knee] >= bound - 1e-6
+    else:
+        assert output.hid.qdd[6 + knee] < 0.5 * bound
