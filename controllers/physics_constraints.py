@@ -54,11 +54,25 @@ def _fill_passive(a, b, model, terms, jc_t) -> None:
 
 def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> None:
     """Eq. 11 rows of the stance soles; those of a sole that is not in stance are 0 = 0
-    (written only with `clear_swing`: they stay so while the contact state does)."""
+    (written only with `clear_swing`: they stay so while the contact state does).
+
+    A point foot in stance: Eq. 11 on the contact point's linear acceleration only (the foot
+    may roll about it), and its wrench's moment held at zero (a point transmits no moment), so
+    each foot keeps its 6 rows."""
     nv = model.nv
     for k, side in enumerate(SIDES):
         r = slice(6 * k, 6 * k + 6)
-        if side in refs.stance_sides:
+        if side in refs.stance_sides and model.point_contact[side]:
+            foot = terms.feet[side]
+            a[r] = 0.0
+            a[6 * k : 6 * k + 3, :nv] = foot.jacobian[:3]
+            moments = model.wrench_slice(side)
+            a[np.arange(6 * k + 3, 6 * k + 6), np.arange(moments.start + 3, moments.stop)] = 1.0
+            b[r] = 0.0
+            b[6 * k : 6 * k + 3] = (
+                -foot.drift[:3] - gains.stance_damping * foot.twist_sole_world[:3]
+            )
+        elif side in refs.stance_sides:
             foot = terms.feet[side]
             a[r, :nv] = foot.jacobian
             if gains.stance_damping:
@@ -66,7 +80,7 @@ def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> N
             else:
                 np.negative(foot.drift, out=b[r])
         elif clear_swing:
-            a[r, :nv] = 0.0
+            a[r] = 0.0
             b[r] = 0.0
 
 
@@ -76,6 +90,40 @@ def _fill_unloaded(a, b, model, refs) -> None:
         r = slice(WRENCH_SIZE * k, WRENCH_SIZE * (k + 1))
         a[r, model.wrench_slice(side)] = 0.0 if side in refs.stance_sides else eye
     b[:] = 0.0
+
+
+# Joint-position limits as acceleration bounds (velocity-damped): q'' in
+# [Kp (q_min - q) - Kd q', Kp (q_max - q) - Kd q'], a critically damped approach at 20 rad/s,
+# so a joint brakes before its limit and is pushed back when past it; far from the limits
+# (0.5 rad: 200 rad/s^2 of room at rest) they are inactive.
+JOINT_LIMIT_KP = 400.0
+JOINT_LIMIT_KD = 40.0
+
+
+def _fill_joint_limit_rows(c, model) -> None:
+    """The rows of the joint-limit bounds: q'' of each actuated joint (the same every tick)."""
+    c[np.arange(len(model.v_index_actuated)), model.v_index_actuated] = 1.0
+
+
+def _fill_joint_limit_bounds(lo, hi, model, terms) -> None:
+    rows = model.v_index_actuated
+    q = terms.q.take(rows + 1)  # q has the quaternion: joint k at 7 + k, its velocity at 6 + k
+    v = terms.v.take(rows)
+    np.subtract(model.joint_lower, q, out=lo)
+    lo *= JOINT_LIMIT_KP
+    lo -= JOINT_LIMIT_KD * v
+    np.subtract(model.joint_upper, q, out=hi)
+    hi *= JOINT_LIMIT_KP
+    hi -= JOINT_LIMIT_KD * v
+
+
+def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
+    """Joint-position limits of the actuated joints as velocity-damped bounds on q''."""
+    rows = len(model.v_index_actuated)
+    c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
+    _fill_joint_limit_rows(c, model)
+    _fill_joint_limit_bounds(lo, hi, model, terms)
+    return InequalityTask("joint_limits", c, lo, hi)
 
 
 def _fill_torque_limits(c, lo, hi, model, terms, jc_t) -> None:
@@ -155,11 +203,12 @@ def physics_levels(
         stance_contact(model, terms, refs, gains),
         swing_foot_unloaded(model, refs),
     ]
+    inequalities = [torque_limits(model, terms), contact_wrench_cones(model, terms, gains)]
+    if model.joint_limits:
+        inequalities.append(joint_position_limits(model, terms))
     return (
         Level(equalities=tuple(t for t in equalities if t is not None)),
-        Level(
-            inequalities=(torque_limits(model, terms), contact_wrench_cones(model, terms, gains))
-        ),
+        Level(inequalities=tuple(inequalities)),
     )
 
 
@@ -183,10 +232,14 @@ class PhysicsLevels:
         equalities += [("stance_contact", 12, 1.0), ("swing_foot_unloaded", 2 * WRENCH_SIZE, 1.0)]
         n_act = len(model.v_index_actuated)
         inequalities = [("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
+        if model.joint_limits:
+            inequalities.append(("joint_limits", n_act, 1.0))
         self.equations, self.inequalities = Level.group_from_buffers(
             n, [(equalities,), ((), inequalities)]
         )
         self._cone_rows = cone_rows(model, gains)
+        if model.joint_limits:
+            _fill_joint_limit_rows(self.inequalities.task("joint_limits").C, model)
         cones = self.inequalities.task("contact_wrench_cones")
         cones.upper[:] = 0.0  # lower stays -inf
         self._cones = cone_view(cones.C, nv)
@@ -241,7 +294,10 @@ class PhysicsLevels:
         if switched:
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
-        limits, cones = self.inequalities.inequalities
+        limits, cones = self.inequalities.inequalities[:2]
+        if model.joint_limits:
+            joints = self.inequalities.inequalities[2]
+            _fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
         dyn.take(self._actuated_rows, axis=0, out=limits.C)
         bias.take(self._actuated_rows, out=limits.lower)
         np.add(limits.lower, model.torque_limits, out=limits.upper)

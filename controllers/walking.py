@@ -9,7 +9,11 @@ without the DCM (CoM) task, like the paper's posture-first one for passive ankle
 the DCM onto the first stance foot before lift-off; during double support (stand, transfer)
 the controller therefore puts the CoM task alone at a new rank 1, above the others (at the same
 rank as the posture task it would be traded against the posture and the DCM would barely
-move). In single support the hierarchy is used exactly as given.
+move). In single support the hierarchy is used exactly as given. A robot on two point feet
+cannot do this: with its CoM held, its pitch about the line through the feet is left to its
+angular momentum alone (no contact moment can act about that line), so its spec puts the CoM
+task into rank 1 instead (`RobotSpec.double_support_com = "rank-1"`), weighed against the
+base orientation: the CoP can still move along the line between the feet, laterally.
 
 The CoM task (Eq. 14) gets Eq. 13's CoP before projection: the QP's rank-0 CoP constraint does
 the projection onto the sole (Sec. IV-C), and whatever CoM acceleration the CoP cannot give may
@@ -19,7 +23,8 @@ The projected CoP is still computed and reported (`ControlOutput.cop`).
 
 w of the LIPM (Eq. 1-8, 12-14) is sqrt(g / z0) unless the robot's spec gives the one identified
 from its own motion (`RobotSpec.pendulum_frequency_rad_s`: the passive robot, 3.43 rad/s against
-3.58); the swing feet of a robot on passive ankles land moving down (PASSIVE_LANDING_SPEED_M_S).
+3.58). How the swing foot lands, the CoP margin, the reachable region and the gait defaults are
+the robot's (its spec file).
 """
 
 from __future__ import annotations
@@ -40,36 +45,25 @@ from controllers.lipm import natural_frequency
 from controllers.reachable_region import ReachableRegion
 from controllers.records import frozen_record
 from controllers.references import TaskGains, TaskReferences
-from controllers.swing import SwingParameters
 from controllers.whole_body import WholeBodyModel
 from robots.spec import SIDES, RobotSpec
 
-# Feet on passive ankles arrive moving down at this speed (controllers.swing: at rest they would
-# touch down 40-100 ms early, still treated as swinging, and the support switch would then kick).
-PASSIVE_LANDING_SPEED_M_S = 0.2
-# Feet on active ankles stop re-planning their landing point in the last 10 % of the step
-# (50 ms at T = 0.5 s; controllers.swing). With 5 %, a lateral push of 9-10 % of body weight
-# often moved the target inwards by several centimetres in the last 100 ms: the foot followed
-# at about 0.8 m/s sideways, hit the ground with a 530 N lateral impact, the stance foot slid
-# and the robot fell. `walk-push` pushed from 6 moments of step 7 at 9 % and 10 %: 2 of 12
-# fell with 5 % (more nearly did, while 11-12 % pushes recovered), none with 10 % (DCM error
-# 2 mm two steps later). The passive robot keeps 5 %: its landing point is its only means
-# of balance, and with 10 % its DCM error grew to 0.28 m within 12 s of step-in-place-slow.
-ACTIVE_SWING_FREEZE_FRACTION = 0.1
-COP_MARGIN_M = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this margin, so that
-# the whole-body CoP, which differs from the LIPM's, is not pinned on the QP's hard CoP limit
-
-
-# The feet never come closer than their soles' width plus this (the no-crossing bound).
-FEET_CLEARANCE_M = 0.0
+# How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
+# without re-planning), its CoP margin, reachable landing region and gait defaults come from its
+# spec (`RobotSpec.swing`, `cop_margin_m`, `reach`, `gait`): the measurements behind the
+# home-made robots' numbers are in their spec files.
 
 
 def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
     """Where the swing foot of robot ``spec`` can land: from its leg length, hip width and
-    hip height (controllers.reachable_region)."""
-    foot_width_m = 2.0 * max(f.half_width_m for f in spec.feet)
+    hip height, and the spec's no-crossing margin and leg extension (`RobotSpec.reach`;
+    controllers.reachable_region)."""
     return ReachableRegion.from_leg(
-        spec.leg_length_m, spec.hip_width_m, hip_height_m, foot_width_m + FEET_CLEARANCE_M
+        spec.leg_length_m,
+        spec.hip_width_m,
+        hip_height_m,
+        spec.reach.min_separation_m,
+        max_leg_extension=spec.reach.max_leg_extension,
     )
 
 
@@ -103,6 +97,21 @@ class ControlOutput:
         return float(np.linalg.norm(self.dcm_world - self.gait.dcm_desired_world))
 
 
+def default_gait_parameters(spec: RobotSpec, **changes) -> GaitParameters:
+    """`GaitParameters` with the robot's gait defaults (`RobotSpec.gait`) and `changes`."""
+    g = spec.gait
+    values = dict(
+        step_duration_s=g.step_duration_s,
+        step_width_m=g.step_width_m,
+        swing_apex_m=g.swing_apex_m,
+        dcm_gain_per_s=g.dcm_gain_per_s,
+        stand_before_walk_s=g.stand_before_walk_s,
+        transfer_duration_s=g.transfer_duration_s,
+    )
+    values.update(changes)
+    return GaitParameters(**values)
+
+
 class WalkingController:
     """The method of the paper for one robot."""
 
@@ -124,17 +133,13 @@ class WalkingController:
             region = reachable_region(spec, self.model.hip_height_m())
         self.gait = GaitScheduler(
             self.omega,
-            foot.half_length_m - COP_MARGIN_M,
-            foot.half_width_m - COP_MARGIN_M,
+            max(foot.half_length_m - spec.cop_margin_m, 0.0),
+            max(foot.half_width_m - spec.cop_margin_m, 0.0),
             cop_in_foot=spec.has_ankle_torque,
-            parameters=parameters,
+            parameters=parameters if parameters is not None else default_gait_parameters(spec),
             region=region,
-            swing_landing_speed_m_s=0.0 if spec.has_ankle_torque else PASSIVE_LANDING_SPEED_M_S,
-            swing_freeze_fraction=(
-                ACTIVE_SWING_FREEZE_FRACTION
-                if spec.has_ankle_torque
-                else SwingParameters.min_replan_fraction
-            ),
+            swing_landing_speed_m_s=spec.swing.landing_speed_m_s,
+            swing_freeze_fraction=spec.swing.freeze_fraction,
             support_switch=support_switch,
         )
         self.hid = HierarchicalInverseDynamics(
@@ -159,7 +164,9 @@ class WalkingController:
     def set_hierarchy(self, hierarchy: Hierarchy) -> None:
         """Use `hierarchy` from the next tick on."""
         self._hierarchy = hierarchy
-        if hierarchy.rank_of("com") is None:
+        if hierarchy.rank_of("com") is None and self.spec.double_support_com == "rank-1":
+            self._double_support_hierarchy = hierarchy.with_task_at("com", 1)
+        elif hierarchy.rank_of("com") is None:
             self._double_support_hierarchy = hierarchy.with_task_on_top("com")
         else:
             self._double_support_hierarchy = hierarchy
@@ -181,8 +188,10 @@ class WalkingController:
         (x, y, _), (v_x, v_y, _) = p_com.tolist(), v_com.tolist()
         dcm = np.array([x + v_x / self.omega, y + v_y / self.omega])  # Eq. 2: xi = x + x' / w0
         p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
-        r_base = terms.rotation_world_base
-        heading = math.atan2(r_base[1, 0], r_base[0, 0])
+        heading = 0.0  # the plan's frame
+        if self.spec.reach.frame == "heading":
+            r_base = terms.rotation_world_base
+            heading = math.atan2(r_base[1, 0], r_base[0, 0])
         gait = self.gait.update(t_s, dcm, p_feet, heading)
         cop = dcm_control(
             dcm,

@@ -45,12 +45,13 @@ BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": "location"}}
 BENCH_VARIANTS = {"walk-timing": ("walk", {"step_adjustment": "timing"})}
 
 
-def bench_config(name: str, duration_s: float):
-    """The scenario a bench name stands for (a scenario, or one of BENCH_VARIANTS)."""
+def bench_config(name: str, duration_s: float, robot: str | None = None):
+    """The scenario a bench name stands for (a scenario, or one of BENCH_VARIANTS); ``robot``
+    None: the scenario's own."""
     from demo.scenarios import scenario_config
 
     scenario, overrides = BENCH_VARIANTS.get(name, (name, BENCH_OVERRIDES.get(name, {})))
-    return scenario_config(scenario, duration_s=duration_s, **overrides)
+    return scenario_config(scenario, duration_s=duration_s, **{**overrides, "robot": robot})
 
 
 PARTS = ("state", "dynamics", "gait", "assembly", "qp", "controller", "mj_step")
@@ -65,6 +66,7 @@ class BenchSettings:
     scenarios: tuple[str, ...] = BENCH_SCENARIOS
     qp_solvers: tuple[str, ...] = ("osqp",)
     repeat: int = 1  # runs of each scenario and back end; the median one is reported
+    robot: str | None = None  # every scenario on this robot (name or spec file); None: its own
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 600):
@@ -134,12 +136,14 @@ def _use_qp_solver(sim, name: str) -> None:
         raise ValueError(f"this controller has only the osqp back end, not {name!r}")
 
 
-def run_closed_loop(name: str, duration_s: float, qp_solver: str = "osqp") -> dict:
+def run_closed_loop(
+    name: str, duration_s: float, qp_solver: str = "osqp", robot: str | None = None
+) -> dict:
     """One scenario headless, timed part by part; the numbers of ``scenarios.<name>``."""
     from demo.scenarios import build_simulation
     from demo.simulation import check_fall
 
-    config = bench_config(name, duration_s)
+    config = bench_config(name, duration_s, robot)
     sim = build_simulation(config)
     _use_qp_solver(sim, qp_solver)
     push = config.push()
@@ -308,7 +312,9 @@ def run_bench(
                 if progress is not None:
                     counter = f", run {k + 1}/{rounds}" if rounds > 1 else ""
                     progress(f"{name} ({solver}{counter}) ...")
-                all_runs[solver][name].append(run_closed_loop(name, settings.duration_s, solver))
+                all_runs[solver][name].append(
+                    run_closed_loop(name, settings.duration_s, solver, settings.robot)
+                )
     by_solver = {
         solver: {name: median_run(runs) for name, runs in scenario_runs.items()}
         for solver, scenario_runs in all_runs.items()

@@ -16,7 +16,7 @@ from controllers.walking import WalkingController
 from demo.scenarios import SCENARIOS, ScenarioConfig
 from demo.simulation import Push, Simulation
 from robots.model import RobotModels, load_robot
-from robots.spec import ROBOTS
+from robots.spec import get_robot_spec
 
 
 @dataclass(frozen=True)
@@ -102,5 +102,18 @@ def default_simulation_factory(setup: RunSetup) -> Simulation:
 def preset_setup(name: str) -> RunSetup:
     """The setup of preset `name`: its robot, hierarchy, gait parameters and push."""
     config = WEB_PRESETS[name].config
-    hierarchy = get_preset(config.hierarchy or ROBOTS[config.robot].default_hierarchy)
+    hierarchy = get_preset(config.hierarchy or get_robot_spec(config.robot).default_hierarchy)
     return RunSetup(config.robot, config.gait_parameters, hierarchy, name, config.push())
+
+
+def robot_setup(robot: str) -> RunSetup:
+    """The setup a robot starts with: its default preset, or for a robot without one the
+    run its spec starts with (`GaitDefaults.start`: `walk`, or `step-in-place` with step
+    adjustment), on that robot with its own gait defaults and hierarchy."""
+    if robot in DEFAULT_PRESET:
+        return preset_setup(DEFAULT_PRESET[robot])
+    spec = get_robot_spec(robot)
+    scenario = spec.gait.start
+    config = replace(SCENARIOS[scenario], robot=robot, step_adjustment=True)
+    hierarchy = get_preset(spec.default_hierarchy)
+    return RunSetup(robot, config.gait_parameters, hierarchy, scenario, config.push())
