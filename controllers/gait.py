@@ -373,11 +373,8 @@ class GaitScheduler:
         the swing's freeze, the last decision stands (it is what the foot executes)."""
         swing = self._swing
         last = self._last_adjustment
-        if (
-            not swing.can_retarget(t_step)
-            and last is not None
-            and last.mode is (StepAdjustmentMode.TIMING)
-        ):
+        frozen = not swing.can_retarget(t_step)
+        if frozen and last is not None and last.mode is StepAdjustmentMode.TIMING:
             return last
         region = self._region_world
         if region is None:
