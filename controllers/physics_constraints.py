@@ -16,6 +16,11 @@ from __future__ import annotations
 import numpy as np
 
 from controllers.contact_wrench_cone import CONE_ROWS, cone_rows, cone_view, fill_cones
+from controllers.joint_limits import (
+    fill_joint_limit_bounds,
+    fill_joint_limit_rows,
+    joint_position_limits,
+)
 from controllers.qp_tasks import EqualityTask, InequalityTask, Level
 from controllers.rank0_nullspace import EquationPattern, NullSpaceStart
 from controllers.references import TaskGains, TaskReferences
@@ -90,40 +95,6 @@ def _fill_unloaded(a, b, model, refs) -> None:
         r = slice(WRENCH_SIZE * k, WRENCH_SIZE * (k + 1))
         a[r, model.wrench_slice(side)] = 0.0 if side in refs.stance_sides else eye
     b[:] = 0.0
-
-
-# Joint-position limits as acceleration bounds (velocity-damped): q'' in
-# [Kp (q_min - q) - Kd q', Kp (q_max - q) - Kd q'], a critically damped approach at 20 rad/s,
-# so a joint brakes before its limit and is pushed back when past it; far from the limits
-# (0.5 rad: 200 rad/s^2 of room at rest) they are inactive.
-JOINT_LIMIT_KP = 400.0
-JOINT_LIMIT_KD = 40.0
-
-
-def _fill_joint_limit_rows(c, model) -> None:
-    """The rows of the joint-limit bounds: q'' of each actuated joint (the same every tick)."""
-    c[np.arange(len(model.v_index_actuated)), model.v_index_actuated] = 1.0
-
-
-def _fill_joint_limit_bounds(lo, hi, model, terms) -> None:
-    rows = model.v_index_actuated
-    q = terms.q.take(rows + 1)  # q has the quaternion: joint k at 7 + k, its velocity at 6 + k
-    v = terms.v.take(rows)
-    np.subtract(model.joint_lower, q, out=lo)
-    lo *= JOINT_LIMIT_KP
-    lo -= JOINT_LIMIT_KD * v
-    np.subtract(model.joint_upper, q, out=hi)
-    hi *= JOINT_LIMIT_KP
-    hi -= JOINT_LIMIT_KD * v
-
-
-def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
-    """Joint-position limits of the actuated joints as velocity-damped bounds on q''."""
-    rows = len(model.v_index_actuated)
-    c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
-    _fill_joint_limit_rows(c, model)
-    _fill_joint_limit_bounds(lo, hi, model, terms)
-    return InequalityTask("joint_limits", c, lo, hi)
 
 
 def _fill_torque_limits(c, lo, hi, model, terms, jc_t) -> None:
@@ -239,7 +210,7 @@ class PhysicsLevels:
         )
         self._cone_rows = cone_rows(model, gains)
         if model.joint_limits:
-            _fill_joint_limit_rows(self.inequalities.task("joint_limits").C, model)
+            fill_joint_limit_rows(self.inequalities.task("joint_limits").C, model)
         cones = self.inequalities.task("contact_wrench_cones")
         cones.upper[:] = 0.0  # lower stays -inf
         self._cones = cone_view(cones.C, nv)
@@ -297,7 +268,7 @@ class PhysicsLevels:
         limits, cones = self.inequalities.inequalities[:2]
         if model.joint_limits:
             joints = self.inequalities.inequalities[2]
-            _fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
+            fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
         dyn.take(self._actuated_rows, axis=0, out=limits.C)
         bias.take(self._actuated_rows, out=limits.lower)
         np.add(limits.lower, model.torque_limits, out=limits.upper)

@@ -9,7 +9,6 @@ the model can give (mass, CoM height, leg length, hip width) are measured on it 
 
 from __future__ import annotations
 
-import math
 import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -23,6 +22,7 @@ from robots.spec import (
     ReachRegion,
     SwingDefaults,
 )
+from robots.spec_table import SpecError, SpecTable
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -30,10 +30,6 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 HIERARCHIES = ("dcm-first", "posture-first", "point-feet")  # controllers.hierarchy.PRESETS
-
-
-class SpecError(ValueError):
-    """A spec file that cannot be used; the message names the file and the field."""
 
 
 @dataclass(frozen=True)
@@ -68,73 +64,7 @@ class SpecFile:
     joint_limits_in_qp: bool
 
 
-class _Table:
-    """One TOML table; reads typed fields and refuses unknown ones."""
-
-    def __init__(self, where: str, data: dict, allowed: tuple[str, ...]) -> None:
-        self.where = where
-        if not isinstance(data, dict):
-            raise SpecError(f"{where} must be a table")
-        unknown = sorted(set(data) - set(allowed))
-        if unknown:
-            raise SpecError(f"{where}: unknown field(s) {unknown}; valid: {', '.join(allowed)}")
-        self.data = data
-
-    def _missing(self, key: str):
-        raise SpecError(f"{self.where}: field {key!r} is required")
-
-    def text(self, key: str, default=..., choices: tuple[str, ...] | None = None):
-        value = self.data.get(key, default)
-        if value is ...:
-            self._missing(key)
-        if value is not None and not isinstance(value, str):
-            raise SpecError(f"{self.where}: {key} must be a string, got {value!r}")
-        if choices is not None and value not in choices:
-            raise SpecError(
-                f"{self.where}: {key} must be one of {', '.join(choices)}; got {value!r}"
-            )
-        return value
-
-    def flag(self, key: str, default: bool) -> bool:
-        value = self.data.get(key, default)
-        if not isinstance(value, bool):
-            raise SpecError(f"{self.where}: {key} must be true or false, got {value!r}")
-        return value
-
-    def number(self, key: str, default=..., low=-math.inf, high=math.inf, unit: str = ""):
-        value = self.data.get(key, default)
-        if value is ...:
-            self._missing(key)
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SpecError(f"{self.where}: {key} must be a number in [{low}, {high}] {unit}")
-        if not (math.isfinite(value) and low <= value <= high):
-            raise SpecError(f"{self.where}: {key} must be in [{low}, {high}] {unit}, got {value}")
-        return float(value)
-
-    def pair(self, key: str, default, low: float, high: float, unit: str) -> tuple[float, float]:
-        value = self.data.get(key, default)
-        ok = isinstance(value, (list, tuple)) and len(value) == 2
-        ok = ok and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-        if not ok or not (low <= value[0] < value[1] <= high):
-            raise SpecError(
-                f"{self.where}: {key} must be [min, max] with {low} <= min < max <= {high} "
-                f"{unit}, got {value!r}"
-            )
-        return (float(value[0]), float(value[1]))
-
-    def numbers_by_name(self, where: str, low: float, high: float, unit: str) -> dict:
-        table = _Table(where, self.data, tuple(self.data))
-        return {k: table.number(k, low=low, high=high, unit=unit) for k in self.data}
-
-    def table(self, key: str, allowed: tuple[str, ...], required: bool = False) -> _Table:
-        if key not in self.data and required:
-            self._missing(key)
-        return _Table(f"{self.where} [{key}]", self.data.get(key, {}), allowed)
-
-
-def _dataclass_from(table: _Table, cls, ranges: dict) -> object:
+def _dataclass_from(table: SpecTable, cls, ranges: dict) -> object:
     """A frozen dataclass from a table: each field a number in its range (pairs for tuples)."""
     default = cls()
     values = {}
@@ -181,7 +111,7 @@ _FOOT_FIELDS = (
 )
 
 
-def _offset(t: _Table) -> tuple[float, float, float] | None:
+def _offset(t: SpecTable) -> tuple[float, float, float] | None:
     value = t.data.get("sole_offset_m")
     if value is None:
         return None
@@ -193,12 +123,12 @@ def _offset(t: _Table) -> tuple[float, float, float] | None:
     return tuple(float(v) for v in value)
 
 
-def _feet(top: _Table) -> dict[str, dict]:
+def _feet(top: SpecTable) -> dict[str, dict]:
     feet = top.table("feet", (*_FOOT_FIELDS, *SIDES), required=True)
     shared = {k: v for k, v in feet.data.items() if k not in SIDES}
     result = {}
     for side in SIDES:
-        t = _Table(
+        t = SpecTable(
             f"{feet.where} [{side}]",
             {**shared, **feet.table(side, _FOOT_FIELDS).data},
             _FOOT_FIELDS,
@@ -262,7 +192,7 @@ def read_spec_file(path: Path) -> SpecFile:
         raise SpecError(f"robot spec file {path} does not exist") from None
     except tomllib.TOMLDecodeError as error:
         raise SpecError(f"{path}: not valid TOML: {error}") from None
-    top = _Table(str(path), data, _TOP_FIELDS)
+    top = SpecTable(str(path), data, _TOP_FIELDS)
     model = top.table("model", ("mjcf", "scene", "urdf", "base_body", "locked_joints"), True)
     if ("mjcf" in model.data) == ("urdf" in model.data):
         raise SpecError(f"{model.where}: give exactly one of 'mjcf' (with 'scene') or 'urdf'")

@@ -53,4 +53,4 @@ def test_bad_edits_are_clear_errors():
         get_preset("upside-down")
     with pytest.raises(ValueError, match="switched off"):
         get_preset("posture-first").with_weight("com", 2.0)
-    assert set(PRESETS) == {"dcm-first", "posture-first"}
+    assert set(PRESETS) == {"dcm-first", "posture-first", "point-feet"}

@@ -262,7 +262,7 @@ def test_a_joint_moving_into_its_limit_is_braked_in_rank_0(tmp_path, in_qp):
     """Talos's knee 0.05 rad above its lower limit (0), closing at 3 rad/s: with the limits in
     the QP its acceleration is at least Kp (0 - 0.05) - Kd (-3) = 100 rad/s^2 (velocity-damped
     bound); without, nothing asks for it and the controller lets it close."""
-    from controllers.physics_constraints import JOINT_LIMIT_KD, JOINT_LIMIT_KP
+    from controllers.joint_limits import JOINT_LIMIT_KD, JOINT_LIMIT_KP
     from controllers.walking import WalkingController
 
     path = _talos_copy(

@@ -240,7 +240,7 @@ def test_gui_messages_set_values_only_and_bad_values_are_refused_on_the_page(app
         while time.monotonic() < deadline and len(_refusals(client)) < 6:
             time.sleep(0.05)
         bodies = " | ".join(_refusals(client))
-        for hint in ("[0, 20]", "valid: active, passive", "[0, 1]"):
+        for hint in ("[0, 20]", "valid: active, bolt, passive, talos", "[0, 1]"):
             assert hint in bodies, bodies
         after = sim.latest()
         assert after.parameters == before.parameters and after.robot == "active"

@@ -81,7 +81,7 @@ BAD_COMMANDS = [
     (cmd.ApplyPush(1e6, 90.0, 0.3), "push force"),
     (cmd.ApplyPush(50.0, float("inf"), 0.3), "direction"),
     (cmd.ApplyPush(50.0, 90.0, 0.0), "duration"),
-    (cmd.SwitchRobot("hermes"), "valid: active, passive"),
+    (cmd.SwitchRobot("hermes"), "valid: active, bolt, passive, talos"),
     (cmd.LoadScenario("moonwalk"), "unknown scenario"),
     (cmd.SetHierarchyPreset("best"), "dcm-first"),
     (cmd.SetTaskRank("arms", 1), "valid:"),
