@@ -47,6 +47,7 @@ EVENT_STYLE = {  # kind -> (notification title, colour)
 }
 CAMERA_OFFSET_M = np.array([2.1, -1.3, 1.05])  # front right of the robot (it walks along +x)
 CAMERA_LOOK_AT_M = np.array([0.0, 0.35, 0.5])  # beside the pelvis: robot clear of the panel
+CAMERA_ROBOT_HEIGHT_M = 0.84  # the view above is for a pelvis this high; others scale it
 FOLLOW_TOLERANCE_M = 0.01
 CAMERA_PLACE_S = 5.0  # a new page's view is set this long (the page may reset it once)
 
@@ -128,6 +129,7 @@ class DemoApp:
         self._last_seq = -1
         self._last_event_seq = 0
         self._placing_until: dict[int, float] = {}
+        self._view_scale = 1.0  # camera offsets times the robot's pelvis height over 0.84 m
         self._last_notified: dict[str, float] = {}
         self._dragging: set[int] = set()  # clients with a drag on the robot under way
         self.guard: WebGuard | None = None
@@ -214,6 +216,8 @@ class DemoApp:
             robot = self.scene.set_robot(
                 snapshot.robot, models.mj_model, (2 * foot.half_length_m, 2 * foot.half_width_m)
             )
+            self._view_scale = models.spec.nominal_base_height_m / CAMERA_ROBOT_HEIGHT_M
+            self._placing_until.clear()  # every page's view is set again, to this robot's size
             for mesh in robot.meshes:
                 mesh.on_drag("left")(self.on_robot_drag)
             self._last_seq = -1
@@ -251,7 +255,9 @@ class DemoApp:
         the view direction and distance stay as the user left them."""
         if not self.controls.follow.value:
             return
-        target = np.array([*snapshot.push_point_world[:2], 0.0]) + CAMERA_LOOK_AT_M
+        scale = self._view_scale
+        offset = scale * CAMERA_OFFSET_M
+        target = np.array([*snapshot.push_point_world[:2], 0.0]) + scale * CAMERA_LOOK_AT_M
         now = time.monotonic()
         for client in clients:
             camera = client.camera
@@ -260,10 +266,10 @@ class DemoApp:
             placing = now < self._placing_until.setdefault(client.client_id, now + CAMERA_PLACE_S)
             if (
                 placing
-                and np.linalg.norm(camera.position - camera.look_at - CAMERA_OFFSET_M) > 0.01
+                and np.linalg.norm(camera.position - camera.look_at - offset) > 0.01
             ):
                 camera.look_at = target  # before the page has settled its own initial view
-                camera.position = target + CAMERA_OFFSET_M
+                camera.position = target + offset
                 camera.look_at = target
                 continue
             shift = target - np.asarray(camera.look_at)
