@@ -264,10 +264,7 @@ class DemoApp:
             if not (np.all(np.isfinite(camera.position)) and np.all(np.isfinite(camera.look_at))):
                 continue  # a page that reports no usable view is left alone
             placing = now < self._placing_until.setdefault(client.client_id, now + CAMERA_PLACE_S)
-            if (
-                placing
-                and np.linalg.norm(camera.position - camera.look_at - offset) > 0.01
-            ):
+            if placing and np.linalg.norm(camera.position - camera.look_at - offset) > 0.01:
                 camera.look_at = target  # before the page has settled its own initial view
                 camera.position = target + offset
                 camera.look_at = target
