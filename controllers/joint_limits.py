@@ -3,12 +3,15 @@
 Each actuated joint's acceleration is bounded so that its position approaches a limit like a
 critically damped second-order system and never overshoots it by much:
 
-    Kp (q_min - q) - Kd q' <= q'' <= Kp (q_max - q) - Kd q'
+    Kp (q_min - q) - Kd min(q', 0) <= q'' <= Kp (q_max - q) - Kd max(q', 0)
 
-with Kp = 400 /s^2 and Kd = 40 /s (20 rad/s). Far from a limit the bound is loose (0.5 rad
-away at rest: 200 rad/s^2 of room); a joint closing on it is braked before it gets there; one
-past it is pushed back. The rows are q'' of the actuated joints, the same every tick; only the
-bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
+with Kp = 400 /s^2 and Kd = 40 /s (20 rad/s), each bound only within 0.1 rad of its limit and
+damped only for motion towards it: a joint closing on its limit is braked before it gets there;
+one past it is pushed back. Bounds everywhere, damped both ways, made rank 0 infeasible after
+hard landings (joint velocities of several rad/s far from any limit asked for more braking
+than the torque limits give): Talos then fell from a 0.10 body-weight push it survives
+without them. The rows are q'' of the actuated joints, the same every tick; only the bounds
+change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from controllers.whole_body import WholeBodyModel, WholeBodyTerms
 
 JOINT_LIMIT_KP = 400.0
 JOINT_LIMIT_KD = 40.0
+JOINT_LIMIT_ACTIVE_RAD = 0.1  # a bound exists only this close to its limit
 
 
 def fill_joint_limit_rows(c, model) -> None:
@@ -32,12 +36,13 @@ def fill_joint_limit_bounds(lo, hi, model, terms) -> None:
     rows = model.v_index_actuated
     q = terms.q.take(rows + 1)  # q has the quaternion: joint k at 7 + k, its velocity at 6 + k
     v = terms.v.take(rows)
-    np.subtract(model.joint_lower, q, out=lo)
-    lo *= JOINT_LIMIT_KP
-    lo -= JOINT_LIMIT_KD * v
-    np.subtract(model.joint_upper, q, out=hi)
-    hi *= JOINT_LIMIT_KP
-    hi -= JOINT_LIMIT_KD * v
+    to_lower, to_upper = q - model.joint_lower, model.joint_upper - q
+    lo[:] = -np.inf
+    hi[:] = np.inf
+    near = to_lower < JOINT_LIMIT_ACTIVE_RAD
+    lo[near] = -JOINT_LIMIT_KP * to_lower[near] - JOINT_LIMIT_KD * np.minimum(v[near], 0.0)
+    near = to_upper < JOINT_LIMIT_ACTIVE_RAD
+    hi[near] = JOINT_LIMIT_KP * to_upper[near] - JOINT_LIMIT_KD * np.maximum(v[near], 0.0)
 
 
 def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
