@@ -369,7 +369,7 @@ def format_report(report: dict) -> str:
             )
             lines += [
                 "",
-                f"{name} [{r['robot']} ankles, step adjustment "
+                f"{name} [robot {r['robot']}, step adjustment "
                 f"{r.get('step_adjustment', 'location')}, qp solver {solver}]: "
                 f"{r['simulated_s']:.2f} s "
                 f"simulated, real-time factor {r['real_time_factor']:.2f}{spread} (physics alone "

@@ -46,7 +46,7 @@ def write_figures(result: ScenarioResult, out_dir: Path) -> list[Path]:
     s, c = result.series, result.config
     status = f"fell at {result.time_to_fall_s:.2f} s" if result.fell else "no fall"
     label = (
-        f"{c.name}: {c.robot} ankles, T = {c.gait_parameters.step_duration_s:.2f} s, "
+        f"{c.name}: robot {c.robot}, T = {c.gait_parameters.step_duration_s:.2f} s, "
         f"step adjustment {c.step_adjustment}, {status}"
     )
     paths = []

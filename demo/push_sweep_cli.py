@@ -221,7 +221,7 @@ def run(args: argparse.Namespace) -> int:
     modes = "/".join(m.value for m in settings.modes)
     with runner:
         print(
-            f"push-sweep: {settings.robot} ankles, {settings.directions} directions x "
+            f"push-sweep: robot {settings.robot}, {settings.directions} directions x "
             f"{len(settings.phases)} moments x {modes}, "
             f"{settings.bisection_steps} bisection steps each, {settings.random_pushes} random "
             f"pushes x {modes} (seed {settings.seed}): "

@@ -85,7 +85,7 @@ def plot_polar_map(sweep: dict, path: Path) -> Path:
     fig.legend(handles, labels, loc="lower center", ncol=len(modes), fontsize=8, frameon=False)
     dv = settings["push_duration_s"] / settings["body_mass_kg"] * settings["body_weight_n"]
     fig.suptitle(
-        f"Largest survivable pelvis push by step adjustment mode, {settings['robot']} ankles, "
+        f"Largest survivable pelvis push by step adjustment mode, robot {settings['robot']}, "
         f"{settings['push_duration_s']:g} s, as a fraction of body weight "
         f"(0.1 = {0.1 * dv:.2f} m/s)\n"
         "0 deg forward (+x), 90 deg to the robot's left (+y); "
