@@ -84,8 +84,7 @@ def test_the_papers_push_per_step_adjustment_mode(mode):
 
 def test_a_backward_push_that_only_timing_recovers():
     """Backwards, where the landing point alone is weakest (README's push map): 0.1125 of body
-    weight at 20 % of step 2 fells the robot with location alone, not with timing, which
-    shortens the steps after the push."""
+    weight at 20 % of step 2 fells the robot with location alone, not with timing."""
     location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.1125))
     timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.1125))
     assert not location.survived
