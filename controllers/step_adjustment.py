@@ -20,7 +20,7 @@ landing point and the step time, :mod:`controllers.step_timing`, beyond the pape
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
@@ -203,6 +203,11 @@ def adjust_step_and_timing(
         current_duration_s=current_step_duration_s,
     )
     timing = qp.solve(problem)
+    if not timing.solved:  # OSQP failed: the paper's landing point, T as decided so far
+        location = StepAdjustmentParameters(StepAdjustmentMode.LOCATION)
+        fallback = adjust_step(plan, xi, time_in_step_s, location, None, region_world)
+        big_t = current_step_duration_s or plan.step_duration_s
+        return replace(fallback, mode=StepAdjustmentMode.TIMING, step_duration_s=big_t), timing
     result = _result(
         plan,
         timing.predicted_end_dcm_world,

@@ -181,3 +181,17 @@ def test_retimed_swing_is_continuous_and_lands_at_the_new_time():
         assert min(heights) > -1e-9 and max(heights) < 0.08
     with pytest.raises(ValueError, match="must lie after now"):
         swing.retimed(0.3, [0.2, 0.1], 0.25)
+
+
+def test_a_failed_qp_falls_back_to_the_papers_landing_point_at_the_current_time():
+    plan = plan_at(3)
+    xi = plan.desired(0.2).dcm_world + [0.0, 0.02]
+    qp = StepTimingQP()
+    failed = qp.solve(problem_for(plan, xi, 0.2))
+    failed = type(failed)(**{**vars(failed), "solved": False, "status": "stand-in failure"})
+    qp.solve = lambda problem: failed
+    adj, timing = adjust_step_and_timing(plan, xi, 0.2, qp, world_region(plan), None, 0.55)
+    paper = adjust_step(plan, xi, 0.2, StepAdjustmentParameters("location", REGION))
+    assert not timing.solved
+    np.testing.assert_allclose(adj.landing_world, paper.landing_world, atol=1e-12)
+    assert adj.step_duration_s == 0.55 and adj.mode == "timing"
