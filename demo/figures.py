@@ -50,13 +50,14 @@ def write_figures(result: ScenarioResult, out_dir: Path) -> list[Path]:
         f"step adjustment {c.step_adjustment}, {status}"
     )
     paths = []
-    if c.robot == "active" and c.walking:
+    walking_forward = c.walking and c.gait_parameters.step_length_m != 0.0
+    if walking_forward:  # Fig. 4: walking (the paper's active-ankle robot)
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
         _axis_panel(axes[0], s, "x", "sagittal DCM and feet", False)
         _axis_panel(axes[1], s, "y", "lateral DCM and feet", result.push is not None)
         fig.suptitle(("Fig. 4b" if result.push else "Fig. 4a") + " - " + label, fontsize=10)
         name = "fig4_walking.png"
-    elif c.walking:
+    elif c.walking:  # Fig. 5: stepping in place (the paper's passive-ankle robot)
         fig, axes = plt.subplots(1, 2, figsize=(12, 4.2))
         _axis_panel(axes[0], s, "y", "lateral DCM and feet", bool(c.step_adjustment))
         _axis_panel(axes[1], s, "x", "sagittal DCM and feet", bool(c.step_adjustment))
