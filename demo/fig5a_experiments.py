@@ -7,7 +7,11 @@ runs `step-in-place` with step adjustment off, one change at a time, at several 
 - ``clock``: the baseline (the support switches when T is up, as in the paper);
 - ``touchdown``: the support switches when the swing sole comes down (controllers.gait);
 - ``literal-hierarchy``: the paper's literal rank 1, swing foot and joint posture (Eq. 15),
-  which holds every motor: the body rocks as one piece and loses energy at each impact.
+  which holds every motor: the body rocks as one piece and loses energy at each impact;
+- ``rolling-sole``: each sole's four contact spheres replaced by one sphere of radius
+  ``ROLLING_SOLE_RADIUS_M`` touching the ground at the sole frame, so that the contact point
+  rolls by R theta as the foot tilts (the simulated robot only: the controller still models
+  a flat sole, the passive robot's CoP at its ankle).
 
 For each run: time to fall (or survived), steps, and how far the DCM strayed sideways and
 forwards before the fall (a lateral limit cycle keeps the lateral error bounded).
@@ -23,6 +27,7 @@ import json
 from dataclasses import replace
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from controllers.hierarchy import Hierarchy, TaskEntry
@@ -32,7 +37,8 @@ from demo.scenarios import ScenarioConfig, run_scenario, scenario_config
 from demo.simulation import Simulation
 from robots.model import load_robot
 
-VARIANTS = ("clock", "touchdown", "literal-hierarchy")
+VARIANTS = ("clock", "touchdown", "literal-hierarchy", "rolling-sole")
+ROLLING_SOLE_RADIUS_M = 0.3
 LITERAL_POSTURE_FIRST = Hierarchy(
     "literal posture-first",
     (
@@ -58,12 +64,35 @@ def _literal_simulation(config: ScenarioConfig) -> Simulation:
     return Simulation(models, controller)
 
 
+def _rolling_sole_simulation(config: ScenarioConfig) -> Simulation:
+    models = load_robot(config.robot)  # a fresh MjModel: edited here only
+    model = models.mj_model
+    for foot in models.spec.feet:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, foot.body)
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, foot.sole_frame)
+        contacts = [
+            g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g]
+        ]
+        keep, *others = contacts
+        model.geom_size[keep, 0] = ROLLING_SOLE_RADIUS_M
+        model.geom_rbound[keep] = ROLLING_SOLE_RADIUS_M
+        model.geom_pos[keep] = model.site_pos[site] + [0.0, 0.0, ROLLING_SOLE_RADIUS_M]
+        model.geom_conaffinity[keep] = 0  # touches the floor, not the other foot's sphere
+        for g in others:
+            model.geom_contype[g] = model.geom_conaffinity[g] = 0
+    controller = WalkingController(models.pin_model, models.spec, config.gait_parameters)
+    return Simulation(models, controller)
+
+
 def run_variant(variant: str, step_duration_s: float, duration_s: float) -> dict:
     """One passive step-in-place run without step adjustment; a flat result dict."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}; valid: {', '.join(VARIANTS)}")
     config = _config(variant, step_duration_s, duration_s)
-    factory = _literal_simulation if variant == "literal-hierarchy" else None
+    factory = {
+        "literal-hierarchy": _literal_simulation,
+        "rolling-sole": _rolling_sole_simulation,
+    }.get(variant)
     result = run_scenario(config, simulation_factory=factory)
     m = scenario_metrics(result)
     s = result.series
