@@ -56,3 +56,25 @@ def test_slow_passive_stepping_without_step_adjustment_falls_within_30s():
     m = scenario_metrics(run_scenario(scenario_config("step-in-place-slow", step_adjustment=False)))
     assert m["fell"]
     assert m["time_to_fall_s"] < 30.0
+
+
+def test_fig5a_rolling_sole_is_one_sphere_touching_the_ground_under_each_ankle():
+    import mujoco
+
+    from demo.fig5a_experiments import ROLLING_SOLE_RADIUS_M, _rolling_sole_simulation, run_variant
+
+    sim = _rolling_sole_simulation(scenario_config("step-in-place", step_adjustment="off"))
+    model, data = sim.model, mujoco.MjData(sim.model)
+    mujoco.mj_forward(model, data)
+    for foot in sim.models.spec.feet:
+        body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, foot.body)
+        touching = [
+            g for g in range(model.ngeom) if model.geom_bodyid[g] == body and model.geom_contype[g]
+        ]
+        assert len(touching) == 1
+        assert model.geom_size[touching[0], 0] == ROLLING_SOLE_RADIUS_M
+        site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, foot.sole_frame)
+        lowest = data.geom_xpos[touching[0]] - [0.0, 0.0, ROLLING_SOLE_RADIUS_M]
+        np.testing.assert_allclose(lowest, data.site_xpos[site], atol=1e-9)  # under the ankle
+    with pytest.raises(ValueError, match="unknown variant"):
+        run_variant("moonwalk", 0.5, 1.0)
