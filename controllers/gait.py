@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from controllers.dcm_control import PointSupport, PolygonSupport, RectangleSupport, SupportRegion
+from controllers.dcm_move import DcmMove
 from controllers.dcm_planner import DcmPlan, plan_dcm
 from controllers.footsteps import other_side
 from controllers.gait_parameters import GaitParameters
@@ -44,14 +45,7 @@ from controllers.step_adjustment import (
     adjust_step_and_timing,
 )
 from controllers.step_timing import StepTimingQP
-from controllers.swing import (
-    POWERS,
-    SwingParameters,
-    SwingState,
-    SwingTrajectory,
-    derivative_matrix,
-    quintic_coefficients,
-)
+from controllers.swing import SwingParameters, SwingState, SwingTrajectory
 
 RETARGET_THRESHOLD_M = 5e-4
 RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
@@ -81,32 +75,6 @@ class GaitReference:
     footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
     adjustment: StepAdjustmentResult | None = None
     region: WorldRegion | None = None  # where the swing foot may land (single support)
-
-
-@dataclass(frozen=True, eq=False)
-class _DcmMove:
-    """A quintic of the desired DCM in double support (stand and transfer phases)."""
-
-    start_s: float
-    duration_s: float
-    matrix: np.ndarray  # (6, 6): position, velocity, acceleration coefficients (derivative_matrix)
-    goal_world: np.ndarray
-
-    @classmethod
-    def between(cls, start_s, duration_s, p0, v0, p1, v1, a1):
-        zero = np.zeros(2)
-        coefficients = quintic_coefficients(p0, v0, zero, p1, v1, a1, duration_s)
-        matrix = derivative_matrix(coefficients, duration_s)
-        return cls(start_s, duration_s, matrix, np.asarray(p1, dtype=float))
-
-    def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Desired DCM and its velocity at `t_s` (held at the goal, at rest, once done)."""
-        s = min(max((t_s - self.start_s) / self.duration_s, 0.0), 1.0)
-        state = (s ** POWERS[:6]).dot(self.matrix)
-        return state[:2], (state[2:4] if s < 1.0 else np.zeros(2))
-
-    def done(self, t_s: float) -> bool:
-        return t_s >= self.start_s + self.duration_s
 
 
 class GaitScheduler:
@@ -153,7 +121,7 @@ class GaitScheduler:
         self.phase_start_s = t_s
         self.steps_completed = 0
         self.line_y = float(middle[1])
-        self._move = _DcmMove.between(
+        self._move = DcmMove.between(
             t_s, 1e-3, middle, np.zeros(2), middle, np.zeros(2), np.zeros(2)
         )
         self._plan: DcmPlan | None = None
@@ -240,7 +208,7 @@ class GaitScheduler:
         start = plan.desired(0.0)
         xi_now, v_now = self._move.at(t_s)
         accel = self.omega * start.dcm_velocity_world
-        self._move = _DcmMove.between(
+        self._move = DcmMove.between(
             t_s,
             self.parameters.transfer_duration_s,
             xi_now,
@@ -290,7 +258,7 @@ class GaitScheduler:
     def _enter_stand(self, t_s: float, p_feet_world) -> None:
         middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
         xi_now = self._plan.desired(self._step_duration_s)
-        self._move = _DcmMove.between(
+        self._move = DcmMove.between(
             t_s,
             self.parameters.transfer_duration_s,
             xi_now.dcm_world,
