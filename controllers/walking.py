@@ -35,18 +35,17 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
-from controllers.dcm_control import CopCommand, dcm_control
-from controllers.gait import GaitReference, GaitScheduler
-from controllers.gait_parameters import GaitParameters
-from controllers.hid import HidResult, HierarchicalInverseDynamics
-from controllers.hierarchy import Hierarchy, get_preset
-from controllers.lipm import natural_frequency
-from controllers.reachable_region import ReachableRegion
-from controllers.records import frozen_record
-from controllers.references import TaskGains, TaskReferences
-from controllers.whole_body import WholeBodyModel
-from robots.spec import SIDES, RobotSpec
+from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
+from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
+from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
+from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
+from dcm_stepping.controllers.lipm.pendulum import natural_frequency
+from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_control
+from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
+from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
+from dcm_stepping.controllers.records import frozen_record
+from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 # How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
 # without re-planning), its CoP margin, reachable landing region and gait defaults come from its
@@ -57,7 +56,7 @@ from robots.spec import SIDES, RobotSpec
 def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
     """Where the swing foot of robot ``spec`` can land: from its leg length, hip width and
     hip height, and the spec's no-crossing margin and leg extension (`RobotSpec.reach`;
-    controllers.reachable_region)."""
+    controllers.planning.reachable_region)."""
     return ReachableRegion.from_leg(
         spec.leg_length_m,
         spec.hip_width_m,

@@ -1,5 +1,5 @@
-"""`python -m demo`: the same front door as the `dcm-stepping` command."""
+"""`python -m dcm_stepping.demo`: the same front door as the `dcm-stepping` command."""
 
-from demo.cli import main
+from dcm_stepping.demo.cli.main import main
 
 raise SystemExit(main())

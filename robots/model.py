@@ -20,12 +20,11 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
-
-from robots.model_numbers import complete_spec
-from robots.registry import distribution_file, package_roots, spec_path
-from robots.spec import RobotSpec
-from robots.spec_file import SpecError, SpecFile, read_spec_file
-from robots.urdf_scene import robot_mjcf, scene_mjcf
+from dcm_stepping.robots.model_numbers import complete_spec
+from dcm_stepping.robots.registry import distribution_file, package_roots, spec_path
+from dcm_stepping.robots.spec import RobotSpec
+from dcm_stepping.robots.spec_file import SpecError, SpecFile, read_spec_file
+from dcm_stepping.robots.urdf_scene import robot_mjcf, scene_mjcf
 
 GENERATOR_VERSION = "1"  # bump when robots.urdf_scene writes different files
 

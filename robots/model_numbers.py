@@ -20,9 +20,8 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
-
-from robots.spec import SIDES, ContactSettings, FootSpec, ModelSource, RobotSpec
-from robots.spec_file import SpecError, SpecFile
+from dcm_stepping.robots.spec import SIDES, ContactSettings, FootSpec, ModelSource, RobotSpec
+from dcm_stepping.robots.spec_file import SpecError, SpecFile
 
 LEVEL_TOLERANCE_RAD = 0.01
 HEIGHT_TOLERANCE_M = 1e-3

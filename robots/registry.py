@@ -13,7 +13,7 @@ import importlib.metadata
 from functools import cache
 from pathlib import Path, PurePosixPath
 
-from robots.spec_file import SpecError
+from dcm_stepping.robots.spec_file import SpecError
 
 ROBOTS_DIR = Path(__file__).resolve().parent
 ROBOTS: dict[str, Path] = {

@@ -68,8 +68,9 @@ class GaitDefaults:
 @dataclass(frozen=True)
 class ReachRegion:
     """Where a swing foot may land, with the leg length, hip width and hip height of the model
-    (controllers.reachable_region): the least lateral distance from the stance foot (m; the feet
-    never cross), and the share of the leg length the swing leg may stretch to at touch-down."""
+    (controllers.planning.reachable_region): the least lateral distance from the stance foot (m;
+    the feet never cross), and the share of the leg length the swing leg may stretch to at
+    touch-down."""
 
     min_separation_m: float = 0.1
     max_leg_extension: float = 0.97
@@ -192,6 +193,6 @@ class RobotSpec:
 def get_robot_spec(name: str) -> RobotSpec:
     """The spec of robot `name` (a built-in name or a spec file's path), completed from its
     model; an unknown name is an error that lists the known ones."""
-    from robots.model import load_robot_spec
+    from dcm_stepping.robots.model import load_robot_spec
 
     return load_robot_spec(name)

@@ -13,7 +13,7 @@ import sys
 from dataclasses import dataclass, fields
 from pathlib import Path
 
-from robots.spec import (
+from dcm_stepping.robots.spec import (
     FOOT_CONTACTS,
     FRICTION_CONES,
     SIDES,
@@ -22,14 +22,18 @@ from robots.spec import (
     ReachRegion,
     SwingDefaults,
 )
-from robots.spec_table import SpecError, SpecTable
+from dcm_stepping.robots.spec_table import SpecError, SpecTable
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover
     import tomli as tomllib
 
-HIERARCHIES = ("dcm-first", "posture-first", "point-feet")  # controllers.hierarchy.PRESETS
+HIERARCHIES = (
+    "dcm-first",
+    "posture-first",
+    "point-feet",
+)  # controllers.hid.hierarchy.PRESETS
 
 
 @dataclass(frozen=True)
@@ -81,7 +85,7 @@ def _dataclass_from(table: SpecTable, cls, ranges: dict) -> object:
     return cls(**values)
 
 
-_GAIT_RANGES = {  # within controllers.gait_parameters.PARAMETER_RANGES
+_GAIT_RANGES = {  # within controllers.planning.gait_parameters.PARAMETER_RANGES
     "step_duration_s": (0.2, 1.5, "s"),
     "walk_step_length_m": (-0.2, 0.35, "m"),
     "step_length_range_m": (-0.2, 0.35, "m"),

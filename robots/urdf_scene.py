@@ -17,9 +17,8 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
-
-from robots.spec import SIDES
-from robots.spec_file import SpecError, SpecFile
+from dcm_stepping.robots.spec import SIDES
+from dcm_stepping.robots.spec_file import SpecError, SpecFile
 
 _PACKAGE_URI = re.compile(r'filename="package://([^/"]+)/([^"]*)"')
 _FILENAME = re.compile(r'filename="([^"]*)"')

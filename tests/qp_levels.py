@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-
-from controllers.qp_cascade import EqualityTask, InequalityTask, Level
+from dcm_stepping.controllers.qp.cascade import EqualityTask, InequalityTask, Level
 
 
 def eq_level(*tasks: tuple) -> Level:

@@ -1,0 +1,183 @@
+"""Hierarchies as data: which task sits at which rank, with which weight (Sec. IV, Sec. V).
+
+Rank 0 (physical consistency, `controllers.hid.physics`) is fixed and not part of a
+`Hierarchy`; `levels[0]` is rank 1. A small regularisation always closes the cascade.
+Hierarchies are immutable: every edit returns a new, validated one, and a level emptied by an
+edit is removed (the ranks below move up).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+TASK_NAMES = ("com", "swing_foot", "posture", "base_orientation", "com_height")
+TASK_HINTS = {
+    "com": "DCM tracking through the CoM (Eq. 12-14)",
+    "swing_foot": "swing foot trajectory (Eq. 10)",
+    "posture": "joint posture (Eq. 15)",
+    "base_orientation": "upright base (Eq. 16)",
+    "com_height": "CoM height alone (Eq. 14's vertical row), for feet that cannot move the CoP",
+}
+
+
+@dataclass(frozen=True)
+class TaskEntry:
+    """A task at a level, with its weight relative to the other tasks of that level."""
+
+    name: str
+    weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        if self.name not in TASK_NAMES:
+            raise ValueError(f"unknown task {self.name!r}; valid tasks: {', '.join(TASK_NAMES)}")
+        if not (np.isfinite(self.weight) and 1e-6 <= self.weight <= 1e6):
+            raise ValueError(f"weight of {self.name} must be in [1e-6, 1e6], got {self.weight}")
+
+
+@dataclass(frozen=True)
+class Hierarchy:
+    """Ranks 1, 2, ... of the HID; each a tuple of weighted tasks."""
+
+    name: str
+    levels: tuple[tuple[TaskEntry, ...], ...]
+
+    def __post_init__(self) -> None:
+        levels = tuple(tuple(level) for level in self.levels)
+        object.__setattr__(self, "levels", levels)
+        if not levels:
+            raise ValueError("a hierarchy needs at least one level with a task")
+        seen: set[str] = set()
+        for rank, level in enumerate(levels, start=1):
+            if not level:
+                raise ValueError(f"rank {rank} of hierarchy {self.name!r} is empty")
+            for entry in level:
+                if entry.name in seen:
+                    raise ValueError(f"task {entry.name!r} appears twice in {self.name!r}")
+                seen.add(entry.name)
+
+    def rank_of(self, task: str) -> int | None:
+        """Rank (1 = highest after physics) of `task`, or None when it is switched off."""
+        _check_task(task)
+        for rank, level in enumerate(self.levels, start=1):
+            if any(e.name == task for e in level):
+                return rank
+        return None
+
+    def weight_of(self, task: str) -> float | None:
+        for level in self.levels:
+            for entry in level:
+                if entry.name == task:
+                    return entry.weight
+        return None
+
+    def without(self, task: str) -> Hierarchy:
+        """This hierarchy with `task` switched off (an emptied level is removed)."""
+        if self.rank_of(task) is None:
+            return self
+        levels = tuple(tuple(e for e in level if e.name != task) for level in self.levels)
+        return Hierarchy("custom", tuple(level for level in levels if level))
+
+    def with_task_at(self, task: str, rank: int, weight: float | None = None) -> Hierarchy:
+        """`task` moved (or switched on) at `rank`, counted in this hierarchy as it is now;
+        rank = number of levels + 1 appends a new lowest level. A level the move empties is
+        removed afterwards."""
+        weight = weight if weight is not None else (self.weight_of(task) or 1.0)
+        entry = TaskEntry(task, weight)
+        if not 1 <= rank <= len(self.levels) + 1:
+            raise ValueError(f"rank must be in [1, {len(self.levels) + 1}], got {rank}")
+        levels = [[e for e in level if e.name != task] for level in self.levels]
+        if rank == len(levels) + 1:
+            levels.append([entry])
+        else:
+            levels[rank - 1].append(entry)
+        return Hierarchy("custom", tuple(tuple(level) for level in levels if level))
+
+    def with_task_on_top(self, task: str, weight: float | None = None) -> Hierarchy:
+        """`task` alone in a new rank 1, above every other task (moved there if present)."""
+        weight = weight if weight is not None else (self.weight_of(task) or 1.0)
+        levels = [tuple(e for e in level if e.name != task) for level in self.levels]
+        return Hierarchy("custom", ((TaskEntry(task, weight),), *(lv for lv in levels if lv)))
+
+    def with_weight(self, task: str, weight: float) -> Hierarchy:
+        """`task` with a new weight inside its level."""
+        rank = self.rank_of(task)
+        if rank is None:
+            raise ValueError(f"task {task!r} is switched off; put it at a rank first")
+        levels = tuple(
+            tuple(TaskEntry(e.name, weight) if e.name == task else e for e in level)
+            for level in self.levels
+        )
+        return Hierarchy("custom", levels)
+
+    def describe(self) -> str:
+        lines = ["rank 0: physics (Eq. 9 base and passive rows, Eq. 11, torque limits, friction)"]
+        for rank, level in enumerate(self.levels, start=1):
+            tasks = ", ".join(f"{e.name} (w={e.weight:g})" for e in level)
+            lines.append(f"rank {rank}: {tasks}")
+        return "\n".join(lines)
+
+
+def _check_task(task: str) -> None:
+    if task not in TASK_NAMES:
+        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASK_NAMES)}")
+
+
+PRESETS: dict[str, Hierarchy] = {
+    # Sec. V-A, active ankles: DCM (CoM) and foot tasks at rank 1, posture (and in the paper
+    # the base) at rank 2. Here the base orientation sits at rank 1 with a small weight: a
+    # CoM-only rank 1 takes whatever angular momentum it wants, the whole-body CoP drifts to
+    # the sole's edge and the DCM error and step modifications of undisturbed walking grow
+    # about 5-fold (measured: 6.7 mm and 31 mm against 0.9 mm and 6.6 mm over 5 s of `walk`).
+    # Move it to rank 2 in the web page to see the paper's literal hierarchy.
+    "dcm-first": Hierarchy(
+        "dcm-first",
+        (
+            (
+                TaskEntry("com", 1.0),
+                TaskEntry("swing_foot", 1.0),
+                TaskEntry("base_orientation", 0.1),
+            ),
+            (TaskEntry("posture", 1.0),),
+        ),
+    ),
+    # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. "Posture"
+    # here is the upper body's (Eq. 16: the base kept upright) and the joint posture (Eq. 15)
+    # fills rank 2. With the joint posture at rank 1 (the literal reading) every motor is held:
+    # the robot pivots on its ankle like one rigid body, and after each adjusted landing the
+    # posture task pulls the new stance leg back to its nominal angles and kicks the DCM; it
+    # then fell within 3-6 steps at every step time from 0.5 to 0.75 s, with step adjustment.
+    # The swing foot outweighs the base (10:1), so that it lands where step adjustment asks.
+    "posture-first": Hierarchy(
+        "posture-first",
+        (
+            (TaskEntry("swing_foot", 10.0), TaskEntry("base_orientation", 1.0)),
+            (TaskEntry("posture", 1.0),),
+        ),
+    ),
+    # Point feet (Bolt): no CoP to move, so the horizontal CoM (DCM) is the landing point's
+    # business alone (Eq. 6-8), as for passive ankles. A 3-joint stance leg can hold three
+    # things: the CoM height (Eq. 14's vertical row, weighted like the swing foot) and the
+    # base's tilt, traded by weight against its yaw, which no joint of a point-foot stance leg
+    # can turn. Posture below.
+    "point-feet": Hierarchy(
+        "point-feet",
+        (
+            (
+                TaskEntry("swing_foot", 10.0),
+                TaskEntry("com_height", 10.0),
+                TaskEntry("base_orientation", 0.1),
+            ),
+            (TaskEntry("posture", 1.0),),
+        ),
+    ),
+}
+
+
+def get_preset(name: str) -> Hierarchy:
+    """The preset hierarchy `name`; an unknown name lists the known ones."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"unknown hierarchy {name!r}; presets: {', '.join(PRESETS)}") from None

@@ -1,0 +1,206 @@
+"""DCM tracking: the desired CoP of Eq. 13 and its projection onto the support polygon.
+
+Sec. IV-B of Khadiv et al. 2016 (after Englsberger et al. 2015). Asking the DCM error to decay,
+
+    Eq. 12   xi' - xi_d' = -K_xi (xi - xi_d)
+
+and substituting xi' = w0 (xi - u) (Eq. 2) gives the CoP that realises it,
+
+    Eq. 13   u_des = xi + (K_xi (xi - xi_d) - xi_d') / w0.
+
+u_des may leave the support polygon; it is projected onto it (the closest feasible point).
+The tracking error that projection leaves is what step adjustment repairs (Sec. III). Support
+shapes: a foot rectangle (center, half sizes, yaw), a single point (a passive ankle: the CoP
+cannot be moved), or any convex polygon (e.g. the hull of both feet in double support).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Protocol
+
+import numpy as np
+from dcm_stepping.controllers.lipm.pendulum import as_vector2, check_omega
+from dcm_stepping.controllers.records import frozen_record
+
+
+class SupportRegion(Protocol):
+    """A convex set of admissible CoPs on the ground (world frame)."""
+
+    def project(self, point_world: np.ndarray) -> np.ndarray:
+        """The closest point of the region to ``point_world``."""
+
+
+@dataclass(frozen=True, eq=False)
+class PointSupport:
+    """The CoP is fixed at one point (the ankle of a passive-ankle or point foot)."""
+
+    point_world: np.ndarray
+
+    def project(self, point_world: np.ndarray) -> np.ndarray:
+        return np.array(self.point_world, dtype=float)
+
+
+@dataclass(frozen=True, eq=False)
+class RectangleSupport:
+    """A foot sole: rectangle of half sizes (along the foot, across it) rotated by ``yaw_rad``."""
+
+    center_world: np.ndarray
+    half_length_m: float
+    half_width_m: float
+    yaw_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (self.half_length_m >= 0.0 and self.half_width_m >= 0.0):
+            raise ValueError(
+                f"half sizes must be >= 0 m, got {self.half_length_m}, {self.half_width_m}"
+            )
+
+    @cached_property
+    def _frame(self) -> tuple[float, float, float, float]:
+        """(center x, center y, cos yaw, sin yaw) as floats, for :meth:`project`."""
+        cx, cy = np.asarray(self.center_world, dtype=float).tolist()
+        return cx, cy, math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+
+    def project(self, point_world: np.ndarray) -> np.ndarray:
+        cx, cy, c, s = self._frame
+        x, y = np.asarray(point_world, dtype=float).tolist()
+        dx, dy = x - cx, y - cy
+        lx = min(max(c * dx + s * dy, -self.half_length_m), self.half_length_m)
+        ly = min(max(-s * dx + c * dy, -self.half_width_m), self.half_width_m)
+        return np.array([cx + c * lx - s * ly, cy + s * lx + c * ly])
+
+    def corners_world(self) -> np.ndarray:
+        """The four corners, counter-clockwise, shape (4, 2)."""
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        local = np.array([[1, -1], [1, 1], [-1, 1], [-1, -1]]) * [
+            self.half_length_m,
+            self.half_width_m,
+        ]
+        return local @ np.array([[c, s], [-s, c]]) + np.asarray(self.center_world, dtype=float)
+
+
+def convex_hull(points) -> np.ndarray:
+    """Counter-clockwise convex hull of 2D points (Andrew's monotone chain), shape (k, 2)."""
+    pts = sorted({(float(p[0]), float(p[1])) for p in np.asarray(points, dtype=float)})
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def half(seq):
+        chain: list[tuple[float, float]] = []
+        for p in seq:
+            while len(chain) >= 2:
+                (ax, ay), (bx, by) = chain[-2], chain[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0.0:
+                    break
+                chain.pop()
+            chain.append(p)
+        return chain[:-1]
+
+    return np.array(half(pts) + half(reversed(pts)))
+
+
+@dataclass(frozen=True, eq=False)
+class PolygonSupport:
+    """A convex polygon, vertices counter-clockwise (build with :meth:`hull_of`)."""
+
+    vertices_world: np.ndarray
+
+    @classmethod
+    def hull_of(cls, *regions_or_points) -> PolygonSupport:
+        """Convex hull of rectangles (their corners), point supports or raw (k, 2) points."""
+        pts = []
+        for r in regions_or_points:
+            if isinstance(r, RectangleSupport):
+                pts.append(r.corners_world())
+            elif isinstance(r, PointSupport):
+                pts.append(np.asarray(r.point_world, dtype=float)[None, :])
+            else:
+                pts.append(np.asarray(r, dtype=float).reshape(-1, 2))
+        return cls(convex_hull(np.vstack(pts)))
+
+    @cached_property
+    def _edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Edge vectors e_k (vertex k to vertex k + 1, counter-clockwise, closing the
+        polygon), their normals rotated a quarter turn clockwise, and 1 / |e_k|^2 (0 for a
+        degenerate edge)."""
+        v = self.vertices_world
+        edge = np.concatenate((v[1:], v[:1])) - v
+        length2 = np.square(edge).sum(axis=1)
+        inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
+        return edge, np.stack((edge[:, 1], -edge[:, 0]), axis=1), inverse
+
+    @cached_property
+    def _vertex_normals(self) -> list[tuple[float, float, float, float]]:
+        """(vertex x, y, outward normal x, y) of each edge, as floats (the inside test)."""
+        vertices, normals = self.vertices_world.tolist(), self._edges[1].tolist()
+        return [(*v, *n) for v, n in zip(vertices, normals, strict=True)]
+
+    def project(self, point_world: np.ndarray) -> np.ndarray:
+        v = self.vertices_world
+        p = np.asarray(point_world, dtype=float)
+        if len(v) == 1:
+            return v[0].copy()
+        # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0 (on
+        # floats: the usual case, the CoP inside, without numpy's overhead)
+        if len(v) >= 3:
+            x, y = p.tolist()
+            if all((x - vx) * nx + (y - vy) * ny <= 0.0 for vx, vy, nx, ny in self._vertex_normals):
+                return p.copy()
+        edge, _, inverse_length2 = self._edges
+        rel = p - v
+        # the closest point of each edge, then the closest of those
+        t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)
+        closest = v + t[:, None] * edge
+        gap = closest - p
+        return closest[np.einsum("ij,ij->i", gap, gap).argmin()]
+
+
+@dataclass(frozen=True, eq=False)
+class CopCommand:
+    """The CoP of Eq. 13 before and after projection onto the support (world frame, m)."""
+
+    cop_desired_world: np.ndarray
+    cop_world: np.ndarray
+    projection_distance_m: float
+
+    @property
+    def projected(self) -> bool:
+        """Whether the desired CoP was outside the support and had to be moved."""
+        return self.projection_distance_m > 0.0
+
+
+def desired_cop(dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega, gain_per_s):
+    """u_des = xi + (K_xi (xi - xi_d) - xi_d') / w0. Implements Eq. 13 (which realises Eq. 12).
+
+    ``gain_per_s`` is K_xi in 1/s: a scalar or a per-axis 2-vector (diagonal gain).
+    """
+    omega = check_omega(omega)
+    gain = np.asarray(gain_per_s, dtype=float)
+    k_x, k_y = (float(gain),) * 2 if gain.ndim == 0 else gain.tolist()
+    # per axis on floats (the numpy operations of two 2-vectors cost more than the arithmetic)
+    x, y = np.asarray(dcm_world, dtype=float).tolist()
+    x_d, y_d = np.asarray(dcm_desired_world, dtype=float).tolist()
+    v_x, v_y = np.asarray(dcm_desired_velocity_world, dtype=float).tolist()
+    return np.array([x + (k_x * (x - x_d) - v_x) / omega, y + (k_y * (y - y_d) - v_y) / omega])
+
+
+def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
+    """Project a desired CoP onto the support region (Sec. IV-C's CoP constraint)."""
+    u_des = as_vector2(cop_desired_world, "cop_desired_world")
+    u = support.project(u_des)
+    (x_des, y_des), (x, y) = u_des.tolist(), u.tolist()
+    distance = math.hypot(x_des - x, y_des - y)
+    return frozen_record(
+        CopCommand, cop_desired_world=u_des, cop_world=u, projection_distance_m=distance
+    )
+
+
+def dcm_control(
+    dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega, gain_per_s, support
+) -> CopCommand:
+    """Eq. 13's CoP projected onto ``support``. Implements Eq. 12-13 with the CoP constraint."""
+    u_des = desired_cop(dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega, gain_per_s)
+    return project_cop(u_des, support)

@@ -1,0 +1,202 @@
+"""Footstep plans: the sequence of stance footprints, i.e. the CoP of each step (Sec. II).
+
+Indexing follows the paper: footprint ``i`` is the stance foot, and the (constant) CoP u_i of
+the LIPM, during step ``i``. During step ``i`` the other foot swings from footprint ``i - 1``
+to footprint ``i + 1``; before step 0 it stands at :attr:`FootstepPlan.initial_swing_foot`.
+
+A plan is immutable. :meth:`FootstepPlan.replaced` returns a new plan with one footprint moved
+(the adjusted landing point of step adjustment, Eq. 8). A plan built with ``n_steps=None`` is
+indefinite: footprints past the stored ones come from its :class:`GaitPattern`, so the walking
+controller can keep asking "the next n + 1 footprints from step i on" (:meth:`window`).
+Plans go straight along world x; the lateral direction is world y (left positive).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+from dcm_stepping.controllers.lipm.pendulum import as_vector2
+
+Side = Literal["left", "right"]
+SIDES: tuple[str, ...] = ("left", "right")
+
+
+def other_side(side: str) -> str:
+    """The opposite foot of ``side`` ("left" <-> "right")."""
+    _check_side(side)
+    return "right" if side == "left" else "left"
+
+
+def _check_side(side: str) -> None:
+    if side not in SIDES:
+        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+
+
+@dataclass(frozen=True, eq=False)
+class Footprint:
+    """One footprint: where a foot stands (its ankle / nominal CoP) while it is the stance foot.
+
+    ``step_index`` is the step during which it is the stance foot (-1: the initial swing foot).
+    """
+
+    position_world: np.ndarray
+    side: Side
+    step_index: int
+
+    def __post_init__(self) -> None:
+        pos = as_vector2(self.position_world, "position_world").copy()
+        pos.flags.writeable = False
+        object.__setattr__(self, "position_world", pos)
+        _check_side(self.side)
+
+    def moved_to(self, position_world) -> Footprint:
+        """The same footprint (side, index) at another position."""
+        return Footprint(position_world, self.side, self.step_index)
+
+
+@dataclass(frozen=True)
+class GaitPattern:
+    """A regular gait, defined for every step index: footprint i of a straight walk.
+
+    Footprint i stands at ``origin_world + (i * step_length_m, +-step_width_m / 2)``, on side
+    ``first_stance_side`` for even i. ``step_length_m = 0`` is stepping in place.
+    """
+
+    step_length_m: float
+    step_width_m: float
+    first_stance_side: Side = "left"
+    origin_world: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        if not self.step_width_m > 0.0:
+            raise ValueError(f"step_width_m must be > 0 m, got {self.step_width_m}")
+        _check_side(self.first_stance_side)
+        as_vector2(self.origin_world, "origin_world")
+
+    def side(self, i: int) -> str:
+        """The stance side during step ``i``."""
+        return self.first_stance_side if i % 2 == 0 else other_side(self.first_stance_side)
+
+    def footprint(self, i: int, x_index: int | None = None) -> Footprint:
+        """Footprint ``i``; its forward position uses ``x_index`` steps (default ``i``)."""
+        side = self.side(i)
+        lateral = 0.5 * self.step_width_m * (1.0 if side == "left" else -1.0)
+        steps = max(i if x_index is None else x_index, 0)
+        x0, y0 = self.origin_world
+        return Footprint((x0 + steps * self.step_length_m, y0 + lateral), side, i)
+
+
+@dataclass(frozen=True)
+class FootstepPlan:
+    """An immutable sequence of stance footprints, optionally continued by a gait pattern."""
+
+    footprints: tuple[Footprint, ...]
+    initial_swing_foot: Footprint
+    continuation: GaitPattern | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        if len(self.footprints) == 0:
+            raise ValueError("a FootstepPlan needs at least one footprint")
+        for i, fp in enumerate(self.footprints):
+            if fp.step_index != i:
+                raise ValueError(f"footprint {i} has step_index {fp.step_index}, expected {i}")
+
+    @property
+    def is_indefinite(self) -> bool:
+        """Whether footprints exist for every step index (a continuation pattern is set)."""
+        return self.continuation is not None
+
+    def __len__(self) -> int:
+        """Number of stored footprints (an indefinite plan has more, see :meth:`footprint`)."""
+        return len(self.footprints)
+
+    def footprint(self, i: int) -> Footprint:
+        """Footprint ``i`` (the stance foot of step i); -1 gives the initial swing foot."""
+        if i == -1:
+            return self.initial_swing_foot
+        if i < -1:
+            raise IndexError(f"footprint index must be >= -1, got {i}")
+        if i < len(self.footprints):
+            return self.footprints[i]
+        if self.continuation is None:
+            raise IndexError(f"footprint {i} is past the plan's last one ({len(self) - 1})")
+        return self.continuation.footprint(i)
+
+    def window(self, first_index: int, count: int) -> tuple[Footprint, ...]:
+        """Footprints ``first_index`` .. ``first_index + count - 1`` (fewer at a finite end).
+
+        This is what the DCM planner previews (Eq. 4-5): ``window(i, n + 1)`` at step i.
+        """
+        if count < 1:
+            raise ValueError(f"count must be >= 1, got {count}")
+        if first_index < 0:
+            raise IndexError(f"first_index must be >= 0, got {first_index}")
+        last = first_index + count
+        if self.continuation is None:
+            last = min(last, len(self.footprints))
+        if first_index >= last:
+            raise IndexError(
+                f"step {first_index} is past the plan's last footprint ({len(self) - 1})"
+            )
+        return tuple(self.footprint(i) for i in range(first_index, last))
+
+    def positions_world(self, first_index: int, count: int) -> np.ndarray:
+        """Positions of :meth:`window` as an array of shape (k, 2)."""
+        return np.array([fp.position_world for fp in self.window(first_index, count)])
+
+    def replaced(self, index: int, position_world) -> FootstepPlan:
+        """A new plan with footprint ``index`` at ``position_world`` (e.g. Eq. 8's landing)."""
+        if index < 0:
+            raise IndexError(f"only footprints >= 0 can be replaced, got {index}")
+        footprints = list(self.footprints)
+        if index >= len(footprints):
+            if self.continuation is None:
+                raise IndexError(f"footprint {index} is past the plan's last one ({len(self) - 1})")
+            footprints.extend(
+                self.continuation.footprint(i) for i in range(len(footprints), index + 1)
+            )
+        footprints[index] = footprints[index].moved_to(position_world)
+        return FootstepPlan(tuple(footprints), self.initial_swing_foot, self.continuation)
+
+
+def walking_plan(
+    step_length_m: float,
+    step_width_m: float,
+    n_steps: int | None,
+    first_swing_side: Side = "right",
+    start=(0.0, 0.0),
+    closing_step: bool = True,
+) -> FootstepPlan:
+    """A straight walk along world x from feet side by side around ``start``.
+
+    Footprints 0 .. n_steps (n_steps + 1 stance footprints): footprint i is ``i`` step lengths
+    ahead of footprint 0; with ``closing_step`` the last footprint is placed beside the previous
+    one, so the robot ends with its feet side by side. ``n_steps=None``: walk indefinitely.
+    """
+    if n_steps is not None and n_steps < 1:
+        raise ValueError(f"n_steps must be >= 1 (or None for an indefinite plan), got {n_steps}")
+    _check_side(first_swing_side)
+    pattern = GaitPattern(
+        float(step_length_m), float(step_width_m), other_side(first_swing_side), tuple(start)
+    )
+    initial = pattern.footprint(-1, x_index=0)
+    if n_steps is None:
+        return FootstepPlan((pattern.footprint(0),), initial, pattern)
+    last_x = n_steps - 1 if closing_step and n_steps > 1 else n_steps
+    footprints = tuple(pattern.footprint(i, x_index=min(i, last_x)) for i in range(n_steps + 1))
+    return FootstepPlan(footprints, initial)
+
+
+def in_place_plan(
+    step_width_m: float,
+    n_steps: int | None,
+    first_swing_side: Side = "right",
+    start=(0.0, 0.0),
+) -> FootstepPlan:
+    """Stepping in place around ``start``: footprints alternate at +-step_width_m / 2 in y.
+
+    ``n_steps=None``: step in place indefinitely.
+    """
+    return walking_plan(0.0, step_width_m, n_steps, first_swing_side, start, closing_step=False)

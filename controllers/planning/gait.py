@@ -1,0 +1,386 @@
+"""The contact schedule and the references of walking (Sec. II-III), one tick at a time.
+
+Phases:
+- ``stand``: double support; the desired DCM moves smoothly to (or rests at) the middle of the
+  feet.
+- ``transfer``: double support before the first lift-off. The paper does not say how the DCM
+  gets onto the first stance foot; here the desired DCM follows a quintic from where it is to the
+  first step's planned initial DCM xi_{0,0}, arriving with the plan's own velocity and
+  acceleration (w0 (xi_{0,0} - u_0) and w0^2 (xi_{0,0} - u_0)), so the reference is smooth
+  through lift-off. The CoP is free in the hull of both feet during it.
+- ``single_support``: step i. At its start the DCM boundary values are replanned (Eq. 4-5) from
+  the stance foot's measured position and the next nominal footprints; the swing trajectory is
+  planned from the swing foot's measured position. Every tick the measured DCM gives the
+  adjusted landing point (Eq. 6-8), which the swing trajectory reaches smoothly; in the
+  ``timing`` mode the step time T as well (:mod:`controllers.planning.step_timing`), and the swing
+  trajectory is re-solved to the new end time. When T is up the support switches, wherever the
+  swing foot is (as in the paper). The landing point is bounded by the region the swing leg
+  reaches, placed at the stance foot in the robot's heading at the step's start. In the last
+  part of the swing (the swing's freeze) the timing mode's landing point and T are frozen: the
+  step ends when the recorded T says.
+
+Parameter changes (`GaitParameters`): timing and geometry at the next step start, the DCM gain
+and step adjustment at once (the next tick).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from dcm_stepping.controllers.planning.dcm_control import (
+    PointSupport,
+    PolygonSupport,
+    RectangleSupport,
+    SupportRegion,
+)
+from dcm_stepping.controllers.planning.dcm_move import DcmMove
+from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
+from dcm_stepping.controllers.planning.footsteps import other_side
+from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
+from dcm_stepping.controllers.planning.step_adjustment import (
+    StepAdjustmentMode,
+    StepAdjustmentParameters,
+    StepAdjustmentResult,
+    adjust_step,
+    adjust_step_and_timing,
+)
+from dcm_stepping.controllers.planning.step_timing import StepTimingQP
+from dcm_stepping.controllers.planning.swing import SwingParameters, SwingState, SwingTrajectory
+from dcm_stepping.controllers.records import frozen_record
+
+RETARGET_THRESHOLD_M = 5e-4
+RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
+SUPPORT_SWITCHES = ("clock", "touchdown")
+# support_switch="touchdown": the swing sole counts as down below this height, once half the step
+# is over; a foot that has not come down by 1.5 T switches all the same
+TOUCHDOWN_HEIGHT_M = 0.002
+TOUCHDOWN_EARLIEST_FRACTION = 0.5
+TOUCHDOWN_LATEST_FRACTION = 1.5
+HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
+FIRST_STANCE_SIDE = "left"
+
+
+@dataclass(frozen=True, eq=False)
+class GaitReference:
+    """What the gait asks of the whole-body controller at one tick, and why (world frame)."""
+
+    phase: str
+    step_index: int  # steps completed so far
+    time_in_phase_s: float
+    stance_sides: tuple[str, ...]
+    dcm_desired_world: np.ndarray  # (2,)
+    dcm_desired_velocity_world: np.ndarray  # (2,)
+    support: SupportRegion
+    swing_side: str | None = None
+    swing: SwingState | None = None
+    footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
+    adjustment: StepAdjustmentResult | None = None
+    region: WorldRegion | None = None  # where the swing foot may land (single support)
+
+
+class GaitScheduler:
+    """Owns the contact schedule, the DCM plan, the swing trajectory and step adjustment."""
+
+    def __init__(
+        self,
+        omega_per_s: float,
+        foot_half_length_m: float,
+        foot_half_width_m: float,
+        cop_in_foot: bool,
+        parameters: GaitParameters | None = None,
+        n_preview_steps: int = 5,
+        region: ReachableRegion | None = None,
+        swing_landing_speed_m_s: float = 0.0,
+        swing_freeze_fraction: float = SwingParameters.min_replan_fraction,
+        timing_qp: StepTimingQP | None = None,
+        support_switch: str = "clock",
+    ) -> None:
+        if n_preview_steps < 2:
+            raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
+        self.omega = omega_per_s
+        self.foot_half_sizes = (foot_half_length_m, foot_half_width_m)
+        self.cop_in_foot = cop_in_foot
+        self.parameters = parameters if parameters is not None else GaitParameters()
+        self.n_preview_steps = n_preview_steps
+        self.region = region  # None: landing points are never clipped
+        if support_switch not in SUPPORT_SWITCHES:
+            raise ValueError(
+                f"unknown support switch {support_switch!r}; valid: {', '.join(SUPPORT_SWITCHES)}"
+            )
+        self.support_switch = support_switch
+        self.timing_qp = timing_qp if timing_qp is not None else StepTimingQP()
+        self._adjustment_parameters: StepAdjustmentParameters | None = None
+        self._swing_parameters = SwingParameters(  # validates; the apex comes per step
+            landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
+        )
+
+    # -- phases ---------------------------------------------------------------------------
+    def reset(self, t_s: float, p_feet_world: dict[str, np.ndarray]) -> None:
+        """Standing on both feet at `t_s`, DCM at rest between them."""
+        middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
+        self.phase = "stand"
+        self.phase_start_s = t_s
+        self.steps_completed = 0
+        self.line_y = float(middle[1])
+        self._move = DcmMove.between(
+            t_s, 1e-3, middle, np.zeros(2), middle, np.zeros(2), np.zeros(2)
+        )
+        self._plan: DcmPlan | None = None
+        self._stance_support: SupportRegion | None = None  # the plan's stance footprint
+        self._swing: SwingTrajectory | None = None
+        self._stance_side = FIRST_STANCE_SIDE
+        self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
+        self._stopping = False
+        self._last_adjustment: StepAdjustmentResult | None = None
+        self._step_duration_s = self.parameters.step_duration_s  # T of the current step
+        self._region_world: WorldRegion | None = None
+        self._heading_rad = 0.0
+        self._hull: tuple[list[float], PolygonSupport] | None = None  # feet xy, their hull
+
+    def update(
+        self,
+        t_s: float,
+        dcm_world: np.ndarray,
+        p_feet_world: dict[str, np.ndarray],
+        heading_rad: float = 0.0,
+    ) -> GaitReference:
+        """Advance the schedule to `t_s` and return this tick's references. ``heading_rad``:
+        the robot's yaw, which orients the reachable region of the next step."""
+        self._heading_rad = heading_rad
+        if self.phase == "stand" and self.parameters.walking:
+            if t_s - self.phase_start_s >= self.parameters.stand_before_walk_s and self._move.done(
+                t_s
+            ):
+                self._start_transfer(t_s, p_feet_world)
+        if self.phase == "transfer" and self._move.done(t_s):
+            self._start_step(self.phase_start_s + self.parameters.transfer_duration_s, p_feet_world)
+        if self.phase == "single_support":
+            end_s = self._step_end_s(t_s, p_feet_world)
+            if end_s is not None:
+                self._finish_step(end_s, p_feet_world)
+        if self.phase == "single_support":
+            return self._single_support_reference(t_s, dcm_world)
+        return self._double_support_reference(t_s, p_feet_world)
+
+    def _step_end_s(self, t_s: float, p_feet_world) -> float | None:
+        """When the current step ended, if it has by `t_s`: when T is up ("clock", the paper),
+        or when the swing sole came down ("touchdown"; an experiment on Fig. 5a, README)."""
+        big_t, t_step = self._step_duration_s, t_s - self.phase_start_s
+        if self.support_switch == "clock":
+            return self.phase_start_s + big_t if t_step >= big_t - 1e-9 else None
+        swing_z = float(p_feet_world[other_side(self._stance_side)][2])
+        stance_z = float(p_feet_world[self._stance_side][2])
+        down = swing_z - stance_z <= TOUCHDOWN_HEIGHT_M
+        if (down and t_step >= TOUCHDOWN_EARLIEST_FRACTION * big_t) or (
+            t_step >= TOUCHDOWN_LATEST_FRACTION * big_t - 1e-9
+        ):
+            return t_s
+        return None
+
+    def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
+        """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""
+        p = self.parameters
+        footprints = [np.asarray(stance_xy, dtype=float)]
+        side = stance_side
+        for k in range(1, self.n_preview_steps + 1):
+            side = other_side(side)
+            lateral = 0.5 * p.step_width_m * (1.0 if side == "left" else -1.0)
+            if self._stopping:
+                if k == 1:
+                    footprints.append(np.array([self._anchor_x, self.line_y + lateral]))
+                else:
+                    footprints.append(0.5 * (footprints[0] + footprints[1]))
+                continue
+            footprints.append(
+                np.array([self._anchor_x + k * p.step_length_m, self.line_y + lateral])
+            )
+        return np.array(footprints)
+
+    def _start_transfer(self, t_s: float, p_feet_world) -> None:
+        self._stopping = False
+        self._stance_side = FIRST_STANCE_SIDE
+        stance_xy = p_feet_world[self._stance_side][:2]
+        self._anchor_x = float(stance_xy[0])
+        plan = plan_dcm(
+            self._nominal_footprints(stance_xy, self._stance_side),
+            self.parameters.step_duration_s,
+            self.omega,
+        )
+        start = plan.desired(0.0)
+        xi_now, v_now = self._move.at(t_s)
+        accel = self.omega * start.dcm_velocity_world
+        self._move = DcmMove.between(
+            t_s,
+            self.parameters.transfer_duration_s,
+            xi_now,
+            v_now,
+            start.dcm_world,
+            start.dcm_velocity_world,
+            accel,
+        )
+        self.phase, self.phase_start_s = "transfer", t_s
+
+    def _start_step(self, t_s: float, p_feet_world) -> None:
+        p = self.parameters
+        stance_xy = p_feet_world[self._stance_side][:2]
+        footprints = self._nominal_footprints(stance_xy, self._stance_side)
+        self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
+        self._stance_support = self._foot_support(self._plan.footprints_world[0])
+        swing_side = other_side(self._stance_side)
+        start = np.asarray(p_feet_world[swing_side], dtype=float)
+        target = np.array([footprints[1][0], footprints[1][1], 0.0])
+        self._swing = SwingTrajectory.plan(
+            start,
+            target,
+            p.step_duration_s,
+            replace(self._swing_parameters, apex_height_m=p.swing_apex_m),
+        )
+        self._last_adjustment = None
+        self._step_duration_s = p.step_duration_s
+        self._region_world = (
+            None
+            if self.region is None
+            else self.region.in_world(self._plan.footprints_world[0], self._heading_rad, swing_side)
+        )
+        self.phase, self.phase_start_s = "single_support", t_s
+
+    def _finish_step(self, t_s: float, p_feet_world) -> None:
+        """The support switch at the end of a step (time is up, as in the paper)."""
+        self.steps_completed += 1
+        self._stance_side = other_side(self._stance_side)
+        if self._stopping:  # that was the closing step: stand on both feet
+            self._stopping = False
+            self._enter_stand(t_s, p_feet_world)
+            return
+        self._anchor_x += self.parameters.step_length_m
+        self._stopping = not self.parameters.walking  # asked to stop: one closing step
+        self._start_step(t_s, p_feet_world)
+
+    def _enter_stand(self, t_s: float, p_feet_world) -> None:
+        middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
+        xi_now = self._plan.desired(self._step_duration_s)
+        self._move = DcmMove.between(
+            t_s,
+            self.parameters.transfer_duration_s,
+            xi_now.dcm_world,
+            xi_now.dcm_velocity_world,
+            middle,
+            np.zeros(2),
+            np.zeros(2),
+        )
+        self._plan, self._swing, self._stance_support = None, None, None
+        self._region_world = None
+        self.phase, self.phase_start_s = "stand", t_s
+
+    # -- references -----------------------------------------------------------------------
+    def _double_support_reference(self, t_s: float, p_feet_world) -> GaitReference:
+        xi_d, xi_d_dot = self._move.at(t_s)
+        return frozen_record(
+            GaitReference,
+            phase=self.phase,
+            step_index=self.steps_completed,
+            time_in_phase_s=t_s - self.phase_start_s,
+            stance_sides=("left", "right"),
+            dcm_desired_world=xi_d,
+            dcm_desired_velocity_world=xi_d_dot,
+            support=self._double_support(p_feet_world),
+            swing_side=None,
+            swing=None,
+            footprints_world=None,
+            adjustment=None,
+            region=None,
+        )
+
+    def _double_support(self, p_feet_world) -> PolygonSupport:
+        """The hull of both soles, rebuilt only when a sole moved by more than
+        HULL_REUSE_M since it was last built (standing feet barely move)."""
+        feet = p_feet_world["left"].tolist()[:2] + p_feet_world["right"].tolist()[:2]
+        cached = self._hull
+        if cached is not None:
+            moved = max(abs(a - b) for a, b in zip(cached[0], feet, strict=True))
+            if moved <= HULL_REUSE_M:
+                return cached[1]
+        hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
+        self._hull = (feet, hull)
+        return hull
+
+    def _single_support_reference(self, t_s: float, dcm_world: np.ndarray) -> GaitReference:
+        t_step = t_s - self.phase_start_s
+        plan = self._plan
+        swing_side = other_side(self._stance_side)
+        parameters = self._step_adjustment_parameters()
+        if parameters.mode is StepAdjustmentMode.TIMING:
+            adjustment = self._adjust_step_and_timing(t_step, dcm_world)
+        else:
+            adjustment = adjust_step(
+                plan, dcm_world, t_step, parameters, swing_side, self._region_world
+            )
+            if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
+                RETARGET_THRESHOLD_M
+            ):
+                self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
+        self._last_adjustment = adjustment
+        desired = plan.desired(t_step)
+        return frozen_record(
+            GaitReference,
+            phase=self.phase,
+            step_index=self.steps_completed,
+            time_in_phase_s=t_step,
+            stance_sides=(self._stance_side,),
+            dcm_desired_world=desired.dcm_world,
+            dcm_desired_velocity_world=desired.dcm_velocity_world,
+            support=self._stance_support,
+            swing_side=swing_side,
+            swing=self._swing.evaluate(t_step),
+            footprints_world=plan.footprints_world,
+            adjustment=adjustment,
+            region=self._region_world,
+        )
+
+    def _adjust_step_and_timing(self, t_step: float, dcm_world) -> StepAdjustmentResult:
+        """The timing mode: landing point and T from the QP, the swing re-solved to both; in
+        the swing's freeze, the last decision stands (it is what the foot executes)."""
+        swing = self._swing
+        last = self._last_adjustment
+        frozen = not swing.can_retarget(t_step)
+        if frozen and last is not None and last.mode is StepAdjustmentMode.TIMING:
+            return last
+        region = self._region_world
+        if region is None:
+            region = ReachableRegion.unlimited().in_world(
+                self._plan.footprints_world[0], self._heading_rad, other_side(self._stance_side)
+            )
+        adjustment, _ = adjust_step_and_timing(
+            self._plan,
+            dcm_world,
+            t_step,
+            self.timing_qp,
+            region,
+            next_step_duration_s=self.parameters.step_duration_s,
+            current_step_duration_s=self._step_duration_s,
+        )
+        big_t = adjustment.step_duration_s
+        moved = math.hypot(*(adjustment.landing_world - swing.target_world[:2]))
+        if abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
+            self._swing = swing.retimed(t_step, adjustment.landing_world, big_t)
+        elif moved > RETARGET_THRESHOLD_M:
+            self._swing = swing.retargeted(t_step, adjustment.landing_world)
+        self._step_duration_s = self._swing.step_duration_s
+        return adjustment
+
+    def _step_adjustment_parameters(self) -> StepAdjustmentParameters:
+        """The mode and region of step adjustment as they are now (either may change at any
+        tick), built again only when one did."""
+        mode, region = self.parameters.step_adjustment, self.region
+        cached = self._adjustment_parameters
+        if cached is None or cached.mode is not mode or cached.region is not region:
+            cached = self._adjustment_parameters = StepAdjustmentParameters(mode, region)
+        return cached
+
+    def _foot_support(self, center_xy: np.ndarray) -> SupportRegion:
+        if self.cop_in_foot:
+            return RectangleSupport(np.asarray(center_xy, dtype=float), *self.foot_half_sizes)
+        return PointSupport(np.asarray(center_xy, dtype=float))

@@ -1,0 +1,1 @@
+"""The `dcm-stepping` command line and its subcommands."""

@@ -1,0 +1,98 @@
+"""`dcm-stepping scenario NAME ...`: a headless run that writes metrics.json and the figures."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from dcm_stepping.controllers.hid.hierarchy import PRESETS
+from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
+from dcm_stepping.demo.experiments.scenarios import SCENARIOS
+from dcm_stepping.robots.registry import validate_robot_argument
+
+
+def step_adjustment_mode(value: str) -> StepAdjustmentMode:
+    """argparse type of --step-adjustment: off, on (= location), location or timing."""
+    try:
+        return StepAdjustmentMode.parse(value)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error)) from None
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "scenario",
+        help="run one of the paper's experiments headless; writes metrics.json and PNG figures",
+        description="Scenarios: " + ", ".join(SCENARIOS),
+    )
+    p.add_argument("name", choices=list(SCENARIOS), metavar="NAME", help=", ".join(SCENARIOS))
+    p.add_argument(
+        "--robot",
+        type=validate_robot_argument,
+        metavar="NAME|PATH",
+        help="override the scenario's robot: a name or a robot spec file",
+    )
+    p.add_argument("--hierarchy", choices=list(PRESETS), help="override the robot's default preset")
+    p.add_argument(
+        "--step-adjustment",
+        type=step_adjustment_mode,
+        metavar="off|on|location|timing",
+        help="off; location (= on): Eq. 6-8; timing: landing point and step time",
+    )
+    p.add_argument(
+        "--step-duration-scale", type=float, metavar="S", help="multiply the step time T"
+    )
+    p.add_argument(
+        "--push-force-fraction",
+        type=float,
+        metavar="F",
+        help="push force as a fraction of body weight",
+    )
+    p.add_argument("--duration-s", type=float, metavar="D", help="simulated time in seconds")
+    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dcm_stepping.demo.experiments.figures import write_figures
+    from dcm_stepping.demo.experiments.metrics import scenario_metrics
+    from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
+
+    config = scenario_config(
+        args.name,
+        robot=args.robot,
+        hierarchy=args.hierarchy,
+        step_adjustment=args.step_adjustment,
+        step_duration_scale=args.step_duration_scale,
+        push_force_fraction=args.push_force_fraction,
+        duration_s=args.duration_s,
+    )
+    print(
+        f"scenario {config.name}: robot {config.robot}, {config.duration_s:g} s simulated",
+        flush=True,
+    )
+
+    def progress(t_s: float, duration_s: float) -> None:
+        print(f"  {t_s:6.1f} / {duration_s:g} s", file=sys.stderr, flush=True)
+
+    result = run_scenario(config, progress)
+    metrics = scenario_metrics(result)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
+    figures = write_figures(result, args.out)
+    verdict = (
+        f"FELL at {result.time_to_fall_s:.2f} s ({result.fall_reason})"
+        if result.fell
+        else "no fall"
+    )
+    print(
+        f"{verdict}; {metrics['steps_taken']} steps, max DCM error {metrics['max_dcm_error_m']}, "
+        f"max modification {metrics['max_step_modification_m']:.3f} m, "
+        f"step time {metrics['min_step_duration_s'] or 0:.3f}-"
+        f"{metrics['max_step_duration_s'] or 0:.3f} s, "
+        f"real-time factor {metrics['real_time_factor']:.2f}, QP failures {metrics['qp_failures']}"
+    )
+    print(f"wrote {args.out / 'metrics.json'} and {', '.join(str(f) for f in figures)}")
+    return 0

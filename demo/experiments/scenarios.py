@@ -1,0 +1,216 @@
+"""The paper's experiments as headless scenarios (DESIGN.md's command-line contract).
+
+- ``stand``: double support for the whole run (optionally pushed): the HID alone (Sec. IV).
+- ``walk``: active ankles walking forward (Sec. V-A, Fig. 4a).
+- ``walk-push``: the same, pushed laterally by 10 % of body weight for 0.3 s (Fig. 4b).
+- ``step-in-place``: passive ankles stepping in place at the step time tuned to the robot's
+  natural lateral rocking, posture-first hierarchy, no step adjustment (Sec. V-B, Fig. 5a).
+- ``step-in-place-slow``: the same with the step time 50 % longer (Fig. 5b; with
+  ``step_adjustment="location"`` Fig. 5c).
+
+``step_adjustment`` is a mode: ``off``, ``location`` (the paper's Eq. 6-8) or ``timing``
+(location and step time, :mod:`controllers.planning.step_timing`); True / "on" mean ``location``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+from dcm_stepping.controllers.hid.hierarchy import get_preset
+from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
+from dcm_stepping.controllers.walking import WalkingController, default_gait_parameters
+from dcm_stepping.demo.sim.recorder import Recorder, Series
+from dcm_stepping.demo.sim.simulation import Push, Simulation
+from dcm_stepping.robots.model import load_robot
+from dcm_stepping.robots.spec import get_robot_spec
+
+GRAVITY_MPS2 = 9.81
+# Passive stepping. The sweep (`python -m dcm_stepping.demo.experiments.timing_sweep`) found no
+# natural limit cycle: without step adjustment the robot falls about 1.9 s after its first lift-off
+# at every T from 0.3 to 0.9 s (README). 0.5 s (the passive robot's spec: gait.step_duration_s), the
+# middle of the range that step adjustment holds, stands in for the tuned T of Fig. 5a;
+# step-in-place-slow is then 0.75 s.
+
+
+def body_weight_n(robot: str) -> float:
+    """The weight of `robot` (name or spec file): its model's mass times g. Push forces are
+    fractions of it."""
+    return get_robot_spec(robot).mass_kg * GRAVITY_MPS2
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """One headless run. Push direction in degrees (90: towards the robot's left). `robot` is a
+    name or a spec file's path; step time, walking step length and DCM gain left at None are
+    the robot's (its spec's gait defaults), as are step width, apex and double-support times."""
+
+    name: str
+    robot: str = "active"
+    hierarchy: str | None = None  # None: the robot's default preset
+    step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    walking: bool = True
+    step_duration_s: float | None = None
+    step_duration_scale: float = 1.0
+    step_length_m: float | None = 0.0  # None: the robot's walking step length
+    dcm_gain_per_s: float | None = None
+    push_force_fraction: float = 0.0
+    push_direction_deg: float = 90.0
+    push_duration_s: float = 0.3
+    push_step: int = 6  # the push starts in this step (counted from the first lift-off) ...
+    push_phase: float = 0.2  # ... at this fraction of the step
+    push_start_s: float | None = None  # or at this absolute time (stand)
+    duration_s: float = 20.0
+    support_switch: str = (
+        "clock"  # or "touchdown" (controllers.planning.gait; the Fig. 5a experiments)
+    )
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
+        if not (np.isfinite(self.duration_s) and 0 < self.duration_s <= 3600):
+            raise ValueError(f"duration must be in (0, 3600] s, got {self.duration_s}")
+        if not (np.isfinite(self.step_duration_scale) and 0.2 <= self.step_duration_scale <= 3):
+            raise ValueError(
+                f"step duration scale must be in [0.2, 3], got {self.step_duration_scale}"
+            )
+        if not (np.isfinite(self.push_force_fraction) and 0 <= self.push_force_fraction <= 5):
+            raise ValueError(
+                f"push force fraction must be in [0, 5], got {self.push_force_fraction}"
+            )
+        if not 0 <= self.push_phase < 1:
+            raise ValueError(f"push phase must be in [0, 1), got {self.push_phase}")
+
+    @property
+    def gait_parameters(self) -> GaitParameters:
+        gait = get_robot_spec(self.robot).gait
+        step_duration_s = self.step_duration_s or gait.step_duration_s
+        return default_gait_parameters(
+            get_robot_spec(self.robot),
+            step_duration_s=step_duration_s * self.step_duration_scale,
+            step_length_m=gait.walk_step_length_m
+            if self.step_length_m is None
+            else self.step_length_m,
+            dcm_gain_per_s=self.dcm_gain_per_s or gait.dcm_gain_per_s,
+            step_adjustment=self.step_adjustment,
+            walking=self.walking,
+        )
+
+    def push(self) -> Push | None:
+        if self.push_force_fraction <= 0:
+            return None
+        if self.push_start_s is not None:
+            start = self.push_start_s
+        else:
+            p = self.gait_parameters
+            first_lift_off = p.stand_before_walk_s + p.transfer_duration_s
+            start = first_lift_off + (self.push_step + self.push_phase) * p.step_duration_s
+        return Push(
+            self.push_force_fraction * body_weight_n(self.robot),
+            self.push_direction_deg,
+            start,
+            self.push_duration_s,
+        )
+
+
+SCENARIOS: dict[str, ScenarioConfig] = {
+    "stand": ScenarioConfig("stand", walking=False, duration_s=10.0, push_start_s=2.0),
+    "walk": ScenarioConfig("walk", step_length_m=None),
+    # pushed towards the swing foot: step 7 stands on the right foot and the push goes left
+    "walk-push": ScenarioConfig(
+        "walk-push", step_length_m=None, push_force_fraction=0.1, push_step=7
+    ),
+    "step-in-place": ScenarioConfig(
+        "step-in-place",
+        robot="passive",
+        step_adjustment=False,
+        duration_s=30.0,
+    ),
+    "step-in-place-slow": ScenarioConfig(
+        "step-in-place-slow",
+        robot="passive",
+        step_adjustment=False,
+        step_duration_scale=1.5,
+        duration_s=30.0,
+    ),
+}
+
+
+def scenario_config(name: str, **overrides) -> ScenarioConfig:
+    """The named scenario with `overrides` (None values are ignored)."""
+    try:
+        base = SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(SCENARIOS)}") from None
+    return replace(base, **{k: v for k, v in overrides.items() if v is not None})
+
+
+@dataclass(frozen=True)
+class ScenarioResult:
+    config: ScenarioConfig
+    series: Series
+    fell: bool
+    fall_reason: str
+    time_to_fall_s: float | None
+    steps_taken: int
+    qp_failures: int
+    wall_time_s: float
+    push: Push | None
+
+    @property
+    def real_time_factor(self) -> float:
+        simulated = float(self.series["t_s"][-1]) if len(self.series) else 0.0
+        return simulated / self.wall_time_s if self.wall_time_s > 0 else float("nan")
+
+
+def build_simulation(config: ScenarioConfig) -> Simulation:
+    models = load_robot(config.robot)
+    hierarchy = get_preset(config.hierarchy) if config.hierarchy else None
+    controller = WalkingController(
+        models.pin_model,
+        models.spec,
+        config.gait_parameters,
+        hierarchy,
+        support_switch=config.support_switch,
+    )
+    return Simulation(models, controller)
+
+
+def run_scenario(
+    config: ScenarioConfig,
+    progress: Callable[[float, float], None] | None = None,
+    simulation_factory: Callable[[ScenarioConfig], Simulation] | None = None,
+) -> ScenarioResult:
+    """Run `config` headless until its duration or a fall; `progress(t_s, duration_s)` is
+    called about once per simulated second. `simulation_factory` builds the simulation
+    (default `build_simulation`; an experiment may bring its own controller)."""
+    sim = (simulation_factory or build_simulation)(config)
+    push = config.push()
+    if push is not None:
+        sim.push(push)
+    recorder = Recorder(capacity=int(config.duration_s / sim.dt_s) + 16)
+    n_ticks = int(round(config.duration_s / sim.dt_s))
+    fell, reason, t_fall = False, "", None
+    wall_start = time.perf_counter()
+    for k in range(n_ticks):
+        report = sim.step()
+        recorder.record(report)
+        if report.fall.fell:
+            fell, reason, t_fall = True, report.fall.reason, sim.t_s
+            break
+        if progress is not None and k % 1000 == 999:
+            progress(sim.t_s, config.duration_s)
+    wall = time.perf_counter() - wall_start
+    return ScenarioResult(
+        config=config,
+        series=recorder.series(),
+        fell=fell,
+        fall_reason=reason,
+        time_to_fall_s=t_fall,
+        steps_taken=sim.controller.gait.steps_completed,
+        qp_failures=sim.controller.qp_failures,
+        wall_time_s=wall,
+        push=push,
+    )

@@ -1,0 +1,196 @@
+"""Step timing adaptation: the 5-variable QP (landing point, tau = e^(w T), DCM offset)."""
+
+import math
+
+import numpy as np
+import pytest
+from dcm_stepping.controllers.lipm.pendulum import dcm_at, natural_frequency
+from dcm_stepping.controllers.planning.dcm_plan import DcmPlanner
+from dcm_stepping.controllers.planning.footsteps import walking_plan
+from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
+from dcm_stepping.controllers.planning.step_adjustment import (
+    StepAdjustmentParameters,
+    adjust_step,
+    adjust_step_and_timing,
+)
+from dcm_stepping.controllers.planning.step_timing import (
+    StepTimingLimits,
+    StepTimingProblem,
+    StepTimingQP,
+    StepTimingWeights,
+    constraints,
+    cost_residuals,
+)
+from dcm_stepping.controllers.planning.swing import SwingParameters, SwingTrajectory
+
+OMEGA = natural_frequency(0.8)
+T = 0.5
+REGION = ReachableRegion.from_leg(0.86, 0.2, 0.79, min_separation_m=0.1)
+
+
+def plan_at(step):
+    return DcmPlanner(T, OMEGA, 4).plan(walking_plan(0.15, 0.2, None), step)
+
+
+def swing_side(plan):
+    return "left" if plan.footprints_world[1, 1] > plan.footprints_world[0, 1] else "right"
+
+
+def world_region(plan, region=REGION):
+    return region.in_world(plan.footprints_world[0], 0.0, swing_side(plan))
+
+
+def problem_for(plan, xi, t, region=REGION, current_duration_s=None):
+    return StepTimingProblem(
+        dcm_measured_world=np.asarray(xi, dtype=float),
+        stance_world=plan.footprints_world[0],
+        nominal_landing_world=plan.footprints_world[1],
+        next_boundary_dcm_world=plan.boundary_dcm_world[2],
+        omega_per_s=OMEGA,
+        time_in_step_s=t,
+        nominal_duration_s=T,
+        next_duration_s=T,
+        region=world_region(plan, region),
+        current_duration_s=current_duration_s,
+    )
+
+
+def test_without_active_bounds_the_qp_is_the_papers_step_adjustment():
+    """alpha_u = 0, no bound active: T stays nominal and the landing point is Eq. 7's
+    footprint from Eq. 6's prediction."""
+    rng = np.random.default_rng(1)
+    qp = StepTimingQP(StepTimingWeights(landing_per_m2=0.0))
+    checked = 0
+    for _ in range(100):
+        plan = plan_at(int(rng.integers(1, 8)))
+        t = rng.uniform(0.0, 0.35)
+        xi = plan.desired(t).dcm_world + rng.normal(0.0, 0.01, size=2)
+        paper = adjust_step(plan, xi, t, StepAdjustmentParameters("location", None))
+        if not world_region(plan).contains(paper.landing_world, -1e-6):
+            continue  # a landing bound would be active
+        checked += 1
+        adj, timing = adjust_step_and_timing(plan, xi, t, qp, world_region(plan))
+        assert timing.solved
+        assert timing.step_duration_s == pytest.approx(T, abs=1e-7)
+        np.testing.assert_allclose(adj.landing_world, paper.landing_world, atol=1e-7)
+        np.testing.assert_allclose(
+            adj.predicted_end_dcm_world, paper.predicted_end_dcm_world, atol=1e-7
+        )
+    assert checked >= 80
+
+
+def test_with_a_landing_weight_the_qp_is_the_closed_form_of_its_kkt_system():
+    """alpha_u > 0 and no bound active: the equality-constrained optimum, solved here from its
+    KKT system with numpy, independently of OSQP."""
+    rng = np.random.default_rng(2)
+    weights = StepTimingWeights()  # the defaults, alpha_u > 0
+    assert weights.landing_per_m2 > 0.0
+    qp = StepTimingQP(weights)
+    checked = 0
+    for _ in range(100):
+        plan = plan_at(int(rng.integers(1, 8)))
+        t = rng.uniform(0.0, 0.3)
+        xi = plan.desired(t).dcm_world + rng.normal(0.0, 0.01, size=2)
+        problem = problem_for(plan, xi, t)
+        E, f = cost_residuals(problem, weights)
+        C, lower, upper, bounds = constraints(problem, qp.limits)
+        A_eq, b_eq = C[:2], lower[:2]
+        kkt = np.block([[2 * E.T @ E, A_eq.T], [A_eq, np.zeros((2, 2))]])
+        z = np.linalg.solve(kkt, np.concatenate((2 * E.T @ f, b_eq)))[:5]
+        inactive = np.all(C[2:] @ z < upper[2:] - 1e-6) and C[2] @ z > lower[2] + 1e-6
+        if not inactive:
+            continue
+        checked += 1
+        result = qp.solve(problem)
+        np.testing.assert_allclose(result.landing_world, z[:2], atol=1e-6)
+        assert result.tau == pytest.approx(z[2], abs=1e-6)
+        np.testing.assert_allclose(result.dcm_offset_world, z[3:], atol=1e-6)
+        assert result.step_duration_s == pytest.approx(math.log(z[2]) / OMEGA, abs=1e-6)
+    assert checked >= 80
+
+
+def test_bounds_always_hold_and_the_step_never_ends_in_the_past():
+    rng = np.random.default_rng(3)
+    limits = StepTimingLimits(min_duration_s=0.25, max_duration_s=0.8, min_remaining_s=0.1)
+    qp = StepTimingQP(limits=limits)
+    for _ in range(300):
+        plan = plan_at(int(rng.integers(1, 8)))
+        current = rng.uniform(0.25, 0.8)  # T as decided so far in this step
+        t = rng.uniform(0.0, current)
+        xi = plan.desired(t).dcm_world + rng.normal(0.0, 0.3, size=2)  # pushes of any size
+        problem = problem_for(plan, xi, t, current_duration_s=current)
+        result = qp.solve(problem)
+        low, high = result.duration_bounds_s
+        assert low == pytest.approx(max(0.25, min(t + 0.1, current)), abs=1e-12)
+        assert low - 1e-12 <= result.step_duration_s <= high + 1e-12
+        assert result.step_duration_s >= min(t + 0.1, current) - 1e-12
+        assert result.step_duration_s > t
+        assert problem.region.contains(result.landing_world, 1e-9)
+        # b is the DCM offset of the adapted step (the QP's equality, exactly)
+        end = dcm_at(xi, plan.footprints_world[0], OMEGA, result.step_duration_s - t)
+        np.testing.assert_allclose(result.predicted_end_dcm_world, end, atol=1e-9)
+        np.testing.assert_allclose(end - result.landing_world, result.dcm_offset_world, atol=1e-9)
+    assert qp.failures == 0
+
+
+def test_a_push_beyond_the_legs_reach_shortens_the_step():
+    """Pushed forward so hard that Eq. 7's landing point lies beyond the region: location alone
+    clips it; timing lands sooner, and the DCM after the next step misses its plan by less."""
+    plan = plan_at(4)
+    t = 0.1
+    xi = plan.desired(t).dcm_world + [0.12, 0.0]
+    region = world_region(plan)
+    location = adjust_step(plan, xi, t, StepAdjustmentParameters("location", REGION), None, region)
+    assert location.clipped
+    adj, timing = adjust_step_and_timing(plan, xi, t, StepTimingQP(), region)
+    assert timing.step_duration_s < 0.9 * T
+
+    def next_step_miss(landing, duration_s):
+        end = dcm_at(xi, plan.footprints_world[0], OMEGA, duration_s - t)
+        return np.linalg.norm(dcm_at(end, landing, OMEGA, T) - plan.boundary_dcm_world[2])
+
+    assert next_step_miss(adj.landing_world, timing.step_duration_s) < 0.5 * next_step_miss(
+        location.landing_world, T
+    )
+
+
+def test_bad_weights_and_limits_are_reported():
+    with pytest.raises(ValueError, match="tau and DCM offset weights must be > 0"):
+        StepTimingWeights(tau=0.0)
+    with pytest.raises(ValueError, match="min_duration_s <= max_duration_s"):
+        StepTimingLimits(min_duration_s=0.6, max_duration_s=0.5)
+
+
+def test_retimed_swing_is_continuous_and_lands_at_the_new_time():
+    params = SwingParameters(apex_height_m=0.05, landing_speed_m_s=0.2)
+    swing = SwingTrajectory.plan([0.0, 0.1, 0.0], [0.15, 0.1, 0.0], T, params)
+    for t, new_t in ((0.05, 0.35), (0.2, 0.3), (0.3, 0.7)):
+        retimed = swing.retimed(t, [0.25, 0.2], new_t)
+        before, after = swing.evaluate(t), retimed.evaluate(t)
+        for a, b in zip(
+            (before.position_world, before.velocity_world, before.acceleration_world),
+            (after.position_world, after.velocity_world, after.acceleration_world),
+            strict=True,
+        ):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+        end = retimed.evaluate(new_t)
+        np.testing.assert_allclose(end.position_world, [0.25, 0.2, 0.0], atol=1e-9)
+        np.testing.assert_allclose(end.velocity_world, [0.0, 0.0, -0.2], atol=1e-9)
+        heights = [retimed.evaluate(s).position_world[2] for s in np.linspace(t, new_t, 60)]
+        assert min(heights) > -1e-9 and max(heights) < 0.08
+    with pytest.raises(ValueError, match="must lie after now"):
+        swing.retimed(0.3, [0.2, 0.1], 0.25)
+
+
+def test_a_failed_qp_falls_back_to_the_papers_landing_point_at_the_current_time():
+    plan = plan_at(3)
+    xi = plan.desired(0.2).dcm_world + [0.0, 0.02]
+    qp = StepTimingQP()
+    failed = qp.solve(problem_for(plan, xi, 0.2))
+    failed = type(failed)(**{**vars(failed), "solved": False, "status": "stand-in failure"})
+    qp.solve = lambda problem: failed
+    adj, timing = adjust_step_and_timing(plan, xi, 0.2, qp, world_region(plan), None, 0.55)
+    paper = adjust_step(plan, xi, 0.2, StepAdjustmentParameters("location", REGION))
+    assert not timing.solved
+    np.testing.assert_allclose(adj.landing_world, paper.landing_world, atol=1e-12)
+    assert adj.step_duration_s == 0.55 and adj.mode == "timing"

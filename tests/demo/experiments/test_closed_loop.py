@@ -1,0 +1,102 @@
+"""Closed loop in MuJoCo at 1 kHz, torques from the controller only (Sec. IV-V).
+
+A fast subset of the paper's experiments; the full runs are `dcm-stepping scenario NAME`.
+Each test asserts the paper's claim as a number that could fail.
+"""
+
+import numpy as np
+import pytest
+from dcm_stepping.demo.experiments.metrics import scenario_metrics
+from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
+from dcm_stepping.demo.push_sweep.cases import PushCase, simulate_case
+
+
+@pytest.fixture(scope="module")
+def standing():
+    return run_scenario(scenario_config("stand", duration_s=10.0))
+
+
+def test_active_robot_stands_ten_seconds_with_little_drift(standing):
+    m = scenario_metrics(standing)
+    assert not m["fell"]
+    assert m["com_drift_m"] < 0.005
+    assert m["qp_failures"] == 0
+
+
+def test_active_robot_recovers_from_a_lateral_push_in_double_support():
+    result = run_scenario(scenario_config("stand", push_force_fraction=0.1, duration_s=4.0))
+    m = scenario_metrics(result)
+    assert not m["fell"]
+    assert m["qp_failures"] == 0
+    s = result.series
+    late = s["t_s"] > 3.5  # 1.2 s after the push ended, the DCM is back on its reference
+    assert s.dcm_error_m()[late].max() < 0.005
+    assert m["max_dcm_error_during_push_m"] > 0.02  # the push did move the DCM
+
+
+def test_torques_stay_within_limits():
+    # the recorder keeps no torques: rerun a short push and check every tick's output
+    from dcm_stepping.demo.experiments.scenarios import build_simulation
+
+    config = scenario_config("stand", push_force_fraction=0.1, duration_s=2.6)
+    sim = build_simulation(config)
+    sim.push(config.push())
+    limits = sim.controller.model.torque_limits
+    worst = 0.0
+    for _ in range(int(config.duration_s * 1000)):
+        report = sim.step()
+        assert report.output.hid.solved, report.output.hid.status
+        worst = max(worst, float(np.max(np.abs(report.output.tau) / limits)))
+    assert worst <= 1.0 + 1e-9
+    assert worst > 0.05  # the check saw real torques
+
+
+@pytest.fixture(scope="module")
+def walking():
+    return run_scenario(scenario_config("walk", duration_s=6.0))
+
+
+def test_walking_tracks_the_dcm_without_large_modifications(walking):
+    m = scenario_metrics(walking)
+    assert not m["fell"]
+    assert m["steps_taken"] >= 8
+    assert m["max_dcm_error_m"] < 0.03
+    assert m["max_step_modification_m"] < 0.02
+    assert walking.series["com_x"][-1] > 0.8  # it walked forward, 0.15 m a step
+
+
+@pytest.mark.parametrize("mode", ["off", "location", "timing"])
+def test_the_papers_push_per_step_adjustment_mode(mode):
+    """Fig. 4b's push (10 % of body weight, 0.3 s, lateral): lost without step adjustment,
+    recovered by the landing point alone (the paper) and by landing point and timing."""
+    result = run_scenario(scenario_config("walk-push", duration_s=8.0, step_adjustment=mode))
+    m = scenario_metrics(result)
+    if mode == "off":
+        assert m["fell"]
+        return
+    assert not m["fell"], m["fall_reason"]
+    assert m["max_modification_after_push_m"] > 0.03
+    assert m["dcm_error_two_steps_after_push_m"] < 0.02
+    if mode == "location":  # the paper's mode never changes T
+        assert m["min_step_duration_s"] == m["max_step_duration_s"] == 0.5
+
+
+def test_a_backward_push_that_only_timing_recovers():
+    """Backwards, where the landing point alone is weakest (README's push map): 0.1125 of body
+    weight at 20 % of step 2 fells the robot with location alone, not with timing."""
+    location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.1125))
+    timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.1125))
+    assert not location.survived
+    assert timing.survived, timing.fall_reason
+
+
+@pytest.mark.parametrize(("force_fraction", "push_phase"), [(0.09, 0.1), (0.1, 0.3)])
+def test_smaller_pushes_at_other_moments_are_recovered_too(force_fraction, push_phase):
+    """Two pushes at or below walk-push's that fell while the swing target was still re-planned
+    in the last 25 ms of the step (the foot landed sliding sideways; swing.py's notes)."""
+    config = scenario_config(
+        "walk-push", duration_s=7.5, push_force_fraction=force_fraction, push_phase=push_phase
+    )
+    m = scenario_metrics(run_scenario(config))
+    assert not m["fell"], m["fall_reason"]
+    assert m["dcm_error_two_steps_after_push_m"] < 0.02
