@@ -44,7 +44,6 @@ from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_contro
 from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
-from dcm_stepping.controllers.records import frozen_record
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 # How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
@@ -201,8 +200,7 @@ class WalkingController:
             gait.support,
         )
         swing = gait.swing
-        refs = frozen_record(  # the gait's stance and swing agree: no checks needed
-            TaskReferences,
+        refs = TaskReferences(
             stance_sides=gait.stance_sides,
             cop_desired_world=cop.cop_desired_world,
             com_height_m=self.spec.com_height_m,
@@ -220,16 +218,14 @@ class WalkingController:
         t2 = time.perf_counter()
         result = self.hid.solve(terms, refs)
         t3 = time.perf_counter()
-        timing = frozen_record(
-            TickTiming,
+        timing = TickTiming(
             dynamics_s=t1 - t0,
             gait_s=t2 - t1,
             assembly_s=result.assembly_time_s,
             qp_s=result.solve_time_s,
             total_s=t3 - t0,
         )
-        return frozen_record(
-            ControlOutput,
+        return ControlOutput(
             tau=result.tau,
             t_s=t_s,
             gait=gait,

@@ -11,29 +11,35 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-TASK_NAMES = ("com", "swing_foot", "posture", "base_orientation", "com_height")
-TASK_HINTS = {
-    "com": "DCM tracking through the CoM (Eq. 12-14)",
-    "swing_foot": "swing foot trajectory (Eq. 10)",
-    "posture": "joint posture (Eq. 15)",
-    "base_orientation": "upright base (Eq. 16)",
-    "com_height": "CoM height alone (Eq. 14's vertical row), for feet that cannot move the CoP",
-}
+from dcm_stepping.controllers.hid.tasks import (
+    BaseOrientationTask,
+    ComHeightTask,
+    ComTask,
+    PostureTask,
+    SwingFootTask,
+    Task,
+    task_named,
+)
 
 
 @dataclass(frozen=True)
 class TaskEntry:
     """A task at a level, with its weight relative to the other tasks of that level."""
 
-    name: str
+    task: Task
     weight: float = 1.0
 
     def __post_init__(self) -> None:
-        if self.name not in TASK_NAMES:
-            raise ValueError(f"unknown task {self.name!r}; valid tasks: {', '.join(TASK_NAMES)}")
+        if isinstance(self.task, str):  # a name, as the web page and the command line give it
+            object.__setattr__(self, "task", task_named(self.task))
+        if not isinstance(self.task, Task):
+            raise ValueError(f"a hierarchy holds motion tasks, got {self.task!r}")
         if not (np.isfinite(self.weight) and 1e-6 <= self.weight <= 1e6):
             raise ValueError(f"weight of {self.name} must be in [1e-6, 1e6], got {self.weight}")
+
+    @property
+    def name(self) -> str:
+        return self.task.name
 
 
 @dataclass(frozen=True)
@@ -57,32 +63,40 @@ class Hierarchy:
                     raise ValueError(f"task {entry.name!r} appears twice in {self.name!r}")
                 seen.add(entry.name)
 
-    def rank_of(self, task: str) -> int | None:
+    @property
+    def tasks(self) -> tuple[Task, ...]:
+        """Every task of the hierarchy, rank by rank."""
+        return tuple(entry.task for level in self.levels for entry in level)
+
+    def rank_of(self, task: str | Task) -> int | None:
         """Rank (1 = highest after physics) of `task`, or None when it is switched off."""
-        _check_task(task)
+        task = _task_name(task)
         for rank, level in enumerate(self.levels, start=1):
             if any(e.name == task for e in level):
                 return rank
         return None
 
-    def weight_of(self, task: str) -> float | None:
+    def weight_of(self, task: str | Task) -> float | None:
+        task = _task_name(task)
         for level in self.levels:
             for entry in level:
                 if entry.name == task:
                     return entry.weight
         return None
 
-    def without(self, task: str) -> Hierarchy:
+    def without(self, task: str | Task) -> Hierarchy:
         """This hierarchy with `task` switched off (an emptied level is removed)."""
+        task = _task_name(task)
         if self.rank_of(task) is None:
             return self
         levels = tuple(tuple(e for e in level if e.name != task) for level in self.levels)
         return Hierarchy("custom", tuple(level for level in levels if level))
 
-    def with_task_at(self, task: str, rank: int, weight: float | None = None) -> Hierarchy:
+    def with_task_at(self, task: str | Task, rank: int, weight: float | None = None) -> Hierarchy:
         """`task` moved (or switched on) at `rank`, counted in this hierarchy as it is now;
         rank = number of levels + 1 appends a new lowest level. A level the move empties is
         removed afterwards."""
+        task = _task_name(task)
         weight = weight if weight is not None else (self.weight_of(task) or 1.0)
         entry = TaskEntry(task, weight)
         if not 1 <= rank <= len(self.levels) + 1:
@@ -94,19 +108,21 @@ class Hierarchy:
             levels[rank - 1].append(entry)
         return Hierarchy("custom", tuple(tuple(level) for level in levels if level))
 
-    def with_task_on_top(self, task: str, weight: float | None = None) -> Hierarchy:
+    def with_task_on_top(self, task: str | Task, weight: float | None = None) -> Hierarchy:
         """`task` alone in a new rank 1, above every other task (moved there if present)."""
+        task = _task_name(task)
         weight = weight if weight is not None else (self.weight_of(task) or 1.0)
         levels = [tuple(e for e in level if e.name != task) for level in self.levels]
         return Hierarchy("custom", ((TaskEntry(task, weight),), *(lv for lv in levels if lv)))
 
-    def with_weight(self, task: str, weight: float) -> Hierarchy:
+    def with_weight(self, task: str | Task, weight: float) -> Hierarchy:
         """`task` with a new weight inside its level."""
+        task = _task_name(task)
         rank = self.rank_of(task)
         if rank is None:
             raise ValueError(f"task {task!r} is switched off; put it at a rank first")
         levels = tuple(
-            tuple(TaskEntry(e.name, weight) if e.name == task else e for e in level)
+            tuple(TaskEntry(e.task, weight) if e.name == task else e for e in level)
             for level in self.levels
         )
         return Hierarchy("custom", levels)
@@ -114,14 +130,14 @@ class Hierarchy:
     def describe(self) -> str:
         lines = ["rank 0: physics (Eq. 9 base and passive rows, Eq. 11, torque limits, friction)"]
         for rank, level in enumerate(self.levels, start=1):
-            tasks = ", ".join(f"{e.name} (w={e.weight:g})" for e in level)
+            tasks = ", ".join(f"{e.name} ({e.task.equation}, w={e.weight:g})" for e in level)
             lines.append(f"rank {rank}: {tasks}")
         return "\n".join(lines)
 
 
-def _check_task(task: str) -> None:
-    if task not in TASK_NAMES:
-        raise ValueError(f"unknown task {task!r}; valid tasks: {', '.join(TASK_NAMES)}")
+def _task_name(task: str | Task) -> str:
+    """The name of `task` (a task or a task's name); an unknown name lists the valid ones."""
+    return task.name if isinstance(task, Task) else task_named(task).name
 
 
 PRESETS: dict[str, Hierarchy] = {
@@ -135,11 +151,11 @@ PRESETS: dict[str, Hierarchy] = {
         "dcm-first",
         (
             (
-                TaskEntry("com", 1.0),
-                TaskEntry("swing_foot", 1.0),
-                TaskEntry("base_orientation", 0.1),
+                TaskEntry(ComTask(), 1.0),
+                TaskEntry(SwingFootTask(), 1.0),
+                TaskEntry(BaseOrientationTask(), 0.1),
             ),
-            (TaskEntry("posture", 1.0),),
+            (TaskEntry(PostureTask(), 1.0),),
         ),
     ),
     # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. "Posture"
@@ -152,8 +168,8 @@ PRESETS: dict[str, Hierarchy] = {
     "posture-first": Hierarchy(
         "posture-first",
         (
-            (TaskEntry("swing_foot", 10.0), TaskEntry("base_orientation", 1.0)),
-            (TaskEntry("posture", 1.0),),
+            (TaskEntry(SwingFootTask(), 10.0), TaskEntry(BaseOrientationTask(), 1.0)),
+            (TaskEntry(PostureTask(), 1.0),),
         ),
     ),
     # Point feet (Bolt): no CoP to move, so the horizontal CoM (DCM) is the landing point's
@@ -165,11 +181,11 @@ PRESETS: dict[str, Hierarchy] = {
         "point-feet",
         (
             (
-                TaskEntry("swing_foot", 10.0),
-                TaskEntry("com_height", 10.0),
-                TaskEntry("base_orientation", 0.1),
+                TaskEntry(SwingFootTask(), 10.0),
+                TaskEntry(ComHeightTask(), 10.0),
+                TaskEntry(BaseOrientationTask(), 0.1),
             ),
-            (TaskEntry("posture", 1.0),),
+            (TaskEntry(PostureTask(), 1.0),),
         ),
     ),
 }

@@ -11,11 +11,11 @@ the levels above it is applied (it still satisfies rank 0 and every higher prior
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
 applied.
 
-`levels` builds the cascade's levels afresh from the task functions (readable, checked, for
-inspection and tests); `solve` writes the same rows into persistent buffers
-(`PhysicsLevels`, `TaskLevels`: one set per hierarchy in use) and only their values change
-from tick to tick, so the cascade's level solvers keep their shapes and warm starts. Rank 0's
-first level (its equations) is not solved by the cascade but eliminated from its known
+`build` writes this tick's rows into the cascade's levels and returns them: the problem that
+`solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
+hierarchy in use): only their values change from tick to tick, so the cascade's level solvers
+keep their shapes and warm starts; each task fills its own rows (`controllers.hid.tasks`).
+Rank 0's first level (its equations) is not solved by the cascade but eliminated from its known
 structure (`controllers.hid.rank0_nullspace`): the tasks start in the null space of the contact
 and floating-base equations, r = actuated joints less passive ones (12 or 8) unknowns.
 """
@@ -28,17 +28,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
-from dcm_stepping.controllers.hid.physics import PhysicsLevels, physics_levels
+from dcm_stepping.controllers.hid.physics import PhysicsLevels
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
-from dcm_stepping.controllers.hid.tasks.motion import (
-    TaskLevels,
-    TaskMap,
-    base_orientation_task,
-    com_height_task,
-    com_task,
-    posture_task,
-    swing_foot_task,
-)
+from dcm_stepping.controllers.hid.tasks import Task
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel, WholeBodyTerms
 from dcm_stepping.controllers.qp.backends.registry import QPProblemError
 from dcm_stepping.controllers.qp.cascade import (
@@ -49,12 +41,65 @@ from dcm_stepping.controllers.qp.cascade import (
     QPCascade,
 )
 from dcm_stepping.controllers.qp.level import check_backend
-from dcm_stepping.controllers.records import frozen_record
 
 PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
 TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)
 REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
+
+
+@dataclass(frozen=True)
+class HidProblem:
+    """One tick's cascade: rank 0's two levels, one level per rank, the regularisation.
+
+    `labels[k]` names `levels[k]` for a student ("rank 0: equations", "rank 1", ...). The
+    levels are the HID's persistent ones: read them before the next `build`.
+    """
+
+    levels: tuple[Level, ...]
+    labels: tuple[str, ...]
+
+    def describe(self, result: CascadeResult | None = None) -> str:
+        """Level by level: each task, its rows and weight (what the cascade solves); with the
+        cascade's `result` of these levels (read before the next tick), how each level went."""
+        lines = []
+        outcomes = result.levels if result is not None else (None,) * len(self.levels)
+        for label, level, outcome in zip(self.labels, self.levels, outcomes, strict=True):
+            tasks = [f"{t.name} ({t.A.shape[0]} rows, w={t.weight[0]:g})" for t in level.equalities]
+            tasks += [f"{t.name} ({t.C.shape[0]} rows, inequalities)" for t in level.inequalities]
+            lines.append(f"{label}: {', '.join(tasks)}")
+            if outcome is not None and outcome.method not in ("empty", "skipped"):
+                lines.append(
+                    f"    {outcome.method}: |A x - b| = {outcome.equality_residual_norm:.2g}, "
+                    f"slack {outcome.inequality_slack_norm:.2g}"
+                )
+            elif outcome is not None:
+                lines.append(f"    {outcome.method}")
+        return "\n".join(lines)
+
+
+class TaskLevels:
+    """The ranks of one hierarchy as persistent cascade levels whose rows the tasks fill."""
+
+    def __init__(self, model: WholeBodyModel, hierarchy: Hierarchy) -> None:
+        self.model = model
+        ranks = [
+            [(entry.name, entry.task.rows(model), entry.weight) for entry in level]
+            for level in hierarchy.levels
+        ]
+        self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
+        self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
+            (entry.task, row.A, row.b)
+            for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
+            for entry, row in zip(level, persistent.equalities, strict=True)
+        ]
+
+    def update(
+        self, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
+    ) -> tuple[Level, ...]:
+        for task, A, b in self._fills:
+            task.fill(A, b, self.model, terms, refs, gains)
+        return self.levels
 
 
 @dataclass(frozen=True)
@@ -68,6 +113,7 @@ class HidResult:
     used_fallback: bool
     status: str
     cascade: CascadeResult | None
+    problem: HidProblem  # the levels the cascade was given (this tick's rows)
     assembly_time_s: float
     solve_time_s: float
 
@@ -103,7 +149,7 @@ class HierarchicalInverseDynamics:
             equalities=(EqualityTask("regularization", np.eye(n), np.zeros(n), weights),)
         )
         self._physics = PhysicsLevels(model, self.gains)
-        self._task_levels: dict[tuple, TaskLevels] = {}
+        self._task_levels: dict[tuple, TaskLevels] = {}  # by the hierarchy's tasks and weights
         self._last_tasks: tuple[Hierarchy, TaskLevels] | None = None
         # rank 0's equations by their structure (controllers.hid.rank0_nullspace); off: by the
         # cascade's generic level (the same solution, to rounding)
@@ -115,67 +161,46 @@ class HierarchicalInverseDynamics:
         settings = replace(self.cascade.settings, qp_solver=check_backend(name))
         self.cascade = QPCascade(self.model.n_variables, settings)
 
-    def _persistent_levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
-        """The same levels as `levels`, written into this HID's persistent buffers."""
+    def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:
+        """The persistent levels of `hierarchy` (kept for the last few hierarchies in use)."""
+        key = tuple(tuple((e.task, e.weight) for e in level) for level in hierarchy.levels)
+        tasks = self._task_levels.get(key)
+        if tasks is None:
+            if len(self._task_levels) >= TASK_LEVEL_CACHE:
+                self._task_levels.pop(next(iter(self._task_levels)))
+            tasks = self._task_levels[key] = TaskLevels(self.model, hierarchy)
+        return tasks
+
+    def build(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidProblem:
+        """This tick's cascade, rows filled: exactly the problem `solve` solves next."""
         hierarchy = self.hierarchy
-        last = self._last_tasks
-        if last is not None and last[0] is hierarchy:  # hierarchies are immutable
-            tasks = last[1]
-        else:
-            key = tuple(tuple((e.name, e.weight) for e in level) for level in hierarchy.levels)
-            tasks = self._task_levels.get(key)
-            if tasks is None:
-                if len(self._task_levels) >= TASK_LEVEL_CACHE:
-                    self._task_levels.pop(next(iter(self._task_levels)))
-                tasks = self._task_levels[key] = TaskLevels(self.model, key)
-            self._last_tasks = (hierarchy, tasks)
-        rank0 = self._physics.update(terms, refs)
-        return [*rank0, *tasks.update(terms, refs, self.gains), self._regularization]
+        if self._last_tasks is None or self._last_tasks[0] is not hierarchy:
+            self._last_tasks = (hierarchy, self._task_levels_of(hierarchy))
+        ranks = self._last_tasks[1].update(terms, refs, self.gains)
+        equations, inequalities = self._physics.update(terms, refs)
+        labels = ("rank 0: equations", "rank 0: inequalities")
+        labels += tuple(f"rank {k}" for k in range(1, len(ranks) + 1)) + ("regularization",)
+        levels = (equations, inequalities, *ranks, self._regularization)
+        return HidProblem(levels, labels)
 
     def reset(self) -> None:
         """Forget the fallback torques (e.g. after the simulation was reset)."""
         self._last_tau[:] = 0.0
 
-    def task_maps(self, terms: WholeBodyTerms, refs: TaskReferences) -> dict[str, TaskMap]:
-        """The affine map of every task at this tick (only those the hierarchy uses)."""
-        builders = {
-            "com": lambda: com_task(self.model, terms, refs, self.gains),
-            "com_height": lambda: com_height_task(self.model, terms, refs, self.gains),
-            "swing_foot": lambda: swing_foot_task(
-                self.model, terms, refs, self.gains, self.model.spec.has_ankle_torque
-            ),
-            "posture": lambda: posture_task(self.model, terms, refs, self.gains),
-            "base_orientation": lambda: base_orientation_task(self.model, terms, refs, self.gains),
-        }
-        used = [e.name for level in self.hierarchy.levels for e in level]
-        return {name: builders[name]() for name in used}
-
-    def levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
-        """Rank 0, the hierarchy's ranks, and the closing regularisation, as cascade levels."""
-        maps = self.task_maps(terms, refs)
-        levels = list(physics_levels(self.model, terms, refs, self.gains))
-        for level in self.hierarchy.levels:
-            tasks = tuple(
-                EqualityTask(e.name, maps[e.name].A, maps[e.name].b, e.weight) for e in level
-            )
-            levels.append(Level(equalities=tasks))
-        levels.append(self._regularization)
-        return levels
-
     def solve(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidResult:
         """Torques for this tick (Eq. 9-16), with the fallbacks of the module docstring."""
         t0 = time.perf_counter()
-        levels = self._persistent_levels(terms, refs)
+        problem = self.build(terms, refs)
         t1 = time.perf_counter()
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
         try:
-            result = self.cascade.solve(levels, eliminate)
+            result = self.cascade.solve(problem.levels, eliminate)
         except QPProblemError as error:
             # a solver refusing its problem (e.g. a lower bound above an upper one, from an
             # impossible torque limit) is a failed QP like any other: the fallback acts
             self.failures += 1
             return self._fallback(
-                f"QP solver error: {error}", None, t1 - t0, time.perf_counter() - t1
+                f"QP solver error: {error}", None, problem, t1 - t0, time.perf_counter() - t1
             )
         t2 = time.perf_counter()
         finite = math.isfinite(sum(result.x.tolist()))  # NaN or inf anywhere
@@ -190,13 +215,12 @@ class HierarchicalInverseDynamics:
             tau = np.minimum(np.maximum(self._physics.torques(result.x, terms), -limits), limits)
             if not math.isfinite(sum(tau.tolist())):  # e.g. infinite torque limits
                 self.failures += 1
-                return self._fallback("non-finite torques", result, t1 - t0, t2 - t1)
+                return self._fallback("non-finite torques", result, problem, t1 - t0, t2 - t1)
             if not result.solved:
                 self.failures += 1
             self._last_tau = tau
             wrenches = (self.model.wrench_scale * result.x[nv:]).reshape(-1, 6)
-            return frozen_record(
-                HidResult,
+            return HidResult(
                 tau=tau,
                 qdd=result.x[:nv],
                 contact_wrenches=wrenches,
@@ -204,13 +228,14 @@ class HierarchicalInverseDynamics:
                 used_fallback=not result.solved,
                 status=result.status,
                 cascade=result,
+                problem=problem,
                 assembly_time_s=t1 - t0,
                 solve_time_s=t2 - t1,
             )
         self.failures += 1
-        return self._fallback(result.status, result, t1 - t0, t2 - t1)
+        return self._fallback(result.status, result, problem, t1 - t0, t2 - t1)
 
-    def _fallback(self, why: str, result, assembly_s: float, solve_s: float) -> HidResult:
+    def _fallback(self, why: str, result, problem, assembly_s: float, solve_s: float) -> HidResult:
         """The previous tick's torques, for a tick whose QP gave nothing physical."""
         return HidResult(
             self._last_tau.copy(),
@@ -220,6 +245,7 @@ class HierarchicalInverseDynamics:
             True,
             f"{why}; previous torques applied",
             result,
+            problem,
             assembly_s,
             solve_s,
         )

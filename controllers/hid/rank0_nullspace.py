@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg.lapack as lapack
 from dcm_stepping.controllers.qp.nullspace import row_norms
-from dcm_stepping.controllers.records import frozen_record
 
 PIVOT_TOL = 1e-4
 """Smallest |R_ii| (rows of unit norm) with which the rows count as independent."""
@@ -79,7 +78,7 @@ class EquationPattern:
         q = lapack.dorgqr(full, tau, overwrite_a=1)[0]
         k = self.prefix
         if k == self.n:
-            return frozen_record(NullSpaceStart, x=q[:, :m0].dot(y), Z=q[:, m0:])
+            return NullSpaceStart(x=q[:, :m0].dot(y), Z=q[:, m0:])
         x = np.zeros(self.n)
         Z = np.zeros((self.n, n_sub - m0))
         if k is not None:
@@ -87,4 +86,4 @@ class EquationPattern:
             Z[:k] = q[:, m0:]
         else:
             x[self.cols], Z[self.cols] = q[:, :m0].dot(y), q[:, m0:]
-        return frozen_record(NullSpaceStart, x=x, Z=Z)
+        return NullSpaceStart(x=x, Z=Z)

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from dcm_stepping.controllers.records import frozen_record
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 WRENCH_SIZE = 6
@@ -141,8 +140,7 @@ class WholeBodyModel:
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector
-            feet[side] = frozen_record(
-                FootTerms,
+            feet[side] = FootTerms(
                 p_sole_world=placement.translation.copy(),
                 rotation_world_sole=placement.rotation.copy(),
                 twist_sole_world=twist,
@@ -151,8 +149,7 @@ class WholeBodyModel:
             )
             jacobians.append(jac)
         base = data.oMi[1]
-        return frozen_record(
-            WholeBodyTerms,
+        return WholeBodyTerms(
             q=q,
             v=v,
             mass_matrix=mass,

@@ -23,7 +23,6 @@ from typing import Protocol
 
 import numpy as np
 from dcm_stepping.controllers.lipm.pendulum import as_vector2, check_omega
-from dcm_stepping.controllers.records import frozen_record
 
 
 class SupportRegion(Protocol):
@@ -59,18 +58,18 @@ class RectangleSupport:
             )
 
     @cached_property
-    def _frame(self) -> tuple[float, float, float, float]:
-        """(center x, center y, cos yaw, sin yaw) as floats, for :meth:`project`."""
-        cx, cy = np.asarray(self.center_world, dtype=float).tolist()
-        return cx, cy, math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+    def rotation_world_foot(self) -> np.ndarray:
+        """The sole's yaw as a 2-D rotation (foot axes: along the foot, across it)."""
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        return np.array([[c, -s], [s, c]])
 
     def project(self, point_world: np.ndarray) -> np.ndarray:
-        cx, cy, c, s = self._frame
-        x, y = np.asarray(point_world, dtype=float).tolist()
-        dx, dy = x - cx, y - cy
-        lx = min(max(c * dx + s * dy, -self.half_length_m), self.half_length_m)
-        ly = min(max(-s * dx + c * dy, -self.half_width_m), self.half_width_m)
-        return np.array([cx + c * lx - s * ly, cy + s * lx + c * ly])
+        """Clamp in the foot's axes: p_foot = R^T (p - c), each axis to its half size."""
+        center = np.asarray(self.center_world, dtype=float)
+        rotation = self.rotation_world_foot
+        p_foot = rotation.T @ (np.asarray(point_world, dtype=float) - center)
+        half = np.array([self.half_length_m, self.half_width_m])
+        return center + rotation @ np.clip(p_foot, -half, half)
 
     def corners_world(self) -> np.ndarray:
         """The four corners, counter-clockwise, shape (4, 2)."""
@@ -132,25 +131,16 @@ class PolygonSupport:
         inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
         return edge, np.stack((edge[:, 1], -edge[:, 0]), axis=1), inverse
 
-    @cached_property
-    def _vertex_normals(self) -> list[tuple[float, float, float, float]]:
-        """(vertex x, y, outward normal x, y) of each edge, as floats (the inside test)."""
-        vertices, normals = self.vertices_world.tolist(), self._edges[1].tolist()
-        return [(*v, *n) for v, n in zip(vertices, normals, strict=True)]
-
     def project(self, point_world: np.ndarray) -> np.ndarray:
         v = self.vertices_world
         p = np.asarray(point_world, dtype=float)
         if len(v) == 1:
             return v[0].copy()
-        # inside: left of (or on) every counter-clockwise edge, e_k x (p - v_k) >= 0 (on
-        # floats: the usual case, the CoP inside, without numpy's overhead)
-        if len(v) >= 3:
-            x, y = p.tolist()
-            if all((x - vx) * nx + (y - vy) * ny <= 0.0 for vx, vy, nx, ny in self._vertex_normals):
-                return p.copy()
-        edge, _, inverse_length2 = self._edges
+        edge, outward_normal, inverse_length2 = self._edges
         rel = p - v
+        # inside: on the inner side of (or on) every counter-clockwise edge
+        if len(v) >= 3 and np.all(np.einsum("ij,ij->i", rel, outward_normal) <= 0.0):
+            return p.copy()
         # the closest point of each edge, then the closest of those
         t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)
         closest = v + t[:, None] * edge
@@ -178,23 +168,18 @@ def desired_cop(dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega,
     ``gain_per_s`` is K_xi in 1/s: a scalar or a per-axis 2-vector (diagonal gain).
     """
     omega = check_omega(omega)
-    gain = np.asarray(gain_per_s, dtype=float)
-    k_x, k_y = (float(gain),) * 2 if gain.ndim == 0 else gain.tolist()
-    # per axis on floats (the numpy operations of two 2-vectors cost more than the arithmetic)
-    x, y = np.asarray(dcm_world, dtype=float).tolist()
-    x_d, y_d = np.asarray(dcm_desired_world, dtype=float).tolist()
-    v_x, v_y = np.asarray(dcm_desired_velocity_world, dtype=float).tolist()
-    return np.array([x + (k_x * (x - x_d) - v_x) / omega, y + (k_y * (y - y_d) - v_y) / omega])
+    k_xi = np.asarray(gain_per_s, dtype=float)
+    xi, xi_d = np.asarray(dcm_world, dtype=float), np.asarray(dcm_desired_world, dtype=float)
+    xi_d_dot = np.asarray(dcm_desired_velocity_world, dtype=float)
+    return xi + (k_xi * (xi - xi_d) - xi_d_dot) / omega
 
 
 def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
     """Project a desired CoP onto the support region (Sec. IV-C's CoP constraint)."""
     u_des = as_vector2(cop_desired_world, "cop_desired_world")
     u = support.project(u_des)
-    (x_des, y_des), (x, y) = u_des.tolist(), u.tolist()
-    distance = math.hypot(x_des - x, y_des - y)
-    return frozen_record(
-        CopCommand, cop_desired_world=u_des, cop_world=u, projection_distance_m=distance
+    return CopCommand(
+        cop_desired_world=u_des, cop_world=u, projection_distance_m=float(np.linalg.norm(u_des - u))
     )
 
 

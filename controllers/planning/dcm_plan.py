@@ -21,7 +21,6 @@ from dataclasses import dataclass
 import numpy as np
 from dcm_stepping.controllers.lipm.pendulum import check_omega
 from dcm_stepping.controllers.planning.footsteps import Footprint, FootstepPlan
-from dcm_stepping.controllers.records import frozen_record
 
 
 def check_step_duration(step_duration_s: float) -> float:
@@ -76,8 +75,7 @@ class DcmPlan:
         """
         rel = self.boundary_dcm_world[step] - self.footprints_world[step]
         grow = math.exp(self.omega_per_s * t_s)
-        return frozen_record(
-            DcmReference,
+        return DcmReference(
             dcm_world=rel * grow + self.footprints_world[step],
             dcm_velocity_world=rel * (self.omega_per_s * grow),
         )

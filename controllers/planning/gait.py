@@ -49,7 +49,6 @@ from dcm_stepping.controllers.planning.step_adjustment import (
 )
 from dcm_stepping.controllers.planning.step_timing import StepTimingQP
 from dcm_stepping.controllers.planning.swing import SwingParameters, SwingState, SwingTrajectory
-from dcm_stepping.controllers.records import frozen_record
 
 RETARGET_THRESHOLD_M = 5e-4
 RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
@@ -278,8 +277,7 @@ class GaitScheduler:
     # -- references -----------------------------------------------------------------------
     def _double_support_reference(self, t_s: float, p_feet_world) -> GaitReference:
         xi_d, xi_d_dot = self._move.at(t_s)
-        return frozen_record(
-            GaitReference,
+        return GaitReference(
             phase=self.phase,
             step_index=self.steps_completed,
             time_in_phase_s=t_s - self.phase_start_s,
@@ -324,8 +322,7 @@ class GaitScheduler:
                 self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
-        return frozen_record(
-            GaitReference,
+        return GaitReference(
             phase=self.phase,
             step_index=self.steps_completed,
             time_in_phase_s=t_step,

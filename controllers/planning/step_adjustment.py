@@ -31,7 +31,6 @@ from dcm_stepping.controllers.planning.step_timing import (
     StepTimingQP,
     StepTimingResult,
 )
-from dcm_stepping.controllers.records import frozen_record
 
 
 class StepAdjustmentMode(str, Enum):
@@ -231,8 +230,7 @@ def _region_at(parameters: StepAdjustmentParameters, stance_world, side: str):
 def _result(plan, predicted, unclipped, landing, mode, step_duration_s) -> StepAdjustmentResult:
     nominal = plan.footprints_world[1]
     clip_distance = math.hypot(*(unclipped - landing).tolist()) if mode else 0.0
-    return frozen_record(
-        StepAdjustmentResult,
+    return StepAdjustmentResult(
         predicted_end_dcm_world=predicted,
         nominal_landing_world=nominal,
         landing_unclipped_world=unclipped,

@@ -33,7 +33,6 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from dcm_stepping.controllers.planning.dcm_plan import check_step_duration
-from dcm_stepping.controllers.records import frozen_record
 
 
 @dataclass(frozen=True)
@@ -193,8 +192,7 @@ class SwingTrajectory:
         state = np.concatenate((horiz, vert[:, None]), axis=1)
         if not 0.0 <= t_s <= big_t:
             state[1:] = 0.0
-        return frozen_record(
-            SwingState,
+        return SwingState(
             position_world=state[0],
             velocity_world=state[1],
             acceleration_world=state[2],

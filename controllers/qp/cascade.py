@@ -60,7 +60,6 @@ from dcm_stepping.controllers.qp.cascade_level import CascadeLevel, CascadeState
 from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level, check_levels
 from dcm_stepping.controllers.qp.results import CascadeResult, LevelRecord, LevelResult
 from dcm_stepping.controllers.qp.settings import CascadeSettings, OsqpSettings
-from dcm_stepping.controllers.records import frozen_record
 
 __all__ = [
     "CascadeResult",
@@ -136,8 +135,7 @@ class QPCascade:
             status = f"level {infeasible_level} (physical consistency) infeasible: needed slack"
         else:
             status = "solved"
-        return frozen_record(
-            CascadeResult,
+        return CascadeResult(
             x=state.x,
             solved=failed_level is None and infeasible_level is None,
             status=status,

@@ -30,6 +30,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, TaskEntry
+from dcm_stepping.controllers.hid.tasks import BaseOrientationTask, PostureTask, SwingFootTask
 from dcm_stepping.controllers.walking import WalkingController
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import ScenarioConfig, run_scenario, scenario_config
@@ -41,8 +42,8 @@ ROLLING_SOLE_RADIUS_M = 0.3
 LITERAL_POSTURE_FIRST = Hierarchy(
     "literal posture-first",
     (
-        (TaskEntry("swing_foot", 10.0), TaskEntry("posture", 1.0)),
-        (TaskEntry("base_orientation", 1.0),),
+        (TaskEntry(SwingFootTask(), 10.0), TaskEntry(PostureTask(), 1.0)),
+        (TaskEntry(BaseOrientationTask(), 1.0),),
     ),
 )
 

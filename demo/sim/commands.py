@@ -13,7 +13,8 @@ import math
 from dataclasses import dataclass, fields
 from numbers import Real
 
-from dcm_stepping.controllers.hid.hierarchy import PRESETS, TASK_NAMES, Hierarchy
+from dcm_stepping.controllers.hid.hierarchy import PRESETS, Hierarchy
+from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES, GaitParameters
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.robots.registry import ROBOTS
@@ -145,7 +146,7 @@ def hierarchy_after(hierarchy: Hierarchy, command: SetHierarchyPreset | SetTaskR
     """The hierarchy that `command` makes of `hierarchy` (validated)."""
     if isinstance(command, SetHierarchyPreset):
         return PRESETS[_name("hierarchy preset", command.name, tuple(PRESETS))]
-    task = _name("task", command.task, TASK_NAMES)
+    task = _name("task", command.task, tuple(t.name for t in MOTION_TASKS))
     try:
         if command.rank is None:
             return hierarchy.without(task)

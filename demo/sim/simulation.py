@@ -14,7 +14,6 @@ from typing import Protocol
 
 import mujoco
 import numpy as np
-from dcm_stepping.controllers.records import frozen_record
 from dcm_stepping.robots.model import RobotModels
 from dcm_stepping.robots.state import mujoco_to_pinocchio
 
@@ -185,4 +184,4 @@ class Simulation:
             fall = FallCheck(True, "MuJoCo reset the simulation (its clock went back)", True)
         if fall.fell:  # no fall: no new warning, the counts are those held
             self._warnings = np.array(self.data.warning.number)
-        return frozen_record(StepReport, t_s=t_s, output=output, push_force_world=force, fall=fall)
+        return StepReport(t_s=t_s, output=output, push_force_world=force, fall=fall)

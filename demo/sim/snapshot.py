@@ -125,6 +125,7 @@ class Snapshot:
     scenario: str  # the preset that set things up last ("custom" once edited)
     parameters: GaitParameters
     hierarchy: Hierarchy
+    problem: str  # the HID's cascade of the last tick, level by level, and how each went
     paused: bool
     speed: float
     real_time_factor: float  # measured: simulated seconds per wall second while running

@@ -71,6 +71,7 @@ def build_snapshot(
         phase, swing_side, footprints, adjustment = "stand", None, np.zeros((0, 2)), None
         region = None
         dcm_error_m, qp_solved = 0.0, True
+        problem = controller.hierarchy.describe()
     else:
         gait = output.gait
         com, dcm = frozen(output.p_com_world), frozen(output.dcm_world)
@@ -83,6 +84,7 @@ def build_snapshot(
             gait.footprints_world if gait.footprints_world is not None else np.zeros((0, 2))
         )
         dcm_error_m, qp_solved = output.dcm_error_m, bool(output.hid.solved)
+        problem = output.hid.problem.describe(output.hid.cascade)
     return Snapshot(
         seq=seq,
         wall_time_s=time.time(),
@@ -92,6 +94,7 @@ def build_snapshot(
         scenario=scenario,
         parameters=controller.parameters,
         hierarchy=controller.hierarchy,
+        problem=problem,
         paused=paused,
         speed=speed,
         real_time_factor=real_time_factor,

@@ -15,7 +15,8 @@ import time
 from collections.abc import Callable
 
 import viser
-from dcm_stepping.controllers.hid.hierarchy import PRESETS, TASK_HINTS, TASK_NAMES
+from dcm_stepping.controllers.hid.hierarchy import PRESETS
+from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
@@ -179,14 +180,14 @@ class Controls:
                 _preset_name,
                 lambda v: None if v == "custom" else cmd.SetHierarchyPreset(str(v)),
             )
-            for task in TASK_NAMES:
+            for task, hint in ((t.name, t.hint) for t in MOTION_TASKS):
                 self._add_synced(
                     f"rank_{task}",
                     gui.add_dropdown(
                         f"{task} rank",
                         RANK_OPTIONS,
                         initial_value=_rank(snapshot, task),
-                        hint=f"{TASK_HINTS[task]}; 1 = highest after physics",
+                        hint=f"{hint}; 1 = highest after physics",
                     ),
                     lambda s, t=task: _rank(s, t),
                     lambda v, t=task: cmd.SetTaskRank(t, None if v == "off" else int(v)),
@@ -312,7 +313,7 @@ class Controls:
             value = self._read[key](snapshot)
             if not _same(handle.value, value):
                 handle.value = value
-        text = "```\n" + snapshot.hierarchy.describe() + "\n```"
+        text = "The cascade solved last tick:\n```\n" + snapshot.problem + "\n```"
         if self.hierarchy_text.content != text:
             self.hierarchy_text.content = text
 

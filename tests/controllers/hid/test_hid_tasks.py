@@ -1,17 +1,16 @@
 """The HID's tasks and rank-0 rows against finite differences and Pinocchio's own algorithms."""
 
-import dataclasses
-
 import numpy as np
 import pinocchio as pin
 import pytest
 from dcm_stepping.controllers.hid.hierarchy import get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HierarchicalInverseDynamics
-from dcm_stepping.controllers.hid.physics import dynamics_rows
+from dcm_stepping.controllers.hid.physics import dynamics_rows, physics_levels
 from dcm_stepping.controllers.hid.rank0_nullspace import EquationPattern
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
-from dcm_stepping.controllers.hid.tasks.motion import com_task, swing_foot_task
+from dcm_stepping.controllers.hid.tasks import ComTask, SwingFootTask
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
+from dcm_stepping.controllers.qp.problem import EqualityTask, Level
 from dcm_stepping.robots.model import load_robot
 
 EPS = 1e-6
@@ -112,8 +111,8 @@ def test_com_and_swing_tasks_realise_their_references(model):
         a_swing_world=np.array([0.0, 0.0, 1.0]),
     )
     gains = TaskGains()
-    com = com_task(model, terms, refs, gains)
-    swing = swing_foot_task(model, terms, refs, gains, with_orientation=model.spec.has_ankle_torque)
+    com = ComTask().compute(model, terms, refs, gains)
+    swing = SwingFootTask().compute(model, terms, refs, gains)
     stacked_a = np.vstack([com.A[:, : model.nv], swing.A[:, : model.nv]])
     stacked_b = np.concatenate([com.b, swing.b])
     qdd = np.linalg.lstsq(stacked_a, stacked_b, rcond=None)[0]
@@ -172,9 +171,11 @@ def pd_copy(placement):
 
 
 @pytest.mark.parametrize("stance", [("left",), ("left", "right")])
-def test_persistent_levels_equal_the_task_functions(model, stance):
-    """The controller's fast path (buffers refilled in place) builds exactly the levels of the
-    readable task functions, tick after tick and across a contact switch."""
+def test_built_problem_equals_the_plain_levels(model, stance):
+    """`build` (the levels the cascade solves, refilled in place) equals levels made afresh:
+    rank 0 from the plain constraint functions (an independent writing of the same rows), each
+    rank from its tasks' fresh rows and weights; tick after tick, across a contact switch
+    (no row of a previous tick left behind)."""
     hid = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
     omega = np.sqrt(9.81 / model.spec.com_height_m)
     for seed, sides in ((7, stance), (8, ("right",)), (9, stance)):
@@ -190,8 +191,15 @@ def test_persistent_levels_equal_the_task_functions(model, stance):
             v_swing_world=np.array([0.1, 0.0, 0.2]),
             a_swing_world=np.array([0.0, 0.0, 1.0]),
         )
-        reference = hid.levels(terms, refs)
-        fast = hid._persistent_levels(terms, refs)
+        reference = [*physics_levels(model, terms, refs, hid.gains)]
+        for level in hid.hierarchy.levels:
+            tasks = []
+            for entry in level:
+                rows = entry.task.compute(model, terms, refs, hid.gains)
+                tasks.append(EqualityTask(entry.name, rows.A, rows.b, entry.weight))
+            reference.append(Level(equalities=tuple(tasks)))
+        reference.append(hid._regularization)
+        fast = hid.build(terms, refs).levels
         assert len(fast) == len(reference)
         for k, (a, b) in enumerate(zip(fast, reference, strict=True)):
             assert [t.name for t in a.equalities] == [t.name for t in b.equalities], k
@@ -273,45 +281,3 @@ def test_equation_pattern_null_space_and_refusal():
     np.testing.assert_allclose(start.x, np.linalg.pinv(A) @ b, atol=1e-12)  # min norm
     A[3, :7] = A[2, :7]  # dependent rows: no shortcut, the cascade's own QR decides
     assert pattern.eliminate(A, b) is None
-
-
-def test_per_tick_records_have_every_field(model):
-    """The records built with controllers.records.frozen_record are whole and immutable."""
-    hid = HierarchicalInverseDynamics(model, get_preset(model.spec.default_hierarchy))
-    q, v = _random_state(model, 14)
-    terms = model.compute(q, v)
-    omega = np.sqrt(9.81 / model.spec.com_height_m)
-    refs = TaskReferences(
-        ("left", "right"), terms.p_com_world[:2], model.spec.com_height_m, omega, q[7:]
-    )
-    result = hid.solve(terms, refs)
-    start = hid._physics.null_space_start()
-    for record in (terms, terms.feet["left"], result, result.cascade, start):
-        names = {f.name for f in dataclasses.fields(record)}
-        assert names <= set(vars(record)), type(record).__name__
-        with pytest.raises(dataclasses.FrozenInstanceError):
-            setattr(record, next(iter(names)), None)
-    assert result.cascade.levels[0].method == "eliminated"
-
-
-@pytest.mark.parametrize("stance_feet", [2, 1])  # standing first, then the first step
-def test_walking_tick_records_have_every_field(stance_feet):
-    """The walking loop's per-tick records (frozen_record) are whole and immutable too."""
-    from dcm_stepping.demo.experiments.scenarios import build_simulation, scenario_config
-
-    sim = build_simulation(scenario_config("walk", duration_s=3.0))
-    for _ in range(3000):
-        report = sim.step()
-        if len(report.output.gait.stance_sides) == stance_feet:
-            break
-    out = report.output
-    assert len(out.gait.stance_sides) == stance_feet
-    records = [report, out, out.timing, out.cop, out.gait, out.hid]
-    if out.gait.adjustment is not None:
-        records += [out.gait.adjustment, out.gait.swing]
-    assert (out.gait.adjustment is not None) == (len(out.gait.stance_sides) == 1)
-    for record in records:
-        names = {f.name for f in dataclasses.fields(record)}
-        assert names == set(vars(record)), type(record).__name__
-        with pytest.raises(dataclasses.FrozenInstanceError):
-            setattr(record, next(iter(names)), None)

@@ -24,7 +24,8 @@ import threading
 import time
 
 import numpy as np
-from dcm_stepping.controllers.hid.hierarchy import PRESETS, TASK_NAMES
+from dcm_stepping.controllers.hid.hierarchy import PRESETS
+from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES, GaitParameters
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import SimThread
@@ -149,7 +150,8 @@ def random_command(rng: random.Random, body_weight_n: float):
         return cmd.SetHierarchyPreset(_pick(rng, *PRESETS, "best", None))
     if kind == "rank":
         return cmd.SetTaskRank(
-            _pick(rng, *TASK_NAMES, "arms"), _pick(rng, None, 1, 2, 3, 4, 0, 7, -1, True, 1.5, "1")
+            _pick(rng, *(t.name for t in MOTION_TASKS), "arms"),
+            _pick(rng, None, 1, 2, 3, 4, 0, 7, -1, True, 1.5, "1"),
         )
     if kind == "speed":
         return cmd.SetSpeed(_number(rng, *cmd.SPEED_RANGE))

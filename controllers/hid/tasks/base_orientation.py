@@ -1,0 +1,36 @@
+"""The base orientation task (Eq. 16): the upper body kept upright (or at a desired yaw).
+
+The free flyer's angular rows of q'' are the base's angular acceleration in its own frame, so
+J_base = [0 I 0] and J_base' q' = 0; the error is the rotation vector (quaternion log), taken
+in the base frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from dcm_stepping.controllers.hid.tasks.task import Task, orientation_error_world
+from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
+
+
+@dataclass(frozen=True)
+class BaseOrientationTask(Task):
+    """w'_base = Kp e_base - Kd w_base, in the base frame (Eq. 16)."""
+
+    name = "base_orientation"
+    equation = "Eq. 16"
+    hint = "upright base (Eq. 16)"
+
+    def rows(self, model: WholeBodyModel) -> int:
+        return 3
+
+    def fill(self, A, b, model, terms, refs, gains) -> None:
+        A[:] = 0.0
+        A[:, 3:6] = np.eye(3)
+        rotation_desired = refs.rotation_world_base
+        if rotation_desired is None:
+            rotation_desired = np.eye(3)
+        error_world = orientation_error_world(terms.rotation_world_base, rotation_desired)
+        error_base = terms.rotation_world_base.T @ error_world
+        b[:] = gains.base_kp * error_base - gains.base_kd * terms.omega_base_local

@@ -1,0 +1,30 @@
+"""The joint posture task (Eq. 15): every actuated joint pulled to its nominal angle by a PD."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from dcm_stepping.controllers.hid.tasks.task import Task
+from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
+
+
+@dataclass(frozen=True)
+class PostureTask(Task):
+    """q''_a = Kp (q_d - q_a) - Kd q'_a on the actuated joints a (Eq. 15)."""
+
+    name = "posture"
+    equation = "Eq. 15"
+    hint = "joint posture (Eq. 15)"
+
+    def rows(self, model: WholeBodyModel) -> int:
+        return len(model.v_index_actuated)
+
+    def fill(self, A, b, model, terms, refs, gains) -> None:
+        actuated = model.v_index_actuated  # rows of q'' (and of v)
+        joints = actuated - 6  # the same joints in q's joint part
+        A[:] = 0.0
+        A[np.arange(len(actuated)), actuated] = 1.0
+        q_joint = terms.q[7:][joints]
+        q_desired = np.asarray(refs.posture_joint_positions_rad)[joints]
+        b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[actuated]
