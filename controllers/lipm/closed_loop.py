@@ -32,7 +32,7 @@ from dcm_stepping.controllers.planning.swing import SwingParameters, SwingTrajec
 
 
 @dataclass(frozen=True)
-class Push:
+class LipmPush:
     """An external push: a velocity change (m/s, world) spread over ``duration_s`` (0: impulse)."""
 
     start_time_s: float
@@ -52,7 +52,7 @@ class Push:
         duration_s: float,
         direction_world,
         gravity_mps2: float = STANDARD_GRAVITY_MPS2,
-    ) -> Push:
+    ) -> LipmPush:
         """A force of ``fraction_of_weight`` times the body weight along ``direction_world``."""
         direction = as_vector2(direction_world, "direction_world")
         dv = direction / np.linalg.norm(direction) * fraction_of_weight * gravity_mps2 * duration_s
@@ -68,7 +68,7 @@ class LipmSimulator:
         com_world,
         com_velocity_world,
         time_step_s: float = 0.001,
-        pushes: tuple[Push, ...] = (),
+        pushes: tuple[LipmPush, ...] = (),
     ):
         self.omega = float(omega)
         self.time_step_s = check_step_duration(time_step_s)
@@ -169,7 +169,7 @@ def run_closed_loop(
     footsteps: FootstepPlan,
     config: ClosedLoopConfig,
     duration_s: float,
-    pushes: tuple[Push, ...] = (),
+    pushes: tuple[LipmPush, ...] = (),
     initial_dcm_offset_world=(0.0, 0.0),
     initial_com_world=None,
 ) -> ClosedLoopLog:

@@ -18,9 +18,9 @@ from typing import Literal
 
 import numpy as np
 from dcm_stepping.controllers.lipm.pendulum import as_vector2
+from dcm_stepping.robots.spec import SIDES
 
 Side = Literal["left", "right"]
-SIDES: tuple[str, ...] = ("left", "right")
 
 
 def other_side(side: str) -> str:
@@ -86,6 +86,17 @@ class GaitPattern:
         steps = max(i if x_index is None else x_index, 0)
         x0, y0 = self.origin_world
         return Footprint((x0 + steps * self.step_length_m, y0 + lateral), side, i)
+
+    def preview_world(self, stance_world, n: int, stopping: bool = False) -> np.ndarray:
+        """u_0 .. u_n, shape (n + 1, 2): the stance foot where it stands, then footprints 1..n
+        of this pattern (the footprints Eq. 4-5 preview). ``stopping``: footprint 1 beside
+        footprint 0 (the feet side by side), and the DCM's end midway between them."""
+        u_0 = as_vector2(stance_world, "stance_world")
+        if not stopping:
+            ahead = [self.footprint(k).position_world for k in range(1, n + 1)]
+            return np.array([u_0, *ahead])
+        u_1 = self.footprint(1, x_index=0).position_world
+        return np.array([u_0, u_1, *[0.5 * (u_0 + u_1)] * (n - 1)])
 
 
 @dataclass(frozen=True)

@@ -37,7 +37,7 @@ from dcm_stepping.controllers.planning.dcm_control import (
 )
 from dcm_stepping.controllers.planning.dcm_move import DcmMove
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
-from dcm_stepping.controllers.planning.footsteps import other_side
+from dcm_stepping.controllers.planning.footsteps import GaitPattern, other_side
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
 from dcm_stepping.controllers.planning.step_adjustment import (
@@ -182,21 +182,10 @@ class GaitScheduler:
     def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
         """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""
         p = self.parameters
-        footprints = [np.asarray(stance_xy, dtype=float)]
-        side = stance_side
-        for k in range(1, self.n_preview_steps + 1):
-            side = other_side(side)
-            lateral = 0.5 * p.step_width_m * (1.0 if side == "left" else -1.0)
-            if self._stopping:
-                if k == 1:
-                    footprints.append(np.array([self._anchor_x, self.line_y + lateral]))
-                else:
-                    footprints.append(0.5 * (footprints[0] + footprints[1]))
-                continue
-            footprints.append(
-                np.array([self._anchor_x + k * p.step_length_m, self.line_y + lateral])
-            )
-        return np.array(footprints)
+        pattern = GaitPattern(
+            p.step_length_m, p.step_width_m, stance_side, (self._anchor_x, self.line_y)
+        )
+        return pattern.preview_world(stance_xy, self.n_preview_steps, self._stopping)
 
     def _start_transfer(self, t_s: float, p_feet_world) -> None:
         self._stopping = False

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.lipm.closed_loop import LipmSimulator, Push
+from dcm_stepping.controllers.lipm.closed_loop import LipmPush, LipmSimulator
 from dcm_stepping.controllers.lipm.pendulum import (
     com_acceleration,
     com_velocity_from_dcm,
@@ -86,7 +86,7 @@ def test_propagate_rejects_negative_time():
 
 def test_simulator_push_is_exact_and_gives_the_velocity_change():
     """A 10 % body-weight push over 0.3 s: exact against integration, Delta v = 0.2943 m/s."""
-    push = Push.from_force_fraction(0.1, 0.1, 0.3, (0.0, 1.0))
+    push = LipmPush.from_force_fraction(0.1, 0.1, 0.3, (0.0, 1.0))
     assert push.delta_velocity_world[1] == pytest.approx(0.2943, abs=1e-12)
     u = np.array([0.0, 0.0])
     sim = LipmSimulator(OMEGA, [0.01, 0.0], [0.0, 0.0], 0.001, (push,))
@@ -100,7 +100,7 @@ def test_simulator_push_is_exact_and_gives_the_velocity_change():
 
 
 def test_simulator_impulse_changes_velocity_only():
-    sim = LipmSimulator(OMEGA, [0.0, 0.0], [0.0, 0.0], 0.001, (Push(0.0, (0.0, 0.29)),))
+    sim = LipmSimulator(OMEGA, [0.0, 0.0], [0.0, 0.0], 0.001, (LipmPush(0.0, (0.0, 0.29)),))
     sim.step(sim.com_world)
     ref = propagate([0.0, 0.0], dcm_from_com([0, 0], [0, 0.29], OMEGA), [0, 0], OMEGA, 0.001)
     np.testing.assert_allclose(sim.com_velocity_world, ref.com_velocity_world, atol=1e-15)

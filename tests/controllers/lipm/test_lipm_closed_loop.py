@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, Push, run_closed_loop
+from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, LipmPush, run_closed_loop
 from dcm_stepping.controllers.planning.footsteps import in_place_plan, walking_plan
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentParameters
 
@@ -29,7 +29,7 @@ def walk_with_push(direction_y, step_adjustment=True, duration_s=5.0):
         dcm_gain_per_s=3.0,
         step_adjustment=StepAdjustmentParameters(mode=step_adjustment),
     )
-    push = Push.from_force_fraction(PUSH_STEP * WALK_T + 0.15, 0.1, 0.3, (0.0, direction_y))
+    push = LipmPush.from_force_fraction(PUSH_STEP * WALK_T + 0.15, 0.1, 0.3, (0.0, direction_y))
     return run_closed_loop(walking_plan(0.2, 0.2, None), cfg, duration_s, pushes=(push,))
 
 

@@ -130,3 +130,19 @@ def test_footprint_is_immutable_and_validated():
         Footprint((0.0, 0.1), "middle", 0)
     with pytest.raises(ValueError, match="step_index"):
         FootstepPlan((Footprint((0, 0), "left", 1),), Footprint((0, 0), "right", -1))
+
+
+def test_preview_of_a_pattern_walking_and_stopping():
+    """The footprints the gait previews (Eq. 4-5) come from the gait pattern: u_0 where the
+    stance foot stands, then one step length and the step width apart; a stop puts u_1 beside
+    u_0 and ends the DCM between the feet."""
+    from dcm_stepping.controllers.planning.footsteps import GaitPattern
+
+    pattern = GaitPattern(0.15, 0.2, "left", (1.0, 0.05))
+    u = pattern.preview_world([1.01, 0.14], 3)
+    np.testing.assert_allclose(
+        u, [[1.01, 0.14], [1.15, -0.05], [1.30, 0.15], [1.45, -0.05]], atol=1e-12
+    )
+    stop = pattern.preview_world([1.01, 0.14], 3, stopping=True)
+    np.testing.assert_allclose(stop[1], [1.0, -0.05], atol=1e-12)
+    np.testing.assert_allclose(stop[2:], [[1.005, 0.045]] * 2, atol=1e-12)
