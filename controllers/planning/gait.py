@@ -299,8 +299,15 @@ class GaitScheduler:
         plan = self._plan
         swing_side = other_side(self._stance_side)
         parameters = self._step_adjustment_parameters()
+        last = self._last_adjustment
         if parameters.mode is StepAdjustmentMode.TIMING:
             adjustment = self._adjust_step_and_timing(t_step, dcm_world)
+        elif (
+            last is not None
+            and last.mode is parameters.mode
+            and not self._swing.can_retarget(t_step)
+        ):
+            adjustment = last  # the swing's freeze: the landing point decided last is executed
         else:
             adjustment = adjust_step(
                 plan, dcm_world, t_step, parameters, swing_side, self._region_world

@@ -100,3 +100,30 @@ def test_smaller_pushes_at_other_moments_are_recovered_too(force_fraction, push_
     m = scenario_metrics(run_scenario(config))
     assert not m["fell"], m["fall_reason"]
     assert m["dcm_error_two_steps_after_push_m"] < 0.02
+
+
+@pytest.mark.parametrize("mode", ["location", "timing"])
+def test_recorded_landing_point_is_the_executed_one(mode):
+    """In the swing's last part (the freeze) the foot no longer re-targets; the landing point
+    the gait reports there is the one the foot goes to, not a new wish it will not execute."""
+    from dcm_stepping.demo.experiments.scenarios import build_simulation
+
+    config = scenario_config("walk-push", step_adjustment=mode, duration_s=4.0)
+    sim = build_simulation(config)
+    sim.push(config.push())
+    frozen_landings, step_end_swing = {}, {}
+    for _ in range(4000):
+        report = sim.step()
+        assert not report.fall.fell
+        gait = report.output.gait
+        if gait.adjustment is None:
+            continue
+        swing = sim.controller.gait._swing
+        if not swing.can_retarget(gait.time_in_phase_s):
+            frozen_landings.setdefault(gait.step_index, []).append(gait.adjustment.landing_world)
+            step_end_swing[gait.step_index] = swing.target_world[:2]
+    assert len(frozen_landings) >= 5
+    for step, landings in frozen_landings.items():
+        np.testing.assert_array_equal(np.ptp(landings, axis=0), 0.0, err_msg=f"step {step}")
+        # the executed target differs from the last decision by less than a re-target
+        assert np.linalg.norm(landings[-1] - step_end_swing[step]) <= 5e-4 + 1e-12
