@@ -68,13 +68,15 @@ class HidProblem:
             tasks = [f"{t.name} ({t.A.shape[0]} rows, w={t.weight[0]:g})" for t in level.equalities]
             tasks += [f"{t.name} ({t.C.shape[0]} rows, inequalities)" for t in level.inequalities]
             lines.append(f"{label}: {', '.join(tasks)}")
-            if outcome is not None and outcome.method not in ("empty", "skipped"):
-                lines.append(
-                    f"    {outcome.method}: |A x - b| = {outcome.equality_residual_norm:.2g}, "
-                    f"slack {outcome.inequality_slack_norm:.2g}"
-                )
-            elif outcome is not None:
-                lines.append(f"    {outcome.method}")
+            if outcome is None:
+                continue
+            how = [outcome.method]
+            if outcome.method not in ("empty", "skipped"):
+                if level.equalities:
+                    how.append(f"|A x - b| = {outcome.equality_residual_norm:.2g}")
+                if level.inequalities:
+                    how.append(f"slack {outcome.inequality_slack_norm:.2g}")
+            lines.append("    " + ", ".join(how))
         return "\n".join(lines)
 
 
