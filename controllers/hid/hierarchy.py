@@ -143,10 +143,9 @@ def _task_name(task: str | Task) -> str:
 PRESETS: dict[str, Hierarchy] = {
     # Sec. V-A, active ankles: DCM (CoM) and foot tasks at rank 1, posture (and in the paper
     # the base) at rank 2. Here the base orientation sits at rank 1 with a small weight: a
-    # CoM-only rank 1 takes whatever angular momentum it wants, the whole-body CoP drifts to
-    # the sole's edge and the DCM error and step modifications of undisturbed walking grow
-    # about 5-fold (measured: 6.7 mm and 31 mm against 0.9 mm and 6.6 mm over 5 s of `walk`).
-    # Move it to rank 2 in the web page to see the paper's literal hierarchy.
+    # CoM-only rank 1 takes whatever angular momentum it wants, and the whole-body CoP drifts
+    # to the sole's edge (CHANGELOG.md has the measurements). Move it to rank 2 in the web page to see the
+    # paper's literal hierarchy.
     "dcm-first": Hierarchy(
         "dcm-first",
         (
@@ -162,9 +161,9 @@ PRESETS: dict[str, Hierarchy] = {
     # here is the upper body's (Eq. 16: the base kept upright) and the joint posture (Eq. 15)
     # fills rank 2. With the joint posture at rank 1 (the literal reading) every motor is held:
     # the robot pivots on its ankle like one rigid body, and after each adjusted landing the
-    # posture task pulls the new stance leg back to its nominal angles and kicks the DCM; it
-    # then fell within 3-6 steps at every step time from 0.5 to 0.75 s, with step adjustment.
-    # The swing foot outweighs the base (10:1), so that it lands where step adjustment asks.
+    # posture task pulls the new stance leg back to its nominal angles and kicks the DCM
+    # (CHANGELOG.md has the measurements). The swing foot outweighs the base (10:1), so that it lands
+    # where step adjustment asks.
     "posture-first": Hierarchy(
         "posture-first",
         (

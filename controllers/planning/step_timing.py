@@ -32,10 +32,7 @@ With it the paper's step adjustment is this QP's solution whenever no bound is a
 alpha_u = 0: tau = tau_nom, and u_T is Eq. 7's footprint (tested). The step time would then move
 only when the landing region binds. The default alpha_u > 0 (as in T-RO 2020) makes a large
 step cost something, so that a push is answered by a somewhat smaller step and a shorter (or
-longer) one together. In a coarse sweep of forward and backward pushes on the home-made robot
-(three moments of the step, bisection to 0.02 of body weight) the backward threshold was 0.094
-with location alone, 0.113 with alpha_u = 0 and 0.131 with alpha_u = 100; the full push map
-(README) has 0.103 and 0.131. An undisturbed walk keeps T within 1e-3 of nominal. With one
+longer) one together (the README's push map compares the modes). With one
 previewed step left there is no xi_{0,i+2}: b_nom = 0, the foot lands on the predicted DCM, as
 in :func:`controllers.planning.step_adjustment.adjust_step`.
 
