@@ -144,8 +144,8 @@ PRESETS: dict[str, Hierarchy] = {
     # Sec. V-A, active ankles: DCM (CoM) and foot tasks at rank 1, posture (and in the paper
     # the base) at rank 2. Here the base orientation sits at rank 1 with a small weight: a
     # CoM-only rank 1 takes whatever angular momentum it wants, and the whole-body CoP drifts
-    # to the sole's edge (CHANGELOG.md has the measurements). Move it to rank 2 in the web page to see the
-    # paper's literal hierarchy.
+    # to the sole's edge (CHANGELOG.md has the measurements). Move it to rank 2 in the web page
+    # to see the paper's literal hierarchy.
     "dcm-first": Hierarchy(
         "dcm-first",
         (
@@ -159,11 +159,11 @@ PRESETS: dict[str, Hierarchy] = {
     ),
     # Sec. V-B, passive ankles: foot tasks and posture at rank 1, no DCM task at all. "Posture"
     # here is the upper body's (Eq. 16: the base kept upright) and the joint posture (Eq. 15)
-    # fills rank 2. With the joint posture at rank 1 (the literal reading) every motor is held:
-    # the robot pivots on its ankle like one rigid body, and after each adjusted landing the
-    # posture task pulls the new stance leg back to its nominal angles and kicks the DCM
-    # (CHANGELOG.md has the measurements). The swing foot outweighs the base (10:1), so that it lands
-    # where step adjustment asks.
+    # fills rank 2. With the joint posture at rank 1 (the literal reading) every motor is held: the
+    # robot pivots on its ankle like one rigid body, and after each adjusted landing the posture
+    # task pulls the new stance leg back to its nominal angles and kicks the DCM (CHANGELOG.md has
+    # the measurements). The swing foot outweighs the base (10:1), so that it lands where step
+    # adjustment asks.
     "posture-first": Hierarchy(
         "posture-first",
         (

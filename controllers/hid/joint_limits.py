@@ -6,11 +6,11 @@ critically damped second-order system and never overshoots it by much:
     Kp (q_min - q) - Kd min(q', 0) <= q'' <= Kp (q_max - q) - Kd max(q', 0)
 
 with Kp = 400 /s^2 and Kd = 40 /s (20 rad/s), each bound only within 0.1 rad of its limit and
-damped only for motion towards it: a joint closing on its limit is braked before it gets there;
-one past it is pushed back. Bounds everywhere, damped both ways, would ask for more braking
-than the torque limits give after hard landings (joint velocities of several rad/s far from any
-limit) and make rank 0 infeasible. The rows are q'' of the actuated joints, the same every tick; only the bounds
-change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
+damped only for motion towards it: a joint closing on its limit is braked before it gets there; one
+past it is pushed back. Bounds everywhere, damped both ways, would ask for more braking than the
+torque limits give after hard landings (joint velocities of several rad/s far from any limit) and
+make rank 0 infeasible. The rows are q'' of the actuated joints, the same every tick; only the
+bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
 """
 
 from __future__ import annotations
