@@ -9,8 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-from dcm_stepping.controllers.hid.tasks.task import Task, orientation_error_world
+from dcm_stepping.controllers.hid.tasks.task import IDENTITY_3, Task, orientation_error_world
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 
 
@@ -26,11 +25,10 @@ class BaseOrientationTask(Task):
         return 3
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        A[:] = 0.0
-        A[:, 3:6] = np.eye(3)
+        A[:, 3:6] = IDENTITY_3  # J_base = [0 I 0]
         rotation_desired = refs.rotation_world_base
-        if rotation_desired is None:
-            rotation_desired = np.eye(3)
+        if rotation_desired is None:  # upright
+            rotation_desired = IDENTITY_3
         error_world = orientation_error_world(terms.rotation_world_base, rotation_desired)
         error_base = terms.rotation_world_base.T @ error_world
         b[:] = gains.base_kp * error_base - gains.base_kd * terms.omega_base_local

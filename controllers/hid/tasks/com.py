@@ -41,8 +41,7 @@ class ComTask(Task):
         return 3
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        A[:, : model.nv] = terms.com_jacobian
-        A[:, model.nv :] = 0.0
+        A[:, : model.nv] = terms.com_jacobian  # the wrench columns stay 0
         b[:] = com_reference_acceleration(terms, refs, gains) - terms.com_drift
 
 
@@ -59,5 +58,4 @@ class ComHeightTask(Task):
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
         A[0, : model.nv] = terms.com_jacobian[2]
-        A[0, model.nv :] = 0.0
         b[0] = com_height_acceleration(terms, refs, gains) - terms.com_drift[2]

@@ -23,8 +23,7 @@ class PostureTask(Task):
     def fill(self, A, b, model, terms, refs, gains) -> None:
         actuated = model.v_index_actuated  # rows of q'' (and of v)
         joints = actuated - 6  # the same joints in q's joint part
-        A[:] = 0.0
-        A[np.arange(len(actuated)), actuated] = 1.0
+        A[np.arange(len(actuated)), actuated] = 1.0  # J_posture selects q''_a
         q_joint = terms.q[7:][joints]
         q_desired = np.asarray(refs.posture_joint_positions_rad)[joints]
         b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[actuated]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from dcm_stepping.controllers.hid.tasks.task import Task, orientation_error_world
+from dcm_stepping.controllers.hid.tasks.task import IDENTITY_3, Task, orientation_error_world
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 
 
@@ -38,9 +38,9 @@ class SwingFootTask(Task):
         return 6 if model.spec.has_ankle_torque else 3
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        A[:] = 0.0
         side = refs.swing_side
         if side is None:  # double support: 0 = 0
+            A[:] = 0.0
             b[:] = 0.0
             return
         nv = model.nv
@@ -62,8 +62,8 @@ class SwingFootTask(Task):
             )
             b[:3] -= drift_linear
             rotation_desired = refs.rotation_world_swing
-            if rotation_desired is None:
-                rotation_desired = np.eye(3)
+            if rotation_desired is None:  # a level sole
+                rotation_desired = IDENTITY_3
             error = orientation_error_world(foot.rotation_world_sole, rotation_desired)
             A[3:, :nv] = J_angular
             b[3:] = kp * error - kd * omega - drift_angular

@@ -54,7 +54,10 @@ class Task(ABC):
         refs: TaskReferences,
         gains: TaskGains,
     ) -> None:
-        """Write this tick's rows into A (rows x n_variables) and b (rows), every entry."""
+        """Write this tick's rows into A (rows x n_variables) and b (rows).
+
+        A and b hold this task's rows of the previous tick (zeros the first time; no other
+        task writes them): entries that never change need not be written again."""
 
     def compute(
         self,
@@ -68,6 +71,10 @@ class Task(ABC):
         A, b = np.zeros((rows, model.n_variables)), np.zeros(rows)
         self.fill(A, b, model, terms, refs, gains)
         return TaskMap(self.name, A, b)
+
+
+IDENTITY_3 = np.eye(3)
+IDENTITY_3.flags.writeable = False
 
 
 def orientation_error_world(
