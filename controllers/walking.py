@@ -39,7 +39,7 @@ from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
-from dcm_stepping.controllers.lipm.pendulum import natural_frequency
+from dcm_stepping.controllers.lipm.pendulum import dcm_from_com, natural_frequency
 from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_control
 from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
@@ -183,8 +183,7 @@ class WalkingController:
         terms = self.model.compute(q, v)
         t1 = time.perf_counter()
         p_com, v_com = terms.p_com_world, terms.v_com_world
-        (x, y, _), (v_x, v_y, _) = p_com.tolist(), v_com.tolist()
-        dcm = np.array([x + v_x / self.omega, y + v_y / self.omega])  # Eq. 2: xi = x + x' / w0
+        dcm = dcm_from_com(p_com[:2], v_com[:2], self.omega)  # Eq. 2: xi = x + x' / w0
         p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
         heading = 0.0  # the plan's frame
         if self.spec.reach.frame == "heading":

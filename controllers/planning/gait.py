@@ -25,7 +25,6 @@ and step adjustment at once (the next tick).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -137,7 +136,7 @@ class GaitScheduler:
         self._step_duration_s = self.parameters.step_duration_s  # T of the current step
         self._region_world: WorldRegion | None = None
         self._heading_rad = 0.0
-        self._hull: tuple[list[float], PolygonSupport] | None = None  # feet xy, their hull
+        self._hull: tuple[np.ndarray, PolygonSupport] | None = None  # feet xy (4,), their hull
 
     def update(
         self,
@@ -284,12 +283,10 @@ class GaitScheduler:
     def _double_support(self, p_feet_world) -> PolygonSupport:
         """The hull of both soles, rebuilt only when a sole moved by more than
         HULL_REUSE_M since it was last built (standing feet barely move)."""
-        feet = p_feet_world["left"].tolist()[:2] + p_feet_world["right"].tolist()[:2]
+        feet = np.concatenate((p_feet_world["left"][:2], p_feet_world["right"][:2]))
         cached = self._hull
-        if cached is not None:
-            moved = max(abs(a - b) for a, b in zip(cached[0], feet, strict=True))
-            if moved <= HULL_REUSE_M:
-                return cached[1]
+        if cached is not None and np.max(np.abs(cached[0] - feet)) <= HULL_REUSE_M:
+            return cached[1]
         hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
         self._hull = (feet, hull)
         return hull
@@ -312,9 +309,8 @@ class GaitScheduler:
             adjustment = adjust_step(
                 plan, dcm_world, t_step, parameters, swing_side, self._region_world
             )
-            if math.hypot(*(adjustment.landing_world - self._swing.target_world[:2])) > (
-                RETARGET_THRESHOLD_M
-            ):
+            moved = np.linalg.norm(adjustment.landing_world - self._swing.target_world[:2])
+            if moved > RETARGET_THRESHOLD_M:
                 self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
@@ -356,7 +352,7 @@ class GaitScheduler:
             current_step_duration_s=self._step_duration_s,
         )
         big_t = adjustment.step_duration_s
-        moved = math.hypot(*(adjustment.landing_world - swing.target_world[:2]))
+        moved = np.linalg.norm(adjustment.landing_world - swing.target_world[:2])
         if abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
             self._swing = swing.retimed(t_step, adjustment.landing_world, big_t)
         elif moved > RETARGET_THRESHOLD_M:
