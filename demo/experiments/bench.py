@@ -1,7 +1,7 @@
 """`dcm-stepping bench`: where the wall time of the closed loop goes, scenario by scenario.
 
-In one process and one sitting, each of the scenarios ``stand``, ``walk`` and ``step-in-place``
-runs headless (MuJoCo at 1 ms, the controller every tick) with the lines of
+In one process and one sitting, each of the scenarios (``stand``, ``walk``, ``walk-timing``,
+``step-in-place``) runs headless (MuJoCo at 1 ms, the controller every tick) with the lines of
 :meth:`demo.sim.simulation.Simulation.step` replicated here, so that the state conversion and
 ``mj_step`` are timed on their own. Per tick it keeps the wall time of: the state conversion
 (MuJoCo -> Pinocchio), the Pinocchio terms, the gait, the task assembly, the QP cascade (all
@@ -37,9 +37,9 @@ import mujoco
 import numpy as np
 
 BENCH_SCENARIOS = ("stand", "walk", "walk-timing", "step-in-place")
-# The passive robot falls 1.9 s after its first lift-off without step adjustment (README,
-# experiment B); the bench times it stepping with step adjustment on, so that a run of any
-# length measures the steady loop and not a fall.
+# The passive robot falls without step adjustment (README, experiment B); the bench times it
+# stepping with step adjustment on, so that a run of any length measures the steady loop and
+# not a fall.
 BENCH_OVERRIDES = {"step-in-place": {"step_adjustment": "location"}}
 # bench-only names: a scenario with other settings (name -> scenario, overrides)
 BENCH_VARIANTS = {"walk-timing": ("walk", {"step_adjustment": "timing"})}

@@ -1,8 +1,8 @@
 """Fig. 5a, looked for: can the passive robot step in place without step adjustment?
 
 The paper shows its passive-ankle robot on a lateral limit cycle at a tuned step time T, lost at
-T x 1.5 (Fig. 5a-b). Ours falls about 1.9 s after the first lift-off at every T (README). This
-runs `step-in-place` with step adjustment off, one change at a time, at several T:
+T x 1.5 (Fig. 5a-b). Ours falls without step adjustment at every T (README). This runs
+`step-in-place` with step adjustment off, one change at a time, at several T:
 
 - ``clock``: the baseline (the support switches when T is up, as in the paper);
 - ``touchdown``: the support switches when the swing sole comes down (controllers.planning.gait);

@@ -29,11 +29,9 @@ from dcm_stepping.robots.model import load_robot
 from dcm_stepping.robots.spec import get_robot_spec
 
 GRAVITY_MPS2 = 9.81
-# Passive stepping. The sweep (`python -m dcm_stepping.demo.experiments.timing_sweep`) found no
-# natural limit cycle: without step adjustment the robot falls about 1.9 s after its first lift-off
-# at every T from 0.3 to 0.9 s (README). 0.5 s (the passive robot's spec: gait.step_duration_s), the
-# middle of the range that step adjustment holds, stands in for the tuned T of Fig. 5a;
-# step-in-place-slow is then 0.75 s.
+# Passive stepping has no natural limit cycle (README, `demo.experiments.timing_sweep`): 0.5 s
+# (the passive robot's spec: gait.step_duration_s), the middle of the range that step
+# adjustment holds, stands in for the tuned T of Fig. 5a; step-in-place-slow is then 0.75 s.
 
 
 def body_weight_n(robot: str) -> float:
