@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, Push, run_closed_loop
+from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, LipmPush, run_closed_loop
 from dcm_stepping.controllers.planning.dcm_plan import plan_dcm
 from dcm_stepping.controllers.planning.footsteps import walking_plan
 from dcm_stepping.controllers.planning.step_adjustment import (
@@ -31,7 +31,7 @@ parser.add_argument("--quick", action="store_true", help="a shorter run (for CI)
 args = parser.parse_args()
 
 T, push_start_s, push_s = 0.5, 1.1, 0.3  # the push ends at 80 % of step 2 (steps start at k T)
-push = Push.from_force_fraction(push_start_s, args.push, push_s, direction_world=(0.0, 1.0))
+push = LipmPush.from_force_fraction(push_start_s, args.push, push_s, direction_world=(0.0, 1.0))
 footsteps = walking_plan(step_length_m=0.15, step_width_m=0.2, n_steps=None)
 logs = {}
 for mode in ("location", "off"):
