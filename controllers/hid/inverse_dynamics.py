@@ -60,23 +60,22 @@ class HidProblem:
     labels: tuple[str, ...]
 
     def describe(self, result: CascadeResult | None = None) -> str:
-        """Level by level: each task, its rows and weight (what the cascade solves); with the
-        cascade's `result` of these levels (read before the next tick), how each level went."""
+        """Level by level, one task a line with its rows and weight (what the cascade solves);
+        with the cascade's `result` of these levels (read before the next tick), how each
+        level was solved and what it left: |A x - b| of its tasks, the slack of its bounds."""
         lines = []
         outcomes = result.levels if result is not None else (None,) * len(self.levels)
         for label, level, outcome in zip(self.labels, self.levels, outcomes, strict=True):
-            tasks = [f"{t.name} ({t.A.shape[0]} rows, w={t.weight[0]:g})" for t in level.equalities]
-            tasks += [f"{t.name} ({t.C.shape[0]} rows, inequalities)" for t in level.inequalities]
-            lines.append(f"{label}: {', '.join(tasks)}")
-            if outcome is None:
-                continue
-            how = [outcome.method]
-            if outcome.method not in ("empty", "skipped"):
+            lines.append(label if outcome is None else f"{label}, {outcome.method}")
+            for task in level.equalities:
+                lines.append(f"  {task.name:22s} {task.A.shape[0]:2d} rows  w {task.weight[0]:g}")
+            for task in level.inequalities:
+                lines.append(f"  {task.name:22s} {task.C.shape[0]:2d} bounds")
+            if outcome is not None and outcome.method not in ("empty", "skipped"):
                 if level.equalities:
-                    how.append(f"|A x - b| = {outcome.equality_residual_norm:.2g}")
+                    lines.append(f"  |A x - b| = {outcome.equality_residual_norm:.2g}")
                 if level.inequalities:
-                    how.append(f"slack {outcome.inequality_slack_norm:.2g}")
-            lines.append("    " + ", ".join(how))
+                    lines.append(f"  slack = {outcome.inequality_slack_norm:.2g}")
         return "\n".join(lines)
 
 

@@ -262,3 +262,23 @@ def test_a_drag_on_the_robot_becomes_a_push_along_it():
     command = cmd.ApplyPush(push.force_n, push.direction_deg, 0.3)
     thread = SimThread("active", preset="walk")
     assert thread.submit(command).accepted
+
+
+def test_the_snapshot_shows_the_cascade_that_was_solved(sim):
+    """The hierarchy panel's text is the HID's built problem: rank 0's two levels, one level
+    per rank with its tasks, the regularisation, each with how it went; an edit shows up."""
+    snapshot = wait(sim, lambda s: s.t_s > 0.1)
+    lines = snapshot.problem.splitlines()
+    labels = [line.split(",")[0] for line in lines if not line.startswith(" ")]
+    assert labels == [
+        "rank 0: equations",
+        "rank 0: inequalities",
+        "rank 1",
+        "rank 2",
+        "regularization",
+    ]
+    assert "rank 0: equations, eliminated" in lines
+    assert any(line.split()[:3] == ["com", "3", "rows"] for line in lines)
+    assert sim.submit(cmd.SetTaskRank("posture", None)).accepted
+    snapshot = wait(sim, lambda s: "posture" not in s.problem)
+    assert "rank 2" not in snapshot.problem
