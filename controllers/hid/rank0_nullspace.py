@@ -18,23 +18,12 @@ shortcut and the cascade solves the level itself, with its rank-revealing QR.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import scipy.linalg.lapack as lapack
-from dcm_stepping.controllers.qp.nullspace import row_norms
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms
 
 PIVOT_TOL = 1e-4
 """Smallest |R_ii| (rows of unit norm) with which the rows count as independent."""
-
-
-@dataclass(frozen=True)
-class NullSpaceStart:
-    """Where the cascade starts instead of solving its first level: x meets that level's
-    equations exactly, the columns of Z (n x r, orthonormal) span their null space."""
-
-    x: np.ndarray
-    Z: np.ndarray
 
 
 class EquationPattern:

@@ -55,8 +55,8 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
-from dcm_stepping.controllers.hid.rank0_nullspace import NullSpaceStart
 from dcm_stepping.controllers.qp.cascade_level import CascadeLevel, CascadeState
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
 from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level, check_levels
 from dcm_stepping.controllers.qp.results import CascadeResult, LevelRecord, LevelResult
 from dcm_stepping.controllers.qp.settings import CascadeSettings, OsqpSettings

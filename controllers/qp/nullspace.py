@@ -19,6 +19,8 @@ set it happens to use.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import scipy.linalg.lapack as lapack
 
@@ -30,6 +32,15 @@ a worse conditioned level goes through the eps-regularised least squares instead
 
 _ONES: dict[int, np.ndarray] = {}
 _ONE = np.intp(1)
+
+
+@dataclass(frozen=True)
+class NullSpaceStart:
+    """Where the cascade starts instead of solving its first level: x meets that level's
+    equations exactly, the columns of Z (n x r, orthonormal) span their null space."""
+
+    x: np.ndarray
+    Z: np.ndarray
 
 
 def row_norms(M: np.ndarray) -> np.ndarray:
