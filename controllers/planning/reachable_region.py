@@ -12,10 +12,10 @@ reach as long as
 with d = (forward, outward) the landing point relative to the stance foot in the heading frame
 (outward: towards the swing foot's side) and k <= 1 the share of the leg length the leg may
 stretch to (a straight knee is a singular, unloadable posture). A no-crossing bound keeps the
-feet apart: outward >= the soles' width plus a margin. The disc is replaced by the inscribed
-regular polygon, so the region is a convex polygon A d <= b: linear constraints for the step
-timing QP (:mod:`controllers.planning.step_timing`), a nearest-point projection for Eq. 8's
-clipping.
+feet apart: outward >= the spec's least separation (`[reach] min_separation_m`). The disc is
+replaced by the inscribed regular polygon, so the region is a convex polygon A d <= b: linear
+constraints for the step timing QP (:mod:`controllers.planning.step_timing`), a nearest-point
+projection for Eq. 8's clipping.
 """
 
 from __future__ import annotations
