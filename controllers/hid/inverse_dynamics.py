@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
@@ -47,8 +47,8 @@ from dcm_stepping.controllers.qp.cascade import (
     EqualityTask,
     Level,
     QPCascade,
+    hierarchy_solver,
 )
-from dcm_stepping.controllers.qp.level import check_backend
 from dcm_stepping.controllers.records import frozen_record
 
 PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
@@ -111,9 +111,9 @@ class HierarchicalInverseDynamics:
 
     def set_qp_solver(self, name: str) -> None:
         """Solve every level with the QP back end `name` ("osqp", or an installed optional
-        extra: "daqp", "proxsuite"); a fresh cascade, so nothing is warm started."""
-        settings = replace(self.cascade.settings, qp_solver=check_backend(name))
-        self.cascade = QPCascade(self.model.n_variables, settings)
+        extra: "daqp", "proxsuite"), or the whole hierarchy in one DAQP call
+        ("daqp-hierarchy"); a fresh solver, so nothing is warm started."""
+        self.cascade = hierarchy_solver(name, self.model.n_variables, self.cascade.settings)
 
     def _persistent_levels(self, terms: WholeBodyTerms, refs: TaskReferences) -> list[Level]:
         """The same levels as `levels`, written into this HID's persistent buffers."""

@@ -18,7 +18,7 @@ def _names(value: str) -> tuple[str, ...]:
 
 
 def add_parser(sub) -> None:
-    from dcm_stepping.controllers.qp.level import available_backends
+    from dcm_stepping.controllers.qp.backends.registry import available_solvers
 
     p = sub.add_parser(
         "bench",
@@ -43,8 +43,8 @@ def add_parser(sub) -> None:
         type=_names,
         default=("osqp",),
         metavar="NAME[,NAME]",
-        help="QP back end(s), side by side when several; installed: "
-        + ", ".join(available_backends()),
+        help="QP back end(s) of the cascade, or the one-call engine daqp-hierarchy; side by side "
+        "when several; installed: " + ", ".join(available_solvers()),
     )
     p.add_argument(
         "--scenarios",
@@ -71,7 +71,7 @@ def add_parser(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from dcm_stepping.controllers.qp.level import check_backend
+    from dcm_stepping.controllers.qp.backends.registry import check_solver
     from dcm_stepping.demo.experiments.bench import (
         BENCH_VARIANTS,
         BenchSettings,
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         if name not in known:
             raise ValueError(f"unknown scenario {name!r}; scenarios: {', '.join(known)}")
     for name in args.qp_solver:
-        check_backend(name)
+        check_solver(name)
     settings = BenchSettings(
         args.duration_s, tuple(args.scenarios), tuple(args.qp_solver), args.repeat, args.robot
     )

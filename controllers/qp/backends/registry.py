@@ -7,11 +7,16 @@ states it) and keeps one problem object per shape (n_z, n_slack, n_rows):
 * ``daqp`` (optional extra, ``pip install daqp``): DAQP's dual active-set method, exact to its
   active set (:mod:`controllers.qp.backends.dense_levels`);
 * ``proxsuite`` (optional extra): ProxQP's dense back end, warm started.
+
+Besides these per-level back ends of the Python cascade, ``daqp-hierarchy`` names an engine
+that solves the whole hierarchy in one call of DAQP's hierarchical mode
+(:mod:`controllers.qp.daqp_hierarchy`); :func:`check_solver` accepts all of them.
 """
 
 from __future__ import annotations
 
 BACKENDS = ("osqp", "daqp", "proxsuite")
+ENGINES = {"daqp-hierarchy": "daqp"}  # whole-hierarchy engines and the module each needs
 OSQP_INFTY = 1e30  # OSQP's infinity (also used to clip the bounds of the other back ends)
 
 
@@ -53,3 +58,26 @@ def problem_class(name: str):
     from dcm_stepping.controllers.qp.backends.dense_levels import DaqpProblem, ProxsuiteProblem
 
     return {"daqp": DaqpProblem, "proxsuite": ProxsuiteProblem}[name]
+
+
+def available_solvers() -> tuple[str, ...]:
+    """The installed per-level back ends, then the installed whole-hierarchy engines."""
+    backends = available_backends()
+    engines = [name for name, module in ENGINES.items() if module in backends]
+    return (*backends, *engines)
+
+
+def check_solver(name: str) -> str:
+    """`name` if it is an installed back end or engine; else a ValueError saying what to do."""
+    module = ENGINES.get(name)
+    if module is None:
+        if name not in BACKENDS:
+            known = ", ".join((*BACKENDS, *ENGINES))
+            raise ValueError(f"unknown QP solver {name!r}; known: {known}")
+        return check_backend(name)
+    if module not in available_backends():
+        raise ValueError(
+            f"QP solver {name!r} needs {module}: pip install {module} "
+            "(or pip install 'dcm-stepping[qp]')"
+        )
+    return name
