@@ -58,8 +58,11 @@ from dcm_stepping.controllers.records import frozen_record
 ENGINE_NAME = "daqp-hierarchy"
 METHOD = "daqp hierarchy"  # LevelResult.method of the levels DAQP solved
 DAQP_RHO_SOFT = 1e-8
-"""DAQP's soft-row weight: a level's violation costs 1 / rho_soft against the tie-breaker
-(1e-9 made DAQP fail on the random hierarchies of the tests; 1e-8 and above did not)."""
+"""DAQP's soft-row weight: a level's violation costs 1 / rho_soft against the tie-breaker.
+1e-9 made DAQP fail on the random hierarchies of the tests. On `step-in-place` DAQP gives up
+on about one tick in six at 1e-8 (the Python cascade solves those), one in thirty at 1e-5; but
+at 1e-5 the levels are kept apart by only five orders of magnitude and the torques of some
+ticks differed from the cascade's by up to 260 N m (at 1e-8: 0.01 N m on `walk`)."""
 
 _SENSE_EQUALITY = 5  # DAQP: active + immutable
 _SENSE_INEQUALITY = 0

@@ -207,3 +207,21 @@ def test_solver_names():
     assert isinstance(cascade, QPCascade) and cascade.settings.qp_solver == "daqp"
     with pytest.raises(ValueError, match="unknown QP solver 'cvx'.*daqp-hierarchy"):
         hierarchy_solver("cvx", 3)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_closing_level_shortcut_agrees_with_the_generic_objective(seed):
+    # c ||x - b||^2 as c I (Level.identity_weight, H = c I in closed form) and as the same
+    # cost written (c / 4) ||2 x - 2 b||^2 (the generic H = (sqrt(W) A Z)^T (sqrt(W) A Z)).
+    rng = np.random.default_rng(400 + seed)
+    n = 10
+    b = rng.standard_normal(n)
+    shortcut = Level(equalities=(EqualityTask("reg", np.eye(n), b, 1e-3),))
+    generic = Level(equalities=(EqualityTask("reg", 2.0 * np.eye(n), 2.0 * b, 2.5e-4),))
+    assert shortcut.identity_weight == 1e-3 and generic.identity_weight is None
+    levels = random_hierarchy(rng, n)[:2]
+    x_short = DaqpHierarchy(n).solve(levels + [shortcut]).x
+    x_generic = DaqpHierarchy(n).solve(levels + [generic]).x
+    np.testing.assert_allclose(x_short, x_generic, atol=1e-6)
+    # and both are the cascade's
+    np.testing.assert_allclose(x_short, QPCascade(n).solve(levels + [shortcut]).x, atol=XTOL)
