@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
@@ -120,12 +120,29 @@ def _view_task(cls, **fields):
     return task
 
 
+@dataclass(frozen=True, eq=False)
+class LevelBuffers:
+    """Where a persistent level's rows live (:meth:`Level.group_from_buffers`): `stacked` holds
+    (A, b, weight, C, lower, upper, slack_weight) as views, `values` the level's A, b and C in
+    its group's block, `bounds` its lower and upper bounds there (None without inequalities)."""
+
+    stacked: tuple[np.ndarray, ...]
+    values: np.ndarray
+    bounds: np.ndarray | None
+    group: BufferGroup
+    n_columns: int
+
+
 @dataclass(frozen=True)
 class Level:
-    """One priority level: weighted equality tasks and slack-relaxed inequality tasks."""
+    """One priority level: weighted equality tasks and slack-relaxed inequality tasks.
+
+    `persistent` is set on a level built on buffers (:meth:`group_from_buffers`): its tasks'
+    arrays are views that the caller overwrites before every solve."""
 
     equalities: tuple[EqualityTask, ...] = ()
     inequalities: tuple[InequalityTask, ...] = ()
+    persistent: LevelBuffers | None = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "equalities", tuple(self.equalities))
@@ -202,13 +219,8 @@ class Level:
                 )
             )
             start += rows
-        level = cls(tuple(eq_tasks), tuple(in_tasks))
-        level.__dict__["stacked"] = (A, b, w, C, lo, hi, sw)
-        level.__dict__["_persistent"] = values
-        level.__dict__["_bounds"] = bounds if m_in else None
-        level.__dict__["_group"] = group
-        level.__dict__["_columns_checked"] = n
-        return level
+        buffers = LevelBuffers((A, b, w, C, lo, hi, sw), values, bounds if m_in else None, group, n)
+        return cls(tuple(eq_tasks), tuple(in_tasks), buffers)
 
     @property
     def buffers(self) -> tuple[np.ndarray, ...]:
@@ -218,7 +230,7 @@ class Level:
 
     @property
     def is_persistent(self) -> bool:
-        return "_persistent" in self.__dict__
+        return self.persistent is not None
 
     def task(self, name: str) -> EqualityTask | InequalityTask:
         """The task called `name`; an unknown name lists this level's tasks."""
@@ -230,7 +242,7 @@ class Level:
 
     def check_columns(self, n: int, index: int) -> None:
         """Raise a ValueError naming the task whose matrix does not have n columns."""
-        if self.__dict__.get("_columns_checked") == n:
+        if n in self._column_counts:
             return
         tasks = [(t, "equality", "A", t.A) for t in self.equalities]
         tasks += [(t, "inequality", "C", t.C) for t in self.inequalities]
@@ -240,7 +252,14 @@ class Level:
                     f"level {index}, {kind} task {task.name!r}: {what} has {matrix.shape[1]} "
                     f"columns, expected n = {n}"
                 )
-        self.__dict__["_columns_checked"] = n
+
+    @cached_property
+    def _column_counts(self) -> frozenset[int]:
+        """The column counts of the level's matrices (one for a well-formed level)."""
+        if self.persistent is not None:
+            return frozenset((self.persistent.n_columns,))
+        counts = {t.A.shape[1] for t in self.equalities} | {t.C.shape[1] for t in self.inequalities}
+        return frozenset(counts) if len(counts) == 1 else frozenset()
 
     def check_finite(self, index: int) -> None:
         """For a persistent level (values written after construction): raise a ValueError
@@ -251,8 +270,7 @@ class Level:
         lower <= upper is the writer's duty: it is only checked, with everything else, once
         the fast test has failed.
         """
-        group = self.__dict__.get("_group")
-        if group is not None and not group.finite():
+        if self.persistent is not None and not self.persistent.group.finite():
             self._check_values(index)
 
     def _check_values(self, index: int) -> None:
@@ -268,13 +286,13 @@ class Level:
         level's buffers change before its next solve, so copies of its two blocks (copy=False:
         no copy, and the rows can be read back only until the level is solved again); a
         constructed level's own (immutable) arrays otherwise."""
-        values = self.__dict__.get("_persistent")
-        if values is None:
+        buffers = self.persistent
+        if buffers is None:
             return (self, None, None, None)
         if not copy:
-            return (self, None, None, self.__dict__["_group"].generation)
-        bounds = self.__dict__["_bounds"]
-        return (self, values.copy(), None if bounds is None else bounds.copy(), None)
+            return (self, None, None, buffers.group.generation)
+        bounds = buffers.bounds
+        return (self, buffers.values.copy(), None if bounds is None else bounds.copy(), None)
 
     @staticmethod
     def snapshot_rows(snapshot: tuple) -> tuple[np.ndarray, ...]:
@@ -282,7 +300,7 @@ class Level:
         level, values, bounds, generation = snapshot
         A, b, _, C, lo, hi, _ = level.stacked
         if values is None:
-            if generation is not None and generation != level.__dict__["_group"].generation:
+            if generation is not None and generation != level.persistent.group.generation:
                 raise RuntimeError(
                     "this persistent level has been solved again since (a cascade with "
                     "copy_rows=False keeps no copy of its rows): read a result's residual "
@@ -314,9 +332,16 @@ class Level:
             return None
         return float(w[0])
 
-    @cached_property
+    @property
     def stacked(self) -> tuple[np.ndarray, ...]:
-        """(A, b, weight, C, lower, upper, slack_weight), the rows of all tasks stacked."""
+        """(A, b, weight, C, lower, upper, slack_weight), the rows of all tasks stacked: a
+        persistent level's buffers (views), a constructed level's copies."""
+        if self.persistent is not None:
+            return self.persistent.stacked
+        return self._stacked_copies
+
+    @cached_property
+    def _stacked_copies(self) -> tuple[np.ndarray, ...]:
         eq, iq = self.equalities, self.inequalities
         n = eq[0].A.shape[1] if eq else (iq[0].C.shape[1] if iq else 0)
 
@@ -361,15 +386,12 @@ def check_levels(levels: Sequence[Level], n: int) -> None:
     at fault. Counts the solve in each group's generation."""
     group = None
     for k, level in enumerate(levels):
-        own = level.__dict__
-        if own.get("_columns_checked") != n:
-            level.check_columns(n, k)
-        level_group = own.get("_group")
-        if level_group is None or level_group is group:
+        level.check_columns(n, k)
+        if level.persistent is None or level.persistent.group is group:
             continue
-        group = level_group
-        level_group.generation += 1
-        if not level_group.finite():  # find the task (a finite sum that overflowed: none)
+        group = level.persistent.group
+        group.generation += 1
+        if not group.finite():  # find the task (a finite sum that overflowed: none)
             for j, other in enumerate(levels):
-                if other.__dict__.get("_group") is level_group:
+                if other.persistent is not None and other.persistent.group is group:
                     other._check_values(j)
