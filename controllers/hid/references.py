@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -23,7 +23,7 @@ class TaskGains:
     stance_damping: float = 0.0  # 1/s: optional damping of a stance foot's residual velocity
 
     def __post_init__(self) -> None:
-        for name, value in self.__dict__.items():
+        for name, value in ((f.name, getattr(self, f.name)) for f in fields(self)):
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"gain {name} must be finite and >= 0, got {value}")
         if not 0 < self.friction_coefficient <= 2:
