@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.experiments.bench import BENCH_SCENARIOS, DEFAULT_DURATION_S
 from dcm_stepping.robots.registry import validate_robot_argument
 
@@ -94,6 +95,7 @@ def run(args: argparse.Namespace) -> int:
     def progress(message: str) -> None:
         print(f"  {message}", file=sys.stderr, flush=True)
 
+    writable_dir(args.out)
     report = run_bench(settings, progress)
     print(format_report(report), end="")
     path = write_report(report, args.out)

@@ -8,6 +8,7 @@ import json
 import sys
 from pathlib import Path
 
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.push_sweep.settings import (
     DEFAULT_MODES,
     DEFAULT_PHASES,
@@ -223,6 +224,7 @@ def run(args: argparse.Namespace) -> int:
     from dcm_stepping.demo.push_sweep.sweep import run_sweep
 
     settings = settings_from_args(args)
+    writable_dir(args.out)
     runner = make_runner(args.workers, args.scheduler)
     modes = "/".join(m.value for m in settings.modes)
     with runner:

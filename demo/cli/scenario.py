@@ -9,6 +9,7 @@ from pathlib import Path
 
 from dcm_stepping.controllers.hid.hierarchy import PRESETS
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.experiments.scenarios import SCENARIOS
 from dcm_stepping.robots.registry import validate_robot_argument
 
@@ -69,6 +70,7 @@ def run(args: argparse.Namespace) -> int:
         push_force_fraction=args.push_force_fraction,
         duration_s=args.duration_s,
     )
+    writable_dir(args.out)
     print(
         f"scenario {config.name}: robot {config.robot}, {config.duration_s:g} s simulated",
         flush=True,

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, TaskEntry
 from dcm_stepping.controllers.walking import WalkingController
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import ScenarioConfig, run_scenario, scenario_config
 from dcm_stepping.demo.sim.simulation import Simulation
@@ -127,6 +128,10 @@ def main(argv: list[str] | None = None) -> int:
         durations = [float(x) for x in args.durations.split(",")]
     except ValueError:
         parser.error(f"--durations must be numbers separated by commas, got {args.durations!r}")
+    try:
+        writable_dir(args.out)
+    except ValueError as error:
+        parser.error(str(error))
     args.out.mkdir(parents=True, exist_ok=True)
     rows = []
     for variant in variants:

@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.robots.registry import spec_path, validate_robot_argument
 
 MEMORY_TARGET_PCT = 10.0
@@ -243,6 +244,7 @@ def run(args: argparse.Namespace) -> int:
         args.fault_interval_s,
         args.web,
     )
+    writable_dir(args.out)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     report = run_soak(settings, progress=lambda line: print(line, flush=True))
     args.out.mkdir(parents=True, exist_ok=True)

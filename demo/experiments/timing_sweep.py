@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
+from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
 
@@ -66,6 +67,10 @@ def main(argv: list[str] | None = None) -> int:
     durations = [float(x) for x in args.durations.split(",")]
     try:
         modes = [StepAdjustmentMode.parse(m) for m in args.step_adjustment.split(",")]
+    except ValueError as error:
+        parser.error(str(error))
+    try:
+        writable_dir(args.out)
     except ValueError as error:
         parser.error(str(error))
     rows = [row for mode in modes for row in sweep(durations, mode, args.duration_s)]

@@ -18,6 +18,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from dcm_stepping.demo.cli.paths import writable_file
 from dcm_stepping.demo.web.presets import WEB_PRESETS
 
 CHROMIUM = "/usr/bin/chromium"
@@ -87,6 +88,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--tab", choices=("Controls", "Plots", "Learn"), default="Plots")
     parser.add_argument("--robot", metavar="NAME|PATH", help="that robot walking, not a preset")
     args = parser.parse_args(argv)
+    try:
+        writable_file(args.out, "out")
+    except ValueError as error:
+        parser.error(str(error))
     try:
         path = take_screenshot(
             args.out, args.preset, args.sim_seconds, tab=args.tab, robot=args.robot
