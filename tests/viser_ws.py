@@ -43,13 +43,22 @@ class ViserWsClient:
     """One page's websocket. `hello` sends the camera message after which viser counts it as a
     connected client (its GUI callbacks run only then)."""
 
-    def __init__(self, port: int, origin: str | None = None, host: str = "127.0.0.1") -> None:
+    def __init__(
+        self,
+        port: int,
+        origin: str | None = None,
+        host: str = "127.0.0.1",
+        token: str | None = None,
+        cookie: str | None = None,
+    ) -> None:
+        """`token`: sent as `?token=` on the websocket URL; `cookie`: a `Cookie` header."""
         self.ws = connect(
-            f"ws://{host}:{port}",
+            f"ws://{host}:{port}" + (f"/?token={token}" if token is not None else ""),
             subprotocols=[f"viser-v{viser.__version__}"],
             origin=origin,
             max_size=None,
             open_timeout=10,
+            additional_headers={"Cookie": cookie} if cookie is not None else None,
         )
         self.controls: dict[str, str] = {}  # label -> uuid (inputs and buttons)
         self.options: dict[str, tuple] = {}  # label -> dropdown options
@@ -58,6 +67,8 @@ class ViserWsClient:
         self.notifications: list[tuple[str, str]] = []  # (title, body)
         self.frames = 0
         self.last: dict[str, dict] = {}  # message type -> the last message of that type
+        self.owners: dict[str, str] = {}  # scene node -> its owner ("": shared, else a page's)
+        self.props: dict[str, dict] = {}  # control uuid -> its properties, updates merged
         self.closed = threading.Event()
         self._lock = threading.Lock()
         self._reader = threading.Thread(target=self._read, name="ws-test-client", daemon=True)
@@ -78,11 +89,16 @@ class ViserWsClient:
     def _note(self, m: dict) -> None:
         kind = m.get("type", "")
         self.last[kind] = m
+        if isinstance(m.get("name"), str) and isinstance(m.get("owner"), str):
+            self.owners[m["name"]] = m["owner"]
         props = m.get("props")
+        if kind == "GuiUpdateMessage" and m.get("uuid") in self.props:
+            self.props[m["uuid"]].update(m.get("updates") or {})
         if kind.startswith("Gui") and kind.endswith("Message") and isinstance(props, dict):
             label = props.get("label")
             if label and kind not in ("GuiFolderMessage", "GuiTabGroupMessage"):
                 self.controls.setdefault(label, m["uuid"])
+                self.props.setdefault(m["uuid"], dict(props))
                 self.kinds.setdefault(label, kind)
                 if "min" in props and "max" in props:
                     self.ranges[label] = (props["min"], props["max"])
@@ -103,6 +119,14 @@ class ViserWsClient:
             time.sleep(0.05)
         assert "Push" in self.controls_snapshot(), "the GUI did not arrive"
         return self
+
+    def disabled(self) -> dict[str, bool]:
+        """label -> whether the page shows that control disabled."""
+        with self._lock:
+            return {
+                label: bool(self.props.get(uuid, {}).get("disabled"))
+                for label, uuid in self.controls.items()
+            }
 
     def controls_snapshot(self) -> dict[str, str]:
         with self._lock:
@@ -135,10 +159,29 @@ class ViserWsClient:
                 "end_screen_pos": (300.0, 240.0),
                 "button": "left",
                 "modifier": None,
-                "owner": "",
+                "owner": self.owners.get(node, ""),  # echoed, as the page does
             }
         )
 
     def close(self) -> None:
         self.ws.close()
         self._reader.join(5.0)
+
+    def __enter__(self) -> ViserWsClient:
+        return self
+
+    def __exit__(self, *_exc) -> None:
+        self.close()
+
+
+def page_view(app, newest: bool = False, timeout_s: float = 20.0):
+    """The `ClientView` of the app's oldest (or newest) page, once its robot is drawn."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        views = sorted(app.views.items())
+        if views:
+            view = views[-1 if newest else 0][1]
+            if view.scene.robot is not None:
+                return view
+        time.sleep(0.05)
+    raise AssertionError("no page view with its robot drawn")

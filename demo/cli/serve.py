@@ -1,8 +1,13 @@
-"""`dcm-stepping serve [--host H] [--port P] [--robot R]`, also plain `dcm-stepping`: the web demo.
+"""`dcm-stepping serve [--host H] [--port P] [--robot R] [--sessions N] [--token T | --no-token]`,
+also plain `dcm-stepping`: the web demo.
 
 Binds 127.0.0.1:8080 unless asked otherwise; when the port is taken, the next free one is used
-and the address printed. A host other than loopback gets a plain warning, since anyone who can
-reach it controls the simulation. No public share link is ever requested. Ctrl-C stops it.
+and the address printed. On a host other than loopback every page needs a token, as in Jupyter:
+a random one is made (or `--token`, else $DCM_STEPPING_TOKEN, is taken) and the address that
+carries it printed, once for the presenter, who drives the shared robot, and once for viewers
+(`--viewer-token`, $DCM_STEPPING_VIEWER_TOKEN), who watch it, or with `--sessions N` get a robot
+of their own while the machine holds them. `--no-token` serves a trusted network without any,
+with a warning: then everyone drives. No public share link is ever requested. Ctrl-C stops it.
 """
 
 from __future__ import annotations
@@ -38,34 +43,70 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="NAME|PATH",
         help="robot at start: a name or a spec file (default active)",
     )
+    p.add_argument(
+        "--sessions",
+        type=int,
+        default=0,
+        metavar="N",
+        help="give up to N pages (viewers; everyone without a token) a robot of their own, while "
+        "every robot keeps up with real time (default 0: one shared robot)",
+    )
+    p.add_argument(
+        "--token",
+        help="the presenter's token (default: $DCM_STEPPING_TOKEN, else a random one on a host "
+        "other than loopback)",
+    )
+    p.add_argument(
+        "--viewer-token",
+        help="the viewers' token (default: $DCM_STEPPING_VIEWER_TOKEN, else a random one)",
+    )
+    p.add_argument(
+        "--no-token",
+        action="store_true",
+        help="ask no token on a host other than loopback (a trusted network only)",
+    )
 
 
-def host_warning(host: str, loopback_hosts: tuple[str, ...]) -> str | None:
-    """The warning for a host other than loopback (None for loopback)."""
-    if host in loopback_hosts:
+def host_warning(host: str, loopback_hosts: tuple[str, ...], token: bool = False) -> str | None:
+    """The warning for a host other than loopback served without a token (None otherwise)."""
+    if host in loopback_hosts or token:
         return None
     return (
-        f"WARNING: serving on {host}: anyone who can reach this address can control the "
-        "simulation. Use --host 127.0.0.1 to keep it local."
+        f"WARNING: serving on {host} without a token: anyone who can reach this address can "
+        "control the simulation. Use --host 127.0.0.1 to keep it local, or drop --no-token."
     )
 
 
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.port <= 65535:
         raise ValueError(f"port must be in [1, 65535], got {args.port}")
+    from dcm_stepping.demo.web.access import Role, make_access
+    from dcm_stepping.demo.web.app import MAX_SESSIONS, DemoApp
+    from dcm_stepping.demo.web.guard import LOOPBACK_NAMES
+
+    if not 0 <= args.sessions <= MAX_SESSIONS:
+        raise ValueError(f"--sessions must be in [0, {MAX_SESSIONS}], got {args.sessions}")
+    loopback = args.host in LOOPBACK_NAMES
+    access = make_access(args.token, args.viewer_token, args.no_token, loopback)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)
-    from dcm_stepping.demo.web.app import LOOPBACK_HOSTS, DemoApp
-
-    warning = host_warning(args.host, LOOPBACK_HOSTS)
+    warning = host_warning(args.host, LOOPBACK_NAMES, token=not access.open)
     if warning:
         print(warning, file=sys.stderr)
-    app = DemoApp(host=args.host, port=args.port, robot=args.robot)
+    app = DemoApp(
+        host=args.host, port=args.port, robot=args.robot, access=access, sessions=args.sessions
+    )
     try:
         app.start()
         if app.port != args.port:
             print(f"port {args.port} is taken; using {app.port} instead")
-        print(f"DCM stepping demo at {app.url}  (Ctrl-C to stop)", flush=True)
+        if access.open:
+            print(f"DCM stepping demo at {app.url}  (Ctrl-C to stop)", flush=True)
+        else:
+            print("DCM stepping demo (Ctrl-C to stop); give out these addresses:")
+            print(f"  presenter: {access.url(app.url, Role.PRESENTER)}")
+            what = "own robots, then watching" if args.sessions else "watching"
+            print(f"  viewers ({what}): {access.url(app.url, Role.VIEWER)}", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:

@@ -2,10 +2,13 @@
 
 Every control sends a command to the simulation thread (`SimThread.submit`), which validates
 it; a refused command shows a notification to the client that sent it and the control goes
-back to the last good value. The push sliders, which only the push button reads, are checked
-against their own range when they change (a page can send any value, not only what a slider
-allows). `sync` keeps the controls equal to the published state (another client, a preset or a
-reset may change it), except a control a user touched a moment ago.
+back to the last good value. Each page has its own panel (`client.gui`); a viewer's panel
+(`read_only`) has every control disabled, and a change that reaches it anyway is refused
+without a command. All callbacks run on viser's event loop (none needs viser's thread pool).
+The push sliders, which only the push button reads, are checked against their own range when
+they change (a page can send any value, not only what a slider allows). `sync` keeps the
+controls equal to the published state (another client, a preset or a reset may change it),
+except a control a user touched a moment ago.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ STEP_ADJUSTMENT_HINT = (
     "off: land on the plan; location: Eq. 6-8 move the landing point; timing: landing point "
     "and step time T (a QP every tick). Takes effect at once"
 )
+VIEW_ONLY = "this page only watches the shared robot: its controls change nothing"
 CHECKBOXES = {
     "walking": ("Walk", "off: finish the step, then stand on both feet"),
 }
@@ -62,13 +66,14 @@ def _same(a, b) -> bool:
 
 
 class Controls:
-    """Builds the GUI folders on `server` and wires them to `sim`."""
+    """Builds the GUI folders on `client` (its own page) and wires them to `sim`."""
 
-    def __init__(self, server: viser.ViserServer, sim: SimThread) -> None:
-        self.server, self.sim = server, sim
+    def __init__(self, client: viser.ClientHandle, sim: SimThread, read_only: bool = False) -> None:
+        self.client, self.sim, self.read_only = client, sim, read_only
         self._synced: dict[str, viser.GuiInputHandle] = {}
         self._read: dict[str, Callable[[Snapshot], object]] = {}
-        gui = server.gui
+        self._buttons: list[viser.GuiButtonHandle] = []
+        gui = client.gui
         snapshot = sim.latest()
         robots = available_robots()
         if snapshot.robot not in robots:  # a robot from a spec file given at start
@@ -86,10 +91,12 @@ class Controls:
                 lambda v: cmd.SwitchRobot(str(v)),
             )
             for preset in WEB_PRESETS.values():
-                button = gui.add_button(preset.title, hint=f"set up '{preset.name}' and reset")
-                button.on_click(self._sender(lambda p=preset.name: cmd.LoadScenario(p)))
-            gui.add_button("Reset", color="red", hint="stand again, same settings").on_click(
-                self._sender(cmd.Reset)
+                self._button(
+                    gui.add_button(preset.title, hint=f"set up '{preset.name}' and reset"),
+                    lambda p=preset.name: cmd.LoadScenario(p),
+                )
+            self._button(
+                gui.add_button("Reset", color="red", hint="stand again, same settings"), cmd.Reset
             )
         with gui.add_folder("Simulation"):
             self._add_synced(
@@ -110,8 +117,9 @@ class Controls:
                 lambda s: s.paused,
                 lambda v: cmd.SetPaused(bool(v)),
             )
-            gui.add_button("Step 10 ms", hint="pause and advance 10 control ticks").on_click(
-                self._sender(lambda: cmd.SingleStep(10))
+            self._button(
+                gui.add_button("Step 10 ms", hint="pause and advance 10 control ticks"),
+                lambda: cmd.SingleStep(10),
             )
             self.follow = gui.add_checkbox(
                 "Camera follows robot", True, hint="keep the robot in view (off: pan freely)"
@@ -139,9 +147,13 @@ class Controls:
             self._check_range(self.push_duration, *PUSH_DURATION_RANGE_S)
             self._check_range(self.push_direction, *PUSH_DIRECTION_RANGE_DEG)
             self.push_button = gui.add_button("Push", color="orange", hint="push now")
-            self.push_button.on_click(self._sender(self._push_command))
+            self._button(self.push_button, self._push_command)
             gui.add_markdown("Or drag on the robot: the drag's direction and length set the push.")
-            self.push_fraction.on_update(lambda _: self._show_newtons())
+
+            async def show_newtons(_event) -> None:
+                self._show_newtons()
+
+            self.push_fraction.on_update(show_newtons)
             self._show_newtons()
         with gui.add_folder("Walking"):
             for name, (label, step, hint) in SLIDERS.items():
@@ -192,6 +204,19 @@ class Controls:
                     lambda v, t=task: cmd.SetTaskRank(t, None if v == "off" else int(v)),
                 )
             self.hierarchy_text = gui.add_markdown("")
+        if read_only:
+            for handle in self.all_inputs():
+                handle.disabled = True
+
+    def all_inputs(self) -> list:
+        """Every control of the panel that sends something (the camera follow excepted)."""
+        return [
+            *self._synced.values(),
+            *self._buttons,
+            self.push_fraction,
+            self.push_duration,
+            self.push_direction,
+        ]
 
     @property
     def inputs(self) -> dict[str, viser.GuiInputHandle]:
@@ -219,6 +244,9 @@ class Controls:
         async def changed(event: viser.GuiEvent) -> None:
             if event.client is None:  # our own sync, not a user
                 return
+            if self.read_only:
+                self._refused(event.client, key, VIEW_ONLY)
+                return
             value = handle.value
             try:
                 command = make_command(value)
@@ -239,13 +267,15 @@ class Controls:
 
         async def changed(event: viser.GuiEvent) -> None:
             value = handle.value
-            if _in_range(value, low, high):
+            if _in_range(value, low, high) and not self.read_only:
                 good[0] = value
                 return
             if event.client is not None:
                 event.client.add_notification(
                     "Refused",
-                    f"{handle.label} must be a number in [{low:g}, {high:g}], got {value!r}",
+                    VIEW_ONLY
+                    if self.read_only
+                    else f"{handle.label} must be a number in [{low:g}, {high:g}], got {value!r}",
                     color="red",
                     auto_close_seconds=6.0,
                 )
@@ -253,8 +283,15 @@ class Controls:
 
         handle.on_update(changed)
 
+    def _button(self, button: viser.GuiButtonHandle, make_command: Callable[[], object]) -> None:
+        self._buttons.append(button)
+        button.on_click(self._sender(make_command))
+
     def _sender(self, make_command: Callable[[], object]):
-        def clicked(event: viser.GuiEvent) -> None:
+        async def clicked(event: viser.GuiEvent) -> None:
+            if self.read_only:
+                self._refused(event.client, None, VIEW_ONLY)
+                return
             try:
                 command = make_command()
             except (TypeError, ValueError) as error:  # e.g. a slider value that is no number
@@ -290,6 +327,9 @@ class Controls:
 
     def submit_push(self, client, force_n: float, direction_deg: float) -> None:
         """A push from a drag on the robot, with the Push folder's duration."""
+        if self.read_only:
+            self._refused(client, None, VIEW_ONLY)
+            return
         command = cmd.ApplyPush(force_n, direction_deg, float(self.push_duration.value))
         receipt = self.sim.submit(command)
         if not receipt.accepted:

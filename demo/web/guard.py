@@ -17,8 +17,13 @@ its value. `harden` closes the three:
   viser, which would otherwise raise casting it; ranges are the commands' business. A camera
   report with a non-finite number is dropped too (the camera follows the robot from it).
 
+Two more, for a server on the network (`demo.web.access`): a websocket without a valid token is
+refused (its handshake by the token check, and again here), and a viewer's connection passes its
+camera and the few controls of its own page (`WebGuard.view_only_uuids`: the Learn tab's topic,
+the camera follow) and nothing else, whatever its page sends.
+
 Path traversal in HTTP requests is refused by viser itself; `tests/test_security.py` checks it.
-The last two guards wrap viser's internal message dispatch (`_websock_server`);
+The origin, token, role and GUI guards wrap viser's internal message dispatch (`_websock_server`);
 `WebGuard.complete` says whether they are in place (a test fails if a viser release moves it).
 """
 
@@ -26,15 +31,17 @@ from __future__ import annotations
 
 import logging
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 from urllib.parse import urlsplit
 
 import viser
+from dcm_stepping.demo.web.access import Access, Role, install_token_check, offered_tokens
 from viser import _messages
 
 log = logging.getLogger(__name__)
-LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")
+LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")  # the hosts served without a token
 POLICY_VIOLATION = 1008  # websocket close code
 NOTIFY_MIN_INTERVAL_S = 1.0  # per client, for refused GUI updates
 _UNKNOWN = object()
@@ -42,17 +49,53 @@ _UNKNOWN = object()
 
 @dataclass
 class WebGuard:
-    """Counts what the guards turned away (read from any thread; written on viser's loop)."""
+    """Counts what the guards turned away (read from any thread; written on viser's loop), and
+    each live client's role and whether it may only watch."""
 
     loopback: bool
+    access: Access = field(default_factory=Access)
     share_requests: int = 0
     refused_updates: int = 0
     refused_connections: int = 0
+    refused_viewer_messages: int = 0
     installed: list[str] = field(default_factory=list)
+    view_only_uuids: set[str] = field(default_factory=set)  # controls a viewer may change
+    _roles: dict[int, Role] = field(default_factory=dict)
+    _read_only: set[int] = field(default_factory=set)
+    _lock: threading.Lock = field(default_factory=threading.Lock)
 
     @property
     def complete(self) -> bool:
-        return {"share", "origin", "gui"} <= set(self.installed)
+        wanted = {"share", "origin", "gui"} | (set() if self.access.open else {"token"})
+        return wanted <= set(self.installed)
+
+    def role_of(self, client_id: int) -> Role | None:
+        with self._lock:
+            return self._roles.get(client_id)
+
+    def read_only(self, client_id: int) -> bool:
+        with self._lock:
+            return client_id in self._read_only
+
+    def set_read_only(self, client_id: int, read_only: bool) -> None:
+        with self._lock:
+            if client_id not in self._roles:
+                return  # gone already
+            if read_only:
+                self._read_only.add(client_id)
+            else:
+                self._read_only.discard(client_id)
+
+    def _admit(self, client_id: int, role: Role) -> None:
+        with self._lock:
+            self._roles[client_id] = role
+            if role is Role.VIEWER:  # until the app gives it a robot of its own
+                self._read_only.add(client_id)
+
+    def _forget(self, client_id: int) -> None:
+        with self._lock:
+            self._roles.pop(client_id, None)
+            self._read_only.discard(client_id)
 
 
 def _host_of(netloc: str) -> tuple[str, str]:
@@ -117,10 +160,16 @@ def gui_update_allowed(message: _messages.GuiUpdateMessage, current_value) -> bo
     return current is not _UNKNOWN and same_kind(updates["value"], current)
 
 
-def harden(server: viser.ViserServer, loopback: bool) -> WebGuard:
-    """Install the guards of the module docstring on a started `server`."""
-    guard = WebGuard(loopback)
+def harden(server: viser.ViserServer, loopback: bool, access: Access | None = None) -> WebGuard:
+    """Install the guards of the module docstring on a started `server`; `access`: the tokens
+    asked for (none by default)."""
+    guard = WebGuard(loopback, access or Access())
     _refuse_share_links(server, guard)
+    if not guard.access.open:
+        if install_token_check(server.get_port(), guard.access):
+            guard.installed.append("token")
+        else:
+            log.warning("viser internals changed: the page's token check is not installed")
     websock = getattr(server, "_websock_server", None)
     if websock is None or not isinstance(getattr(websock, "_live_connections", None), dict):
         log.warning("viser internals changed: origin and GUI-update guards not installed")
@@ -130,24 +179,24 @@ def harden(server: viser.ViserServer, loopback: bool) -> WebGuard:
         log.warning("viser internals changed: origin and GUI-update guards not installed")
         return guard
 
-    def current_value(uuid: str):
+    def current_value(client_id: int, uuid: str):
+        """The value of control `uuid`: the shared GUI's, or `client_id`'s own page's."""
         handle = handles.get(uuid)
+        if handle is None:
+            client = server.get_clients().get(client_id)
+            own = getattr(client.gui, "_gui_input_handle_from_uuid", {}) if client else {}
+            handle = own.get(uuid)
         return _UNKNOWN if handle is None else handle.value
 
     last_told: dict[int, float] = {}
 
-    def tell(client_id: int) -> None:
+    def tell(client_id: int, text: str) -> None:
         now = time.monotonic()
         client = server.get_clients().get(client_id)
         if client is None or now - last_told.get(client_id, -1e9) < NOTIFY_MIN_INTERVAL_S:
             return
         last_told[client_id] = now
-        client.add_notification(
-            "Refused",
-            "a control change that this page cannot send (wrong type or property) was ignored",
-            color="red",
-            auto_close_seconds=6.0,
-        )
+        client.add_notification("Refused", text, color="red", auto_close_seconds=6.0)
 
     _guard_messages(websock, guard, current_value, tell)
     websock.on_client_disconnect(lambda connection: last_told.pop(connection.client_id, None))
@@ -178,9 +227,28 @@ def finite_numbers(message) -> bool:
     return True
 
 
+def verdict(guard: WebGuard, client_id: int, message, current_value) -> str | None:
+    """Why `message` from `client_id` is dropped ("camera", "viewer", "gui"), or None."""
+    if isinstance(message, _messages.ViewerCameraMessage):
+        return None if finite_numbers(message) else "camera"
+    if guard.read_only(client_id):
+        if not (
+            isinstance(message, _messages.GuiUpdateMessage)
+            and message.uuid in guard.view_only_uuids
+        ):
+            return "viewer"
+    if isinstance(message, _messages.GuiUpdateMessage) and not gui_update_allowed(
+        message, lambda uuid: current_value(client_id, uuid)
+    ):
+        return "gui"
+    return None
+
+
 def _guard_messages(websock, guard: WebGuard, current_value, tell) -> None:
-    """Every incoming message passes `dispatch` (viser looks the method up on the object for
-    each message); a refused connection's messages are dropped there and on the connection."""
+    """Every incoming message passes `dispatch` (the shared GUI's handlers; viser looks the
+    method up on the object for each message) and `checked` (its own page's handlers); a
+    refused connection's messages are dropped there and on the connection. Both see each
+    message: `checked` counts what it drops, `dispatch` drops the same silently."""
     refused: set[int] = set()
     live = websock._live_connections
     server_dispatch = websock._handle_incoming_message
@@ -193,15 +261,35 @@ def _guard_messages(websock, guard: WebGuard, current_value, tell) -> None:
         allowed, why = connection_allowed(
             headers.get("Origin"), headers.get("Host"), guard.loopback
         )
+        port = websock._port
+        role = guard.access.role(offered_tokens(ws.request.path, headers, port))
+        if allowed and role is None:
+            allowed, why = False, "no valid token"
         if allowed:
+            guard._admit(connection.client_id, role)
             per_connection = connection._handle_incoming_message
 
             async def checked(client_id, message) -> None:
-                if isinstance(message, _messages.ViewerCameraMessage) and not finite_numbers(
-                    message
-                ):
+                why_not = verdict(guard, client_id, message, current_value)
+                if why_not is None:
+                    await per_connection(client_id, message)
                     return
-                await per_connection(client_id, message)
+                if why_not == "viewer":
+                    guard.refused_viewer_messages += 1
+                    tell(client_id, "this page only watches: its controls change nothing")
+                elif why_not == "gui":
+                    guard.refused_updates += 1
+                    if guard.refused_updates <= 10 or guard.refused_updates % 1000 == 0:
+                        log.warning(
+                            "GUI update refused (%d so far): %.200r",
+                            guard.refused_updates,
+                            message.updates,
+                        )
+                    tell(
+                        client_id,
+                        "a control change that this page cannot send (wrong type or property)"
+                        " was ignored",
+                    )
 
             connection._handle_incoming_message = checked
             return
@@ -209,24 +297,18 @@ def _guard_messages(websock, guard: WebGuard, current_value, tell) -> None:
         connection._handle_incoming_message = _drop  # messages already buffered, too
         guard.refused_connections += 1
         log.warning("websocket refused: %s", why)
-        await ws.close(POLICY_VIOLATION, "cross-origin connection refused")
+        await ws.close(POLICY_VIOLATION, "connection refused")
 
     async def dispatch(client_id, message) -> None:
-        if client_id in refused:
-            return
-        if isinstance(message, _messages.GuiUpdateMessage) and not gui_update_allowed(
-            message, current_value
-        ):
-            guard.refused_updates += 1
-            if guard.refused_updates <= 10 or guard.refused_updates % 1000 == 0:
-                log.warning(
-                    "GUI update refused (%d so far): %.200r", guard.refused_updates, message.updates
-                )
-            tell(client_id)
+        if client_id in refused or verdict(guard, client_id, message, current_value):
             return
         await server_dispatch(client_id, message)
 
+    def gone(connection) -> None:
+        refused.discard(connection.client_id)
+        guard._forget(connection.client_id)
+
     websock._handle_incoming_message = dispatch
     websock._client_connect_cb.insert(0, check)  # before viser's own: nothing is read before
-    websock.on_client_disconnect(lambda connection: refused.discard(connection.client_id))
+    websock.on_client_disconnect(gone)
     guard.installed += ["origin", "gui"]

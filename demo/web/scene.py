@@ -97,7 +97,7 @@ def geom_mesh(
 class RobotMeshes:
     """One scene frame per MuJoCo body, holding that body's visual geoms."""
 
-    def __init__(self, server: viser.ViserServer, model: mujoco.MjModel, root: str) -> None:
+    def __init__(self, server: viser.ClientHandle, model: mujoco.MjModel, root: str) -> None:
         self.root = root
         self.frames: dict[int, viser.FrameHandle] = {}
         self.meshes: list = []
@@ -150,8 +150,8 @@ def _arrow_points(tip: np.ndarray, force: np.ndarray) -> np.ndarray:
 class SceneView:
     """Everything in the 3D view besides the robot, and the robot itself."""
 
-    def __init__(self, server: viser.ViserServer) -> None:
-        self.server = server
+    def __init__(self, server: viser.ClientHandle) -> None:
+        self.server = server  # one page's scene (`client.scene`); a server's would do too
         scene = server.scene
         scene.set_up_direction("+z")
         scene.configure_environment_map("warehouse", environment_intensity=0.35)

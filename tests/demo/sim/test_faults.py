@@ -18,8 +18,8 @@ from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.faults import Fault, InjectFault
 from dcm_stepping.demo.sim.runner import SimRunner
 from dcm_stepping.demo.sim.thread import MAX_QUEUED_COMMANDS, SimThread
-from dcm_stepping.demo.web.app import status_html
 from dcm_stepping.demo.web.presets import default_simulation_factory, preset_setup
+from dcm_stepping.demo.web.view import status_html
 
 
 def make_runner(preset: str = "walk") -> SimRunner:
@@ -284,20 +284,20 @@ def test_a_client_that_leaves_mid_drag_leaves_no_push_behind(app):
     n = len(app.server.get_clients())
     client = connected(app)
     before = app.sim.latest().counters.pushes
-    deadline = time.monotonic() + 10
-    while app.scene.robot is None and time.monotonic() < deadline:
-        time.sleep(0.05)  # the publisher builds the robot's meshes at its first frame
-    mesh = app.scene.robot.meshes[0].name
+    from viser_ws import page_view
+
+    scene = page_view(app, newest=True).scene  # the publisher draws the robot at its first frame
+    mesh = scene.robot.meshes[0].name
     client.drag(mesh, "start", (0.0, 0.0, 0.9), (0.0, 0.0, 0.9))
     client.drag(mesh, "update", (0.0, 0.0, 0.9), (0.0, -0.3, 0.9))
     deadline = time.monotonic() + 10
-    while not app.scene.drag_arrow.visible and time.monotonic() < deadline:
+    while not scene.drag_arrow.visible and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert app.scene.drag_arrow.visible, "the drag did not reach the server"
+    assert scene.drag_arrow.visible, "the drag did not reach the server"
     client.close()  # mid-drag: viser ends the drag for the departed client
     gone(app, n)
     time.sleep(0.3)
-    assert not app.scene.drag_arrow.visible
+    assert not scene.drag_arrow.visible
     t0 = app.sim.latest().t_s
     later = wait(app.sim, lambda s: s.t_s > t0 + 0.3)
     assert later.counters.pushes == before  # the drag was dropped, not applied

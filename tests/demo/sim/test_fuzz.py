@@ -291,7 +291,7 @@ def random_page_input(rng: random.Random, client, robot_meshes: list[str]) -> st
 
 def test_fuzz_the_websocket_with_two_clients(caplog, capfd):
     from dcm_stepping.demo.web.app import DemoApp
-    from viser_ws import ViserWsClient
+    from viser_ws import ViserWsClient, page_view
 
     seconds = FUZZ_SECONDS / 2
     caplog.set_level(logging.WARNING)
@@ -301,12 +301,10 @@ def test_fuzz_the_websocket_with_two_clients(caplog, capfd):
     try:
         clients = [ViserWsClient(app.port).hello() for _ in range(2)]
         deadline = time.monotonic() + 20
-        while (len(app.server.get_clients()) < 2 or app.scene.robot is None) and (
-            time.monotonic() < deadline
-        ):
+        while len(app.views) < 2 and time.monotonic() < deadline:
             time.sleep(0.05)
         assert len(app.server.get_clients()) == 2
-        meshes = [m.name for m in app.scene.robot.meshes]
+        meshes = [m.name for m in page_view(app).scene.robot.meshes]
         monitor = Monitor(app.sim)
         monitor.start()
         sent = [0, 0]

@@ -251,7 +251,7 @@ def test_stop_is_prompt():
 
 
 def test_a_drag_on_the_robot_becomes_a_push_along_it():
-    from dcm_stepping.demo.web.app import DRAG_BODY_WEIGHTS_PER_M, drag_to_push
+    from dcm_stepping.demo.web.view import DRAG_BODY_WEIGHTS_PER_M, drag_to_push
 
     weight = 55 * 9.81
     push = drag_to_push((0.1, 0.0, 1.1), (0.1, -0.25, 1.05), weight)  # 0.25 m to the right

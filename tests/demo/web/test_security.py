@@ -15,9 +15,9 @@ import pytest
 import viser
 from dcm_stepping.demo.cli.serve import DEFAULT_HOST, host_warning
 from dcm_stepping.demo.sim import commands as cmd
-from dcm_stepping.demo.web.app import LOOPBACK_HOSTS
+from dcm_stepping.demo.web.guard import LOOPBACK_NAMES as LOOPBACK_HOSTS
 from dcm_stepping.demo.web.guard import connection_allowed
-from viser_ws import CAMERA, ViserWsClient
+from viser_ws import CAMERA, ViserWsClient, page_view
 from websockets.exceptions import ConnectionClosed
 
 INDEX_HTML = (Path(viser.__file__).parent / "client" / "build" / "index.html").read_bytes()
@@ -244,7 +244,8 @@ def test_gui_messages_set_values_only_and_bad_values_are_refused_on_the_page(app
         after = sim.latest()
         assert after.parameters == before.parameters and after.robot == "active"
         assert after.hierarchy == before.hierarchy
-        assert app.controls.push_fraction.value == pytest.approx(0.1)  # last good value
+        controls = page_view(app, newest=True).controls  # this client's page
+        assert controls.push_fraction.value == pytest.approx(0.1)  # last good value
         # the callbacks survived: a plain click still works
         resets = sim.latest().counters.resets
         client.click("Reset")

@@ -17,6 +17,7 @@ from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import MAX_LAG_S
 from dcm_stepping.demo.web.screenshot import CHROMIUM, CHROMIUM_ARGS
+from viser_ws import page_view
 
 if not Path(CHROMIUM).exists():
     pytest.skip(f"{CHROMIUM} is missing (apt-get install -y chromium)", allow_module_level=True)
@@ -180,7 +181,7 @@ def test_step_adjustment_mode_changes_the_controller_within_one_step(app, page):
     before = app.sim.latest()
     assert before.parameters.step_adjustment is StepAdjustmentMode.LOCATION
     arrived = []  # simulated time when the page's change reached the server
-    control = app.controls.inputs["step_adjustment"]
+    control = page_view(app).controls.inputs["step_adjustment"]
     control.on_update(lambda event: arrived.append(app.sim.latest().t_s) if event.client else None)
     timing = until(
         app,
@@ -281,9 +282,10 @@ def torso_on_screen(page, save_to: Path, timeout_s: float = 10.0) -> tuple[float
 def centre_camera_on_robot(app, client, timeout_s: float = 20.0) -> None:
     """Camera following on until the page's look-at point is where the app puts it beside the
     robot, then off (the view stays while the test drags)."""
-    from dcm_stepping.demo.web.app import CAMERA_LOOK_AT_M
+    from dcm_stepping.demo.web.view import CAMERA_LOOK_AT_M
 
-    app.controls.follow.value = True
+    follow = page_view(app).controls.follow
+    follow.value = True
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         snapshot = app.sim.latest()
@@ -291,7 +293,7 @@ def centre_camera_on_robot(app, client, timeout_s: float = 20.0) -> None:
         if np.linalg.norm(np.asarray(client.camera.look_at) - target) < 0.05:
             break
         time.sleep(0.1)
-    app.controls.follow.value = False
+    follow.value = False
     deadline = time.monotonic() + timeout_s
     while time.time() - client.camera.update_timestamp < 0.5 and time.monotonic() < deadline:
         time.sleep(0.1)  # until the page's camera has settled
@@ -303,7 +305,7 @@ def test_dragging_on_the_robot_pushes_it(app, page, tmp_path):
     p = page.page
     p.bring_to_front()  # hit tests need the page in front (a background tab does not render)
     drags = []  # what the server hears of the gesture, for the failure message
-    for mesh in app.scene.robot.meshes:
+    for mesh in page_view(app).scene.robot.meshes:
         mesh.on_drag("left")(lambda event: drags.append(event.phase))
     try:
         client = min(app.server.get_clients().items())[1]  # the first page's client
@@ -339,7 +341,7 @@ def test_dragging_on_the_robot_pushes_it(app, page, tmp_path):
                 break
         assert pushed is not None, f"no push from the drag; drag events seen: {drags}"
     finally:
-        app.controls.follow.value = True
+        page_view(app).controls.follow.value = True
     force = pushed.push_force_world
     assert 10.0 < np.linalg.norm(force) <= pushed.body_weight_n
     assert force[1] < 0  # the camera looks from the robot's front right: screen left is -y
