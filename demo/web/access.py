@@ -113,7 +113,7 @@ def make_access(
         if token or viewer_token:
             raise ValueError("--no-token and a token: choose one")
         return Access()
-    if token is None and loopback:
+    if token is None and viewer_token is None and loopback:
         return Access()
     return Access(token or new_token(), viewer_token or new_token())
 

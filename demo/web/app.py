@@ -20,6 +20,9 @@ decides what the websocket lets in, `demo.web.access` who may connect and as wha
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import logging
 import math
 import threading
@@ -74,6 +77,25 @@ def admit(running: int, cap: int, snapshots: list[Snapshot]) -> Admission:
         rtf = min(s.real_time_factor for s in behind)
         return Admission(False, f"the machine is at capacity (a robot runs {rtf:.2f} x real time)")
     return Admission(True)
+
+
+def _end_session(session: SimThread) -> None:
+    """Stop a page's simulation and give its memory back to the system (glibc keeps freed
+    memory otherwise, and a room of students coming and going would look like a leak)."""
+    session.stop(CLOSE_TIMEOUT_S)
+    del session
+    gc.collect()
+    _malloc_trim()
+
+
+def _malloc_trim() -> None:
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+        if libc is not None and hasattr(libc, "malloc_trim"):
+            libc.malloc_trim(0)
+    except OSError:
+        pass  # not glibc: nothing to trim
 
 
 class DemoApp:
@@ -258,7 +280,7 @@ class DemoApp:
                 view.end_drag()
         if session is not None:  # stopped in a thread of its own: the loop never waits
             threading.Thread(
-                target=session.stop, args=(CLOSE_TIMEOUT_S,), name="dcm-close", daemon=True
+                target=_end_session, args=(session,), name="dcm-close", daemon=True
             ).start()
 
     # -- the publisher --------------------------------------------------------------------

@@ -345,3 +345,31 @@ def test_dragging_on_the_robot_pushes_it(app, page, tmp_path):
     force = pushed.push_force_world
     assert 10.0 < np.linalg.norm(force) <= pushed.body_weight_n
     assert force[1] < 0  # the camera looks from the robot's front right: screen left is -y
+
+
+def test_a_viewer_link_opens_a_page_with_every_control_disabled(browser):
+    """The token in the page's address reaches the websocket (as a cookie) in a real browser,
+    and a viewer's page shows its controls disabled; without the token, no page."""
+    from dcm_stepping.demo.web.access import Access, Role
+    from dcm_stepping.demo.web.app import DemoApp
+
+    access = Access("browser-presenter-0123456789", "browser-viewer-0123456789")
+    demo = DemoApp(port=0, robot="active", preset="stand", access=access)
+    demo.start()
+    context = browser.new_context(viewport={"width": 1000, "height": 700})
+    try:
+        p = context.new_page()
+        p.add_init_script(THROTTLE_RENDERING)
+        assert p.goto(demo.url).status == 403
+        p.goto(access.url(demo.url, Role.VIEWER))
+        push = p.get_by_role("button", name="Push", exact=True)
+        push.wait_for(timeout=LOAD_TIMEOUT_MS)
+        sync_api.expect(push).to_be_disabled(timeout=UI_TIMEOUT_MS)
+        for name in ("Reset", "Step 10 ms"):
+            sync_api.expect(p.get_by_role("button", name=name, exact=True)).to_be_disabled()
+        sync_api.expect(p.get_by_label("Paused", exact=True)).to_be_disabled()
+        sync_api.expect(p.get_by_label("Camera follows robot", exact=True)).to_be_enabled()
+        assert page_view(demo).read_only and page_view(demo).who == "viewer"
+    finally:
+        context.close()
+        demo.stop()

@@ -1,0 +1,361 @@
+"""`python -m dcm_stepping.demo.experiments.classroom`: a room of students against `dcm-stepping
+serve --sessions N`, as a separate server process. (Not run in CI but for a short version.)
+
+`run_classroom` starts the server on loopback with a presenter's and a viewer's token (given in
+its environment, as a teacher could), and `clients` students (websocket clients that send what
+a page sends: `tests/viser_ws.py`, so the source checkout is needed) that, for `seconds`, each
+connect with the viewer's token, stay a random while, push their robot now and then (the push
+button with a random force, or a drag on the robot), and leave, now and then in the middle of a
+drag, then come back after a random pause. Each gets a robot of its own while the server has
+room, or watches the shared one. At the end, once all have left, the server must be alive and
+take a new page, have logged no error, and hold about the memory (`MEMORY_TARGET_PCT`) and the
+thread count it had at the start: after `SETTLE_S` and one student's visit, which loads what a
+server loads once (the robot's drawing, viser's mesh export); the report has the memory before
+that visit too.
+
+`measure_capacity` adds students one by one, each after the last one's robot has run
+`CAPACITY_SETTLE_S`, until the server makes one watch because a robot fell behind real time:
+the number of robots that held real time on this machine, besides the shared one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import random
+import re
+import socket
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from dcm_stepping.demo.cli.paths import writable_dir
+
+MEMORY_TARGET_PCT = 5.0
+SETTLE_S = 8.0  # the server's start: imports done, the shared robot walking
+CAPACITY_SETTLE_S = 8.0
+PRESENTER_TOKEN = "classroom-presenter-" + "0" * 12
+VIEWER_TOKEN = "classroom-viewer-" + "0" * 15
+PUSH_FORCE_RANGE = (0.05, 0.3)  # body weights
+
+
+@dataclass(frozen=True)
+class ClassroomSettings:
+    clients: int = 10
+    seconds: float = 120.0
+    sessions: int = 10
+    seed: int = 1
+    stay_s: tuple[float, float] = (4.0, 25.0)
+    away_s: tuple[float, float] = (0.5, 5.0)
+    push_every_s: tuple[float, float] = (0.5, 3.0)
+    settle_s: float = SETTLE_S  # wait after the server's start, s
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.clients <= 64:
+            raise ValueError(f"clients must be in [1, 64], got {self.clients}")
+        if not 1.0 <= self.seconds <= 3600.0:
+            raise ValueError(f"seconds must be in [1, 3600], got {self.seconds}")
+        if not 0 <= self.sessions <= 64:
+            raise ValueError(f"sessions must be in [0, 64], got {self.sessions}")
+
+
+def _client_class():
+    tests = Path(__file__).resolve().parents[2] / "tests"
+    if not (tests / "viser_ws.py").exists():
+        raise RuntimeError(f"needs the source checkout's websocket client ({tests}/viser_ws.py)")
+    if str(tests) not in sys.path:
+        sys.path.insert(0, str(tests))
+    from viser_ws import ViserWsClient
+
+    return ViserWsClient
+
+
+def _proc_status(pid: int) -> tuple[float, int]:
+    """(resident memory in MiB, threads) of process `pid`."""
+    rss, threads = float("nan"), -1
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            rss = int(line.split()[1]) / 1024.0
+        elif line.startswith("Threads:"):
+            threads = int(line.split()[1])
+    return rss, threads
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Server:
+    """`dcm-stepping serve` in a process of its own; its output is kept."""
+
+    def __init__(self, sessions: int, preset_robot: str = "active") -> None:
+        self.port = _free_port()
+        env = {
+            **os.environ,
+            "DCM_STEPPING_TOKEN": PRESENTER_TOKEN,
+            "DCM_STEPPING_VIEWER_TOKEN": VIEWER_TOKEN,
+        }
+        command = [sys.executable, "-m", "dcm_stepping.demo", "serve", "--port", str(self.port)]
+        command += ["--sessions", str(sessions), "--robot", preset_robot]
+        self.process = subprocess.Popen(
+            command, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+        )
+        self.lines: list[str] = []
+        self._ready = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+        if not self._ready.wait(120.0):
+            self.stop()
+            raise RuntimeError("the server did not start: " + " | ".join(self.lines[-5:]))
+
+    def _read(self) -> None:
+        for line in self.process.stdout:
+            self.lines.append(line.rstrip())
+            if "viewers" in line and f":{self.port}/?token=" in line:
+                self._ready.set()
+
+    @property
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def status(self) -> tuple[float, int]:
+        return _proc_status(self.process.pid)
+
+    def errors(self) -> list[str]:
+        return [line for line in self.lines if re.search(r"ERROR|Traceback|Exception", line)]
+
+    def stop(self) -> None:
+        if self.alive:
+            self.process.terminate()
+            try:
+                self.process.wait(15.0)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+        self._reader.join(5.0)
+
+
+@dataclass
+class _Tally:
+    connections: int = 0
+    own_robot: int = 0
+    watching: int = 0
+    pushes: int = 0
+    drags: int = 0
+    left_mid_drag: int = 0
+    error_notices: int = 0
+    client_failures: int = 0
+
+    def add(self, **counts: int) -> None:
+        with _LOCK:
+            for name, n in counts.items():
+                setattr(self, name, getattr(self, name) + n)
+
+
+_LOCK = threading.Lock()
+
+
+def _watching(client, timeout_s: float = 3.0) -> bool:
+    """Whether the page was told it watches (the notice comes right after its panel)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if any(title == "Watching" for title, _ in client.notes()):
+            return True
+        time.sleep(0.1)
+    return False
+
+
+def _student(k: int, port: int, settings: ClassroomSettings, end: float, tally: _Tally) -> None:
+    client_class = _client_class()
+    rng = random.Random(settings.seed * 1000 + k)
+    while time.monotonic() < end:
+        try:
+            client = client_class(port, token=VIEWER_TOKEN).hello(timeout_s=60.0)
+        except Exception as error:  # a refused or failed connection is a failure
+            tally.add(client_failures=1)
+            print(f"student {k}: connection failed: {error!r}", file=sys.stderr, flush=True)
+            time.sleep(1.0)
+            continue
+        try:
+            watching = _watching(client)
+            tally.add(connections=1, own_robot=not watching, watching=watching)
+            leave = min(time.monotonic() + rng.uniform(*settings.stay_s), end)
+            meshes = [n for n, o in client.owners.items() if "/robot_" in n and "/geom" in n and o]
+            while time.monotonic() < leave:
+                time.sleep(rng.uniform(*settings.push_every_s))
+                if rng.random() < 0.6 or not meshes:
+                    client.set("Force (body weights)", round(rng.uniform(*PUSH_FORCE_RANGE), 2))
+                    client.click("Push")
+                    tally.add(pushes=1)
+                else:
+                    mesh = rng.choice(meshes)
+                    end_point = (rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4), 0.9)
+                    client.drag(mesh, "start", (0.0, 0.0, 0.9), (0.0, 0.0, 0.9))
+                    client.drag(mesh, "update", (0.0, 0.0, 0.9), end_point)
+                    if rng.random() < 0.2:  # leaves mid-drag
+                        tally.add(left_mid_drag=1)
+                        break
+                    client.drag(mesh, "end", (0.0, 0.0, 0.9), end_point)
+                    tally.add(drags=1)
+            if client.closed.is_set():
+                tally.add(client_failures=1)
+            tally.add(error_notices=sum(title == "Error" for title, _ in client.notes()))
+        finally:
+            client.close()
+        time.sleep(rng.uniform(*settings.away_s))
+
+
+def _settle(server: Server, threads: int, timeout_s: float = 30.0) -> tuple[float, int]:
+    """The server's memory and threads once its thread count is back to `threads` (or the
+    timeout passed)."""
+    deadline = time.monotonic() + timeout_s
+    rss, now = server.status()
+    while now > threads and time.monotonic() < deadline:
+        time.sleep(0.5)
+        rss, now = server.status()
+    time.sleep(2.0)  # a last publisher round and garbage collection
+    return server.status()
+
+
+def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
+    """The classroom run of the module docstring; the report as a JSON-able dict."""
+    client_class = _client_class()
+    server = Server(settings.sessions)
+    try:
+        time.sleep(settings.settle_s)
+        rss_cold, threads_start = server.status()
+        with client_class(server.port, token=VIEWER_TOKEN).hello(timeout_s=60.0) as first:
+            first.click("Push")
+            time.sleep(2.0)
+        rss_start, threads_start = _settle(server, threads_start)
+        progress(
+            f"server up (port {server.port}): {rss_cold:.1f} MiB, after a first visit "
+            f"{rss_start:.1f} MiB, {threads_start} threads"
+        )
+        tally = _Tally()
+        start = time.monotonic()
+        end = start + settings.seconds
+        students = [
+            threading.Thread(target=_student, args=(k, server.port, settings, end, tally))
+            for k in range(settings.clients)
+        ]
+        for student in students:
+            student.start()
+        rss_peak, threads_peak = rss_start, threads_start
+        while any(s.is_alive() for s in students):
+            time.sleep(1.0)
+            rss, threads = server.status()
+            rss_peak, threads_peak = max(rss_peak, rss), max(threads_peak, threads)
+        for student in students:
+            student.join()
+        wall = time.monotonic() - start
+        rss_end, threads_end = _settle(server, threads_start)
+        alive = server.alive
+        # still serving: one more page, with the presenter's token
+        with client_class(server.port, token=PRESENTER_TOKEN).hello(timeout_s=60.0) as last:
+            takes_pages = "Push" in last.controls_snapshot() and not last.closed.is_set()
+        load = os.getloadavg()
+        errors = server.errors()
+        report = {
+            "settings": asdict(settings),
+            "wall_s": round(wall, 1),
+            **asdict(tally),
+            "server_alive": alive,
+            "server_takes_a_new_page": takes_pages,
+            "server_log_errors": len(errors),
+            "server_log_error_lines": errors[:10],
+            "rss_before_first_visit_mb": round(rss_cold, 1),
+            "rss_start_mb": round(rss_start, 1),
+            "rss_peak_mb": round(rss_peak, 1),
+            "rss_end_mb": round(rss_end, 1),
+            "rss_change_pct": round(100.0 * (rss_end - rss_start) / rss_start, 2),
+            "threads_start": threads_start,
+            "threads_peak": threads_peak,
+            "threads_end": threads_end,
+            "load_average_1_5_15": [round(x, 2) for x in load],
+            "cpus": os.cpu_count(),
+        }
+        report["passed"] = bool(
+            alive
+            and takes_pages
+            and not errors
+            and tally.error_notices == 0
+            and tally.client_failures == 0
+            and abs(report["rss_change_pct"]) <= MEMORY_TARGET_PCT
+            and threads_end <= threads_start
+        )
+        return report
+    finally:
+        server.stop()
+
+
+def measure_capacity(max_sessions: int = 16, progress=print) -> dict:
+    """How many robots of their own hold real time here, added one by one (module docstring)."""
+    client_class = _client_class()
+    server = Server(max_sessions)
+    clients = []
+    try:
+        time.sleep(SETTLE_S)
+        own = 0
+        reason = f"the cap of {max_sessions}"
+        for _ in range(max_sessions + 1):
+            client = client_class(server.port, token=VIEWER_TOKEN).hello(timeout_s=60.0)
+            clients.append(client)
+            if _watching(client):
+                notes = [body for title, body in client.notes() if title == "Watching"]
+                reason = notes[-1] if notes else "watching"
+                break
+            own += 1
+            load = os.getloadavg()[0]
+            progress(f"{own} robots of their own (and the shared one) running; load {load:.1f}")
+            time.sleep(CAPACITY_SETTLE_S)
+        return {
+            "own_robots_holding_real_time": own,
+            "stopped_by": reason,
+            "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
+            "cpus": os.cpu_count(),
+        }
+    finally:
+        for client in clients:
+            client.close()
+        server.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m dcm_stepping.demo.experiments.classroom", description=__doc__
+    )
+    parser.add_argument("--clients", type=int, default=10)
+    parser.add_argument("--seconds", type=float, default=120.0)
+    parser.add_argument("--sessions", type=int, default=10, help="the server's --sessions")
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--capacity", action="store_true", help="measure how many robots hold real time instead"
+    )
+    parser.add_argument("--out", type=Path, default=Path("out/classroom"), metavar="DIR")
+    args = parser.parse_args(argv)
+    try:
+        writable_dir(args.out)
+        if args.capacity:
+            report = measure_capacity(max(args.sessions, 1))
+            name = "capacity.json"
+        else:
+            settings = ClassroomSettings(args.clients, args.seconds, args.sessions, args.seed)
+            report = run_classroom(settings)
+            name = "classroom.json"
+    except (ValueError, RuntimeError) as error:
+        parser.error(str(error))
+    path = args.out / name
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    print(json.dumps(report, indent=2))
+    print(f"wrote {path}")
+    return 0 if report.get("passed", True) else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
