@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import socket
 import sys
 import time
 
@@ -77,6 +78,22 @@ def host_warning(host: str, loopback_hosts: tuple[str, ...], token: bool = False
     )
 
 
+WILDCARD_HOSTS = ("0.0.0.0", "::", "")
+
+
+def address_for_others(host: str) -> str:
+    """The address others would type for a server bound to `host`: for all interfaces, this
+    machine's address on its outgoing interface (no packet is sent), else its name."""
+    if host not in WILDCARD_HOSTS:
+        return host
+    try:
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+            s.connect(("192.0.2.1", 9))  # TEST-NET-1: only picks the interface
+            return s.getsockname()[0]
+    except OSError:
+        return socket.gethostname()
+
+
 def run(args: argparse.Namespace) -> int:
     if not 1 <= args.port <= 65535:
         raise ValueError(f"port must be in [1, 65535], got {args.port}")
@@ -100,13 +117,14 @@ def run(args: argparse.Namespace) -> int:
         app.start()
         if app.port != args.port:
             print(f"port {args.port} is taken; using {app.port} instead")
+        url = app.url.replace(f"//{args.host}:", f"//{address_for_others(args.host)}:", 1)
         if access.open:
-            print(f"DCM stepping demo at {app.url}  (Ctrl-C to stop)", flush=True)
+            print(f"DCM stepping demo at {url}  (Ctrl-C to stop)", flush=True)
         else:
             print("DCM stepping demo (Ctrl-C to stop); give out these addresses:")
-            print(f"  presenter: {access.url(app.url, Role.PRESENTER)}")
+            print(f"  presenter: {access.url(url, Role.PRESENTER)}")
             what = "own robots, then watching" if args.sessions else "watching"
-            print(f"  viewers ({what}): {access.url(app.url, Role.VIEWER)}", flush=True)
+            print(f"  viewers ({what}): {access.url(url, Role.VIEWER)}", flush=True)
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:

@@ -68,6 +68,7 @@ class SimThread:
         self._publish_period_s = 1.0 / publish_hz
         self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()
+        self._held = threading.Event()  # `hold`: no ticks while nobody watches
         self._new_snapshot = threading.Condition()
         self._refused_lock = threading.Lock()
         self._refused_at_submit = 0
@@ -90,6 +91,18 @@ class SimThread:
             pass
         if self._thread.is_alive():
             self._thread.join(timeout_s)
+
+    def hold(self, held: bool) -> None:
+        """Stop ticking (and publishing) until released, e.g. while no page shows this
+        simulation; unlike `SetPaused` no page sees it, and the clock restarts on release."""
+        if held:
+            self._held.set()
+        else:
+            self._held.clear()
+
+    @property
+    def held(self) -> bool:
+        return self._held.is_set()
 
     @property
     def alive(self) -> bool:
@@ -155,6 +168,11 @@ class SimThread:
             try:
                 self._drain()
                 now = time.perf_counter()
+                if self._held.is_set():
+                    self._wait(self._publish_period_s)
+                    self._anchor()
+                    self._rtf_samples.clear()  # the real-time factor starts afresh
+                    continue
                 if runner.paused:
                     if runner.pending_ticks:
                         self._single_steps()

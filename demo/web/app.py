@@ -8,7 +8,8 @@ Each page that connects gets its own `ClientView` (status, panel, plots, notes, 
 - a viewer's page (the viewer's token) watches the shared robot, every control disabled;
 - with `sessions` > 0, a page of a server without a token, or a viewer's page, gets a simulation
   thread of its own, while fewer than `sessions` run and every running one keeps up with real
-  time (`keeps_up`); otherwise it watches the shared robot, with a notice saying why.
+  time (`keeps_up`); otherwise it watches the shared robot, with a notice saying why. The
+  shared robot is held (`SimThread.hold`) while no page shows it.
 
 A session ends with its page: its thread is stopped and its view dropped. A page's view is built
 in a short-lived thread of its own, so connecting never blocks viser's event loop and no thread
@@ -165,6 +166,7 @@ class DemoApp:
         self.server.initial_camera.look_at = tuple(CAMERA_LOOK_AT_M)  # the robot starts at 0
         self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(self._on_disconnect)
+        self._hold_unwatched()
         self._thread.start()
 
     def stop(self) -> None:
@@ -235,6 +237,7 @@ class DemoApp:
                 return
             if self.guard is not None:
                 self.guard.view_only_uuids.update(view.view_only_uuids)
+            self._hold_unwatched()
             if read_only:
                 client.add_notification(
                     "Watching",
@@ -257,7 +260,7 @@ class DemoApp:
     def _reserve(self) -> Admission:
         """`admit`, and if admitted, a place held until the session is registered."""
         with self._lock:
-            sims = [self.sim, *self._sessions.values()]
+            sims = [s for s in (self.sim, *self._sessions.values()) if not s.held]
             admission = admit(
                 len(self._sessions) + self._reserved,
                 self.session_cap,
@@ -273,6 +276,7 @@ class DemoApp:
             session = self._sessions.pop(client_id, None)
             if client_id in self._pending:
                 self._gone.add(client_id)
+        self._hold_unwatched()
         if view is not None:
             if self.guard is not None:
                 self.guard.view_only_uuids.difference_update(view.view_only_uuids)
@@ -282,6 +286,12 @@ class DemoApp:
             threading.Thread(
                 target=_end_session, args=(session,), name="dcm-close", daemon=True
             ).start()
+
+    def _hold_unwatched(self) -> None:
+        """With sessions, the shared robot runs only while a page shows it: its time goes to
+        the students' robots otherwise."""
+        if self.session_cap > 0:
+            self.sim.hold(not any(v.sim is self.sim for v in self.views.values()))
 
     # -- the publisher --------------------------------------------------------------------
     def _loop(self) -> None:

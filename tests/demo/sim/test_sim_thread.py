@@ -133,6 +133,21 @@ def test_pause_and_single_step(sim):
     assert after.paused and after.real_time_factor == 0.0
 
 
+def test_a_held_simulation_stands_still_and_goes_on_after(sim):
+    t0 = wait(sim, lambda s: s.t_s > 0.2 and not s.paused).t_s
+    sim.hold(True)
+    time.sleep(0.2)
+    held_at = sim.latest()
+    time.sleep(0.5)
+    assert sim.held and sim.latest().seq == held_at.seq  # no ticks, no snapshots
+    assert held_at.t_s < t0 + 1.0
+    sim.hold(False)
+    later = wait(sim, lambda s: s.t_s > held_at.t_s + 0.3)
+    assert not later.paused and not sim.held
+    resumed = wait(sim, lambda s: math.isfinite(s.real_time_factor), 5.0)
+    assert resumed.real_time_factor > 0.2  # the held time is not counted against it
+
+
 def test_speed_caps_the_real_time_factor(sim):
     assert sim.submit(cmd.SetSpeed(0.1)).accepted
     wait(sim, lambda s: s.speed == 0.1)

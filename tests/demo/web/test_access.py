@@ -174,6 +174,7 @@ def test_sessions_up_to_the_cap_then_watching_and_nothing_left_behind(monkeypatc
         own = [v for v in views if v.sim is not demo.sim]
         assert len(own) == 2 and len(demo.sessions) == 2
         assert views[2].read_only and views[2].sim is demo.sim
+        assert not demo.sim.held  # the third page watches it
         assert any("taken" in body for _, body in students[2].notes())
         assert not any(students[0].disabled().values())
         # a student drives its own robot only
@@ -192,6 +193,7 @@ def test_sessions_up_to_the_cap_then_watching_and_nothing_left_behind(monkeypatc
         for student in students:
             student.close()
         assert wait_until(lambda: demo.views == {} and demo.sessions == {})
+        assert demo.sim.held  # no page shows the shared robot: it gives its time away
         assert wait_until(lambda: not any(s.alive for s in sims), 10)
         assert wait_until(lambda: threading.active_count() <= threads, 10), [
             t.name for t in threading.enumerate()
@@ -223,10 +225,15 @@ def test_a_machine_that_falls_behind_makes_new_pages_watch(monkeypatch):
     demo = DemoApp(port=0, preset="stand", access=Access(PRESENTER, VIEWER), sessions=4)
     demo.start()
     try:
-        with ViserWsClient(demo.port, token=VIEWER).hello() as student:
-            assert wait_until(lambda: len(demo.views) == 1)
-            assert demo.sessions == {} and page_view(demo).read_only
-            assert wait_until(lambda: any("capacity" in body for _, body in student.notes()))
+        with ViserWsClient(demo.port, token=VIEWER).hello() as first:
+            # nothing runs yet (the shared robot is held while no page shows it): a robot
+            assert wait_until(lambda: len(demo.sessions) == 1)
+            assert not page_view(demo).read_only
+            with ViserWsClient(demo.port, token=VIEWER).hello() as second:
+                assert wait_until(lambda: len(demo.views) == 2)
+                assert len(demo.sessions) == 1 and page_view(demo, newest=True).read_only
+                assert wait_until(lambda: any("capacity" in b for _, b in second.notes()))
+            assert not any(title == "Watching" for title, _ in first.notes())
     finally:
         demo.stop()
 
