@@ -15,7 +15,8 @@ that visit too.
 
 `measure_capacity` adds students one by one, each after the last one's robot has run
 `CAPACITY_SETTLE_S`, until the server makes one watch because a robot fell behind real time:
-the number of robots that held real time on this machine, besides the shared one.
+with N robots admitted then, N - 1 held real time on this machine (the shared robot is held
+meanwhile: no page shows it).
 """
 
 from __future__ import annotations
@@ -301,7 +302,7 @@ def measure_capacity(max_sessions: int = 16, progress=print) -> dict:
     clients = []
     try:
         time.sleep(SETTLE_S)
-        own = 0
+        own, behind = 0, False
         reason = f"the cap of {max_sessions}"
         for _ in range(max_sessions + 1):
             client = client_class(server.port, token=VIEWER_TOKEN).hello(timeout_s=60.0)
@@ -309,13 +310,15 @@ def measure_capacity(max_sessions: int = 16, progress=print) -> dict:
             if _watching(client):
                 notes = [body for title, body in client.notes() if title == "Watching"]
                 reason = notes[-1] if notes else "watching"
+                behind = "capacity" in reason
                 break
             own += 1
             load = os.getloadavg()[0]
-            progress(f"{own} robots of their own (and the shared one) running; load {load:.1f}")
+            progress(f"{own} robots of their own running; load {load:.1f}")
             time.sleep(CAPACITY_SETTLE_S)
         return {
-            "own_robots_holding_real_time": own,
+            "own_robots_admitted": own,
+            "own_robots_holding_real_time": own - 1 if behind else own,
             "stopped_by": reason,
             "load_average_1_5_15": [round(x, 2) for x in os.getloadavg()],
             "cpus": os.cpu_count(),

@@ -69,6 +69,7 @@ class SimThread:
         self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()
         self._held = threading.Event()  # `hold`: no ticks while nobody watches
+        self.started_at = float("inf")  # time.monotonic() at `start`
         self._new_snapshot = threading.Condition()
         self._refused_lock = threading.Lock()
         self._refused_at_submit = 0
@@ -80,6 +81,7 @@ class SimThread:
 
     # -- the interface for other threads --------------------------------------------------
     def start(self) -> None:
+        self.started_at = time.monotonic()
         self._thread.start()
 
     def stop(self, timeout_s: float = 5.0) -> None:

@@ -43,8 +43,8 @@ log = logging.getLogger(__name__)
 FRAME_PERIOD_S = 1.0 / 30.0
 SLOW_PERIOD_S = 0.2  # plots, status, controls, notifications, camera
 MAX_SESSIONS = 64
-KEEP_UP_FRACTION = 0.95  # a session below 0.95 x its target speed (at most 1) falls behind
-WARMUP_S = 3.0  # simulated seconds after a start or reset that the real-time check ignores
+KEEP_UP_FRACTION = 0.9  # below 0.9 x its target speed (at most 1): behind (a 2 s window is noisy)
+SETTLING_S = 6.0  # a robot's first seconds are slow: not judged for this long after its start
 CLOSE_TIMEOUT_S = 5.0
 # a page that left between the publisher's look at the views and its update: viser warns that
 # the update is never delivered, which is all that happens (the view goes at the disconnect)
@@ -52,11 +52,10 @@ warnings.filterwarnings("ignore", message="Queued a .* on a closed connection", 
 
 
 def keeps_up(snapshot: Snapshot) -> bool:
-    """Whether a simulation holds real time: paused, not measured yet (its first `WARMUP_S`
-    simulated seconds, slow to start, count as measured by none), or at least
+    """Whether a simulation holds real time: paused, not measured yet, or at least
     `KEEP_UP_FRACTION` of its target speed (a target above real time counts as 1)."""
     rtf = snapshot.real_time_factor
-    if snapshot.paused or not math.isfinite(rtf) or snapshot.t_s < WARMUP_S:
+    if snapshot.paused or not math.isfinite(rtf):
         return True
     return rtf >= KEEP_UP_FRACTION * min(snapshot.speed, 1.0)
 
@@ -260,11 +259,16 @@ class DemoApp:
     def _reserve(self) -> Admission:
         """`admit`, and if admitted, a place held until the session is registered."""
         with self._lock:
-            sims = [s for s in (self.sim, *self._sessions.values()) if not s.held]
+            now = time.monotonic()
+            judged = [  # running, and past their slow start
+                s
+                for s in (self.sim, *self._sessions.values())
+                if not s.held and now - s.started_at >= SETTLING_S
+            ]
             admission = admit(
                 len(self._sessions) + self._reserved,
                 self.session_cap,
-                [s.latest() for s in sims],
+                [s.latest() for s in judged],
             )
             self._reserved += admission.own
         return admission

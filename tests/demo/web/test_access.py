@@ -204,14 +204,13 @@ def test_sessions_up_to_the_cap_then_watching_and_nothing_left_behind(monkeypatc
 
 def test_admission_counts_the_cap_and_real_time():
     class S:  # the fields `keeps_up` reads
-        def __init__(self, rtf, speed=1.0, paused=False, t_s=10.0):
-            self.real_time_factor, self.speed, self.paused, self.t_s = rtf, speed, paused, t_s
+        def __init__(self, rtf, speed=1.0, paused=False):
+            self.real_time_factor, self.speed, self.paused = rtf, speed, paused
 
-    assert keeps_up(S(1.0)) and keeps_up(S(0.96)) and not keeps_up(S(0.9))
-    assert keeps_up(S(0.24, speed=0.25)) and not keeps_up(S(0.2, speed=0.25))
-    assert keeps_up(S(1.0, speed=4.0)) and not keeps_up(S(0.8, speed=4.0))
+    assert keeps_up(S(1.0)) and keeps_up(S(0.91)) and not keeps_up(S(0.89))
+    assert keeps_up(S(0.23, speed=0.25)) and not keeps_up(S(0.2, speed=0.25))
+    assert keeps_up(S(0.95, speed=4.0)) and not keeps_up(S(0.8, speed=4.0))
     assert keeps_up(S(float("nan"))) and keeps_up(S(0.0, paused=True))
-    assert keeps_up(S(0.5, t_s=1.0))  # starting up
     assert admit(0, 2, [S(1.0)]) == Admission(True)
     assert not admit(2, 2, [S(1.0)]).own and "2" in admit(2, 2, []).notice
     behind = admit(0, 2, [S(1.0), S(0.5)])
@@ -222,6 +221,7 @@ def test_a_machine_that_falls_behind_makes_new_pages_watch(monkeypatch):
     from dcm_stepping.demo.web import app as app_module
 
     monkeypatch.setattr(app_module, "keeps_up", lambda _s: False)
+    monkeypatch.setattr(app_module, "SETTLING_S", 0.0)  # judged at once
     demo = DemoApp(port=0, preset="stand", access=Access(PRESENTER, VIEWER), sessions=4)
     demo.start()
     try:
