@@ -88,14 +88,18 @@ def _end_session(session: SimThread) -> None:
     _malloc_trim()
 
 
-def _malloc_trim() -> None:
+def _libc():
     name = ctypes.util.find_library("c")
     try:
-        libc = ctypes.CDLL(name) if name else None
-        if libc is not None and hasattr(libc, "malloc_trim"):
-            libc.malloc_trim(0)
+        return ctypes.CDLL(name) if name else None
     except OSError:
-        pass  # not glibc: nothing to trim
+        return None
+
+
+def _malloc_trim() -> None:
+    libc = _libc()
+    if libc is not None and hasattr(libc, "malloc_trim"):
+        libc.malloc_trim(0)  # glibc only
 
 
 class DemoApp:
@@ -305,6 +309,7 @@ class DemoApp:
             slow = now >= next_slow
             if slow:
                 next_slow = now + SLOW_PERIOD_S
+                self._hold_unwatched()  # again: pages come and go on two threads
             for client_id, view in self.views.items():
                 try:
                     self.frames_published += view.frame()

@@ -12,7 +12,8 @@ its value. `harden` closes the three:
   or, on a loopback server, whose `Host` is not a loopback name (DNS rebinding), is closed
   before its first message is read; clients that send no `Origin` (scripts, not browsers) are
   let in: on loopback they run on this machine anyway;
-- GUI updates: only `{"value": v}` for a known control, with v of the control's own type (a
+- GUI updates: only `{"value": v}` for a known control (the shared panel's, or the sending
+  page's own: never another page's), with v of the control's own type (a
   number for a slider, a bool for a checkbox or button, a string for a dropdown), reaches
   viser, which would otherwise raise casting it; ranges are the commands' business. A camera
   report with a non-finite number is dropped too (the camera follows the robot from it).
