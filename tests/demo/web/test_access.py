@@ -108,7 +108,7 @@ def test_a_viewer_sees_everything_disabled_and_changes_nothing(app):
         disabled = viewer.disabled()
         assert {label for label, off in disabled.items() if not off} == VIEW_ONLY_LABELS
         assert not any(presenter.disabled().values())
-        assert any(title == "Watching" for title, _ in viewer.notes())
+        assert wait_until(lambda: any(title == "Watching" for title, _ in viewer.notes()))
 
         before = app.sim.latest()
         refused = app.guard.refused_viewer_messages
@@ -175,7 +175,7 @@ def test_sessions_up_to_the_cap_then_watching_and_nothing_left_behind(monkeypatc
         assert len(own) == 2 and len(demo.sessions) == 2
         assert views[2].read_only and views[2].sim is demo.sim
         assert not demo.sim.held  # the third page watches it
-        assert any("taken" in body for _, body in students[2].notes())
+        assert wait_until(lambda: any("taken" in body for _, body in students[2].notes()))
         assert not any(students[0].disabled().values())
         # a student drives its own robot only
         shared = demo.sim.latest().counters.pushes
