@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences

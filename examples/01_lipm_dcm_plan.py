@@ -15,10 +15,11 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure  # drawn with Agg, no window
+
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency, propagate
 from dcm_stepping.controllers.planning.dcm_plan import plan_dcm
 from dcm_stepping.controllers.planning.footsteps import walking_plan
-from matplotlib.figure import Figure  # drawn with Agg, no window
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--com-height", type=float, default=0.767, help="z0 in m (default 0.767)")

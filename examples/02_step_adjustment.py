@@ -15,6 +15,8 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure  # drawn with Agg, no window
+
 from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, LipmPush, run_closed_loop
 from dcm_stepping.controllers.planning.dcm_plan import plan_dcm
 from dcm_stepping.controllers.planning.footsteps import walking_plan
@@ -22,7 +24,6 @@ from dcm_stepping.controllers.planning.step_adjustment import (
     StepAdjustmentParameters,
     adjust_step,
 )
-from matplotlib.figure import Figure  # drawn with Agg, no window
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--push", type=float, default=0.1, help="force / body weight (default 0.1)")

@@ -15,6 +15,7 @@ What it shows:
 import argparse
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.hierarchy import get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskReferences

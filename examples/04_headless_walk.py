@@ -15,8 +15,9 @@ import argparse
 from pathlib import Path
 
 import numpy as np
-from dcm_stepping.demo.experiments.scenarios import SCENARIOS, run_scenario, scenario_config
 from matplotlib.figure import Figure  # drawn with Agg, no window
+
+from dcm_stepping.demo.experiments.scenarios import SCENARIOS, run_scenario, scenario_config
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
 parser.add_argument("--scenario", choices=list(SCENARIOS), default="walk-push")

@@ -17,6 +17,7 @@ import queue
 import time
 
 import viser
+
 from dcm_stepping.demo.sim.commands import ApplyPush
 from dcm_stepping.demo.sim.runner import SimRunner
 from dcm_stepping.demo.web.presets import default_simulation_factory, robot_setup

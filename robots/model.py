@@ -20,6 +20,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.robots.model_numbers import complete_spec
 from dcm_stepping.robots.registry import distribution_file, package_roots, spec_path
 from dcm_stepping.robots.spec import RobotSpec

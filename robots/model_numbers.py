@@ -20,6 +20,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.robots.spec import SIDES, ContactSettings, FootSpec, ModelSource, RobotSpec
 from dcm_stepping.robots.spec_file import SpecError, SpecFile
 

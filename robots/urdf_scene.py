@@ -17,6 +17,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+
 from dcm_stepping.robots.spec import SIDES
 from dcm_stepping.robots.spec_file import SpecError, SpecFile
 

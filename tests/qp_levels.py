@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import numpy as np
-from dcm_stepping.controllers.qp.cascade import EqualityTask, InequalityTask, Level
+
+from dcm_stepping.controllers.qp import EqualityTask, InequalityTask, Level
 
 
 def eq_level(*tasks: tuple) -> Level:

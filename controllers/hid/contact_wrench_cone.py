@@ -10,6 +10,7 @@ both soles in one product, through a strided view of the rows (:func:`cone_view`
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.references import TaskGains
 from dcm_stepping.controllers.hid.whole_body import WRENCH_SIZE, WholeBodyModel
 from dcm_stepping.robots.spec import SIDES

@@ -27,13 +27,13 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
 from dcm_stepping.controllers.hid.physics import PhysicsLevels
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
 from dcm_stepping.controllers.hid.tasks import Task
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel, WholeBodyTerms
-from dcm_stepping.controllers.qp.backends.registry import QPProblemError
-from dcm_stepping.controllers.qp.cascade import (
+from dcm_stepping.controllers.qp import (
     CascadeResult,
     CascadeSettings,
     EqualityTask,
@@ -41,6 +41,7 @@ from dcm_stepping.controllers.qp.cascade import (
     QPCascade,
     hierarchy_solver,
 )
+from dcm_stepping.controllers.qp.backends.registry import QPProblemError
 
 PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
 TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)

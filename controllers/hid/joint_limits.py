@@ -16,6 +16,7 @@ bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the mo
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel, WholeBodyTerms
 from dcm_stepping.controllers.qp.problem import InequalityTask
 

@@ -14,6 +14,7 @@ one product). Both use the same row definitions; a test checks that they agree.
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.contact_wrench_cone import (
     CONE_ROWS,
     cone_rows,

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg.lapack as lapack
+
 from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms
 
 PIVOT_TOL = 1e-4

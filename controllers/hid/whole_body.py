@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 WRENCH_SIZE = 6

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+
 from dcm_stepping.controllers.lipm.pendulum import (
     STANDARD_GRAVITY_MPS2,
     as_vector2,

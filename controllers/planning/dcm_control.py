@@ -22,6 +22,7 @@ from functools import cached_property
 from typing import Protocol
 
 import numpy as np
+
 from dcm_stepping.controllers.lipm.pendulum import as_vector2, check_omega
 
 

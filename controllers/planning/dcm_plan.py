@@ -19,6 +19,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from dcm_stepping.controllers.lipm.pendulum import check_omega
 from dcm_stepping.controllers.planning.footsteps import Footprint, FootstepPlan
 

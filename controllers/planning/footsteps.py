@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+
 from dcm_stepping.controllers.lipm.pendulum import as_vector2
 from dcm_stepping.robots.spec import SIDES
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from dcm_stepping.controllers.planning.dcm_control import (
     PointSupport,
     PolygonSupport,

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 
 import numpy as np
+
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 
 # name: (min, max, unit, when it takes effect)

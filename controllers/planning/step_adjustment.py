@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 from enum import Enum
 
 import numpy as np
+
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
 from dcm_stepping.controllers.planning.step_timing import (

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
+
 from dcm_stepping.controllers.planning.reachable_region import WorldRegion
 
 N_Z = 5  # u_T (2), tau, b (2)

@@ -32,6 +32,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from dcm_stepping.controllers.planning.dcm_plan import check_step_duration
 
 

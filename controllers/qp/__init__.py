@@ -7,6 +7,7 @@ level solved in the null space of the levels above it.
 
 from dcm_stepping.controllers.qp.cascade import (
     QPCascade,
+    hierarchy_solver,
 )
 from dcm_stepping.controllers.qp.nullspace import (
     NullSpaceStart,
@@ -35,4 +36,5 @@ __all__ = [
     "NullSpaceStart",
     "OsqpSettings",
     "QPCascade",
+    "hierarchy_solver",
 ]

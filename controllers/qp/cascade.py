@@ -55,24 +55,14 @@ import time
 from collections.abc import Callable, Sequence
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.cascade_level import CascadeLevel, CascadeState
 from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
-from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level, check_levels
-from dcm_stepping.controllers.qp.results import CascadeResult, LevelRecord, LevelResult
-from dcm_stepping.controllers.qp.settings import CascadeSettings, OsqpSettings
+from dcm_stepping.controllers.qp.problem import Level, check_levels
+from dcm_stepping.controllers.qp.results import CascadeResult, LevelRecord
+from dcm_stepping.controllers.qp.settings import CascadeSettings
 
-__all__ = [
-    "CascadeResult",
-    "CascadeSettings",
-    "EqualityTask",
-    "InequalityTask",
-    "Level",
-    "LevelResult",
-    "NullSpaceStart",
-    "OsqpSettings",
-    "QPCascade",
-    "hierarchy_solver",
-]
+__all__ = ["QPCascade", "hierarchy_solver"]
 
 
 class QPCascade:

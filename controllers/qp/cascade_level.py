@@ -20,6 +20,7 @@ left, the held inequalities) and hands it on:
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.active_set import nearest_point
 from dcm_stepping.controllers.qp.held import HeldInequalities
 from dcm_stepping.controllers.qp.level import LS_TOL, LevelSolver, movable_bounds, within

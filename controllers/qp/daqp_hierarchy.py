@@ -46,6 +46,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.linalg.lapack as lapack
+
 from dcm_stepping.controllers.qp.backends.registry import OSQP_INFTY
 from dcm_stepping.controllers.qp.level import FROZEN_ROW_TOL
 from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms

@@ -11,6 +11,7 @@ needs) are computed when first asked for.
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.nullspace import row_norms
 
 _EMPTY = np.zeros(0)

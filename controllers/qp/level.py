@@ -26,6 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 import scipy.linalg.lapack as lapack
+
 from dcm_stepping.controllers.qp.active_set import (
     RESCUED_STATUSES,
     active_set_rescue,

@@ -13,6 +13,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.problem import Level
 
 

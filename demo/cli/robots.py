@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pinocchio as pin
+
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency
 from dcm_stepping.robots.model import load_robot
 from dcm_stepping.robots.registry import ROBOTS, robot_available

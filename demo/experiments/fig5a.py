@@ -29,6 +29,7 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, TaskEntry
 from dcm_stepping.controllers.hid.tasks import BaseOrientationTask, PostureTask, SwingFootTask
 from dcm_stepping.controllers.walking import WalkingController

@@ -16,6 +16,7 @@ import json
 from dataclasses import replace
 
 import numpy as np
+
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency
 from dcm_stepping.controllers.lipm.pendulum_fit import PendulumFit, fit_pendulum_frequency
 from dcm_stepping.demo.experiments.scenarios import ScenarioResult, run_scenario, scenario_config

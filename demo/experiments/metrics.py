@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from dcm_stepping.demo.experiments.scenarios import ScenarioResult
 
 SETTLING_STEPS = 2  # the DCM error bound of `walk` is checked after the first two steps

@@ -25,6 +25,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.cascade import QPCascade
 from dcm_stepping.demo.sim.simulation import Push, Simulation
 

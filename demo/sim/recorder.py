@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from dcm_stepping.demo.sim.simulation import StepReport
 
 COLUMNS = (

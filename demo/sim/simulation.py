@@ -14,6 +14,7 @@ from typing import Protocol
 
 import mujoco
 import numpy as np
+
 from dcm_stepping.robots.model import RobotModels
 from dcm_stepping.robots.state import mujoco_to_pinocchio
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 

@@ -6,6 +6,7 @@ import time
 
 import mujoco
 import numpy as np
+
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,

@@ -32,6 +32,7 @@ import warnings
 from dataclasses import dataclass
 
 import viser
+
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
 from dcm_stepping.demo.web.access import Access, Role

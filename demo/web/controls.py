@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable
 
 import viser
+
 from dcm_stepping.controllers.hid.hierarchy import PRESETS
 from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES

@@ -38,8 +38,9 @@ from dataclasses import dataclass, field
 from urllib.parse import urlsplit
 
 import viser
-from dcm_stepping.demo.web.access import Access, Role, install_token_check, offered_tokens
 from viser import _messages
+
+from dcm_stepping.demo.web.access import Access, Role, install_token_check, offered_tokens
 
 log = logging.getLogger(__name__)
 LOOPBACK_NAMES = ("127.0.0.1", "localhost", "::1")  # the hosts served without a token

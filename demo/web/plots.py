@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import viser
 import viser.uplot
+
 from dcm_stepping.demo.sim.snapshot import PlotSeries
 
 _TIME = viser.uplot.Series(label="t (s)")

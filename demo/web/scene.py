@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 import trimesh
 import viser
+
 from dcm_stepping.demo.sim.snapshot import Snapshot
 
 FOOT_SIZE_M = (0.2, 0.1)

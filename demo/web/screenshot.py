@@ -43,9 +43,10 @@ def take_screenshot(
     tab: str = "Plots",
     robot: str | None = None,
 ) -> Path:
+    from playwright.sync_api import sync_playwright
+
     from dcm_stepping.demo.sim import commands as cmd
     from dcm_stepping.demo.web.app import DemoApp
-    from playwright.sync_api import sync_playwright
 
     if not Path(CHROMIUM).exists():
         raise RuntimeError(f"{CHROMIUM} is missing: apt-get install -y chromium")

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import viser
+
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
 from dcm_stepping.demo.web.controls import Controls

@@ -5,6 +5,7 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from dcm_stepping.robots.model import load_robot
 from dcm_stepping.robots.model_numbers import LEVEL_TOLERANCE_RAD
 from dcm_stepping.robots.registry import available_robots

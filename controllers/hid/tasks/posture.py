@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.tasks.task import Task
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.controllers.hid.tasks.task import IDENTITY_3, Task, orientation_error_world
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 

@@ -15,6 +15,7 @@ from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
+
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel, WholeBodyTerms
 

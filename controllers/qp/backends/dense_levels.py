@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from dcm_stepping.controllers.qp.backends.registry import OSQP_INFTY
 from dcm_stepping.controllers.qp.results import LevelSolution
 from dcm_stepping.controllers.qp.settings import OsqpSettings

@@ -12,6 +12,7 @@ import time
 
 import numpy as np
 import scipy.sparse as sp
+
 from dcm_stepping.controllers.qp.backends.registry import OSQP_INFTY, QPProblemError
 from dcm_stepping.controllers.qp.results import LevelSolution
 from dcm_stepping.controllers.qp.settings import OsqpSettings

@@ -3,6 +3,7 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from dcm_stepping.controllers.hid.hierarchy import get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.physics import dynamics_rows, physics_levels

@@ -1,6 +1,7 @@
 """Hierarchies as data: the paper's presets and validated live edits."""
 
 import pytest
+
 from dcm_stepping.controllers.hid.hierarchy import PRESETS, Hierarchy, TaskEntry, get_preset
 
 

@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import solve_ivp
+
 from dcm_stepping.controllers.lipm.closed_loop import LipmPush, LipmSimulator
 from dcm_stepping.controllers.lipm.pendulum import (
     com_acceleration,
@@ -14,7 +16,6 @@ from dcm_stepping.controllers.lipm.pendulum import (
     natural_frequency,
     propagate,
 )
-from scipy.integrate import solve_ivp
 
 OMEGA = natural_frequency(0.9)
 

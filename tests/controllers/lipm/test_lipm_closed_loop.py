@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, LipmPush, run_closed_loop
 from dcm_stepping.controllers.planning.footsteps import in_place_plan, walking_plan
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentParameters

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.lipm.pendulum import dcm_velocity, natural_frequency, propagate
 from dcm_stepping.controllers.planning.dcm_control import (
     PointSupport,

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
 
 LEG, HIPS, HIP_HEIGHT, SEPARATION = 0.86, 0.2, 0.79, 0.1

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.lipm.pendulum import dcm_at, natural_frequency
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlanner, plan_dcm
 from dcm_stepping.controllers.planning.footsteps import in_place_plan, walking_plan

@@ -2,6 +2,9 @@
 
 import numpy as np
 import pytest
+from numpy.polynomial import Polynomial
+from numpy.polynomial import polynomial as npp
+
 from dcm_stepping.controllers.planning.swing import (
     SwingParameters,
     SwingTrajectory,
@@ -9,8 +12,6 @@ from dcm_stepping.controllers.planning.swing import (
     quintic_coefficients,
     sextic_apex_coefficients,
 )
-from numpy.polynomial import Polynomial
-from numpy.polynomial import polynomial as npp
 
 T = 0.6
 START = np.array([0.0, -0.1, 0.0])

@@ -11,7 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.qp.cascade import (
+from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
+
+from dcm_stepping.controllers.qp import (
     CascadeSettings,
     EqualityTask,
     InequalityTask,
@@ -21,7 +23,6 @@ from dcm_stepping.controllers.qp.cascade import (
     hierarchy_solver,
 )
 from dcm_stepping.controllers.qp.daqp_hierarchy import METHOD, DaqpHierarchy
-from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
 
 pytest.importorskip("daqp")
 

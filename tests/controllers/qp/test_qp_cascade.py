@@ -7,7 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.qp.cascade import (
+from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
+
+from dcm_stepping.controllers.qp import (
     CascadeSettings,
     EqualityTask,
     InequalityTask,
@@ -15,7 +17,6 @@ from dcm_stepping.controllers.qp.cascade import (
     QPCascade,
 )
 from dcm_stepping.controllers.qp.level import OsqpSettings
-from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
 
 
 def nullspace_reference(levels: list[tuple[np.ndarray, np.ndarray, np.ndarray]], n: int):

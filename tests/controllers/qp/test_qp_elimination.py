@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.qp.active_set import primal_active_set
-from dcm_stepping.controllers.qp.cascade import (
+from qp_levels import eq_level, random_hierarchy
+
+from dcm_stepping.controllers.qp import (
     CascadeSettings,
     EqualityTask,
     InequalityTask,
@@ -14,7 +15,7 @@ from dcm_stepping.controllers.qp.cascade import (
     NullSpaceStart,
     QPCascade,
 )
-from qp_levels import eq_level, random_hierarchy
+from dcm_stepping.controllers.qp.active_set import primal_active_set
 
 
 def _null_space_start(A: np.ndarray, b: np.ndarray) -> NullSpaceStart:

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from dcm_stepping.controllers.qp.cascade import (
+from qp_levels import violation, weighted_residual
+
+from dcm_stepping.controllers.qp import (
     CascadeSettings,
     EqualityTask,
     InequalityTask,
     Level,
     QPCascade,
 )
-from qp_levels import violation, weighted_residual
 
 
 def box_problem(target: np.ndarray, c: float, d: float) -> list[Level]:

@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from dcm_stepping.demo.cli.main import main
 from dcm_stepping.demo.cli.paths import writable_dir, writable_file
 from dcm_stepping.demo.experiments import fig5a, timing_sweep

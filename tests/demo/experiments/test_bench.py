@@ -4,6 +4,7 @@ import json
 import math
 
 import pytest
+
 from dcm_stepping.demo.cli.main import main
 from dcm_stepping.demo.experiments.bench import BENCH_SCENARIOS, PARTS
 

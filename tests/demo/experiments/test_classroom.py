@@ -4,6 +4,7 @@ connecting, pushing and leaving for ten seconds (the two-minute run is the scrip
 from __future__ import annotations
 
 import pytest
+
 from dcm_stepping.demo.experiments.classroom import (
     MEMORY_TARGET_PCT,
     ClassroomSettings,

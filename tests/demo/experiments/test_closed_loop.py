@@ -6,6 +6,7 @@ Each test asserts the paper's claim as a number that could fail.
 
 import numpy as np
 import pytest
+
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
 from dcm_stepping.demo.push_sweep.cases import PushCase, simulate_case

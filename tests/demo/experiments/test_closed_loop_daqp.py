@@ -2,6 +2,7 @@
 the same walking as the Python cascade's, 3 s of `walk` and of `step-in-place`."""
 
 import pytest
+
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import (
     build_simulation,

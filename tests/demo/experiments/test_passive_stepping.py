@@ -6,6 +6,7 @@ on|off] --duration-s 60`. Also the identification of the robot's pendulum freque
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.lipm.pendulum_fit import fit_pendulum_frequency
 from dcm_stepping.demo.experiments.identify_pendulum import lateral_fit
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
@@ -59,6 +60,7 @@ def test_slow_passive_stepping_without_step_adjustment_falls_within_30s():
 
 def test_fig5a_rolling_sole_is_one_sphere_touching_the_ground_under_each_ankle():
     import mujoco
+
     from dcm_stepping.demo.experiments.fig5a import (
         ROLLING_SOLE_RADIUS_M,
         _rolling_sole_simulation,

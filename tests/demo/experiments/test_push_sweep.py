@@ -16,6 +16,7 @@ import random
 from dataclasses import replace
 
 import pytest
+
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.cli.main import build_parser, main
 from dcm_stepping.demo.cli.push_sweep import _format_summary
@@ -316,9 +317,10 @@ def test_dask_cluster_gives_the_same_numbers_as_the_process_pool(pool_sweep):
         reason="dask.distributed is not installed (optional extra: pip install "
         "'dcm-stepping[dask]'); the process-pool part ran",
     )
+    from distributed import LocalCluster
+
     from dcm_stepping.demo.cli.push_sweep import settings_from_args
     from dcm_stepping.demo.push_sweep.executors import DaskRunner
-    from distributed import LocalCluster
 
     # the timing mode alone (a third of the simulations): the same numbers as the pool's
     # three-mode sweep gave for it, so the modes do not influence each other either

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
+
 from dcm_stepping.demo.cli.main import main
 from dcm_stepping.demo.experiments.soak import SoakSettings
 

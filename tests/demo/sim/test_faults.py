@@ -14,6 +14,7 @@ import time
 
 import numpy as np
 import pytest
+
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.faults import Fault, InjectFault
 from dcm_stepping.demo.sim.runner import SimRunner

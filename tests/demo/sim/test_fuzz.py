@@ -24,6 +24,7 @@ import threading
 import time
 
 import numpy as np
+
 from dcm_stepping.controllers.hid.hierarchy import PRESETS
 from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES, GaitParameters
@@ -292,8 +293,9 @@ def random_page_input(rng: random.Random, client, robot_meshes: list[str]) -> st
 
 
 def test_fuzz_the_websocket_with_two_clients(caplog, capfd):
-    from dcm_stepping.demo.web.app import DemoApp
     from viser_ws import ViserWsClient, page_view
+
+    from dcm_stepping.demo.web.app import DemoApp
 
     seconds = FUZZ_SECONDS / 2
     caplog.set_level(logging.WARNING)

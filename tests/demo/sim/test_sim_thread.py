@@ -11,6 +11,7 @@ import time
 
 import numpy as np
 import pytest
+
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import SimThread

@@ -16,6 +16,9 @@ import time
 
 import numpy as np
 import pytest
+from viser_ws import CAMERA, ViserWsClient, page_view
+from websockets.exceptions import InvalidStatus
+
 from dcm_stepping.demo.cli.serve import host_warning
 from dcm_stepping.demo.web.access import (
     TOKEN_ENV,
@@ -27,8 +30,6 @@ from dcm_stepping.demo.web.access import (
 )
 from dcm_stepping.demo.web.app import Admission, DemoApp, admit, keeps_up
 from dcm_stepping.demo.web.guard import LOOPBACK_NAMES
-from viser_ws import CAMERA, ViserWsClient, page_view
-from websockets.exceptions import InvalidStatus
 
 PRESENTER = "presenter-token-0123456789"
 VIEWER = "viewer-token-0123456789abc"

@@ -13,12 +13,13 @@ from pathlib import Path
 
 import pytest
 import viser
+from viser_ws import CAMERA, ViserWsClient, page_view
+from websockets.exceptions import ConnectionClosed
+
 from dcm_stepping.demo.cli.serve import DEFAULT_HOST, host_warning
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.web.guard import LOOPBACK_NAMES as LOOPBACK_HOSTS
 from dcm_stepping.demo.web.guard import connection_allowed
-from viser_ws import CAMERA, ViserWsClient, page_view
-from websockets.exceptions import ConnectionClosed
 
 INDEX_HTML = (Path(viser.__file__).parent / "client" / "build" / "index.html").read_bytes()
 TRAVERSALS = (

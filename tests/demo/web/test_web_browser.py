@@ -13,11 +13,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from viser_ws import page_view
+
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import MAX_LAG_S
 from dcm_stepping.demo.web.screenshot import CHROMIUM, CHROMIUM_ARGS
-from viser_ws import page_view
 
 if not Path(CHROMIUM).exists():
     pytest.skip(f"{CHROMIUM} is missing (apt-get install -y chromium)", allow_module_level=True)
