@@ -90,6 +90,7 @@ class TaskLevels:
             for level in hierarchy.levels
         ]
         self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
+        self.labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
         self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
             (entry.task, row.A, row.b)
             for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
@@ -178,11 +179,11 @@ class HierarchicalInverseDynamics:
         hierarchy = self.hierarchy
         if self._last_tasks is None or self._last_tasks[0] is not hierarchy:
             self._last_tasks = (hierarchy, self._task_levels_of(hierarchy))
-        ranks = self._last_tasks[1].update(terms, refs, self.gains)
+        tasks = self._last_tasks[1]
+        ranks = tasks.update(terms, refs, self.gains)
         equations, inequalities = self._physics.update(terms, refs)
-        labels = ("rank 0: equations", "rank 0: inequalities")
-        labels += tuple(f"rank {k}" for k in range(1, len(ranks) + 1)) + ("regularization",)
         levels = (equations, inequalities, *ranks, self._regularization)
+        labels = ("rank 0: equations", "rank 0: inequalities", *tasks.labels, "regularization")
         return HidProblem(levels, labels)
 
     def reset(self) -> None:

@@ -71,6 +71,8 @@ class WholeBodyModel:
         joint_v_index = {name: 6 + k for k, name in enumerate(spec.joints)}
         self.v_index_actuated = np.array([joint_v_index[j] for j in spec.actuated_joints])
         self.v_index_passive = np.array([joint_v_index[j] for j in spec.passive_joints], dtype=int)
+        # S_a, the actuated rows of the identity (n_actuated x nv): q''_a = S_a q''
+        self.actuated_selection = np.eye(self.nv)[self.v_index_actuated]
         self.passive_damping = np.asarray(spec.passive_joint_damping_nms, dtype=float)
         self.torque_limits = spec.torque_limit_vector()
         # joint-position limits of the actuated joints, bounds in rank 0 (the spec may leave

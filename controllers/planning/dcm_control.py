@@ -59,18 +59,22 @@ class RectangleSupport:
             )
 
     @cached_property
-    def rotation_world_foot(self) -> np.ndarray:
-        """The sole's yaw as a 2-D rotation (foot axes: along the foot, across it)."""
+    def _frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sole's center, its yaw as a 2-D rotation R (foot axes: along the foot, across
+        it) and its half sizes."""
         c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        return np.array([[c, -s], [s, c]])
+        center = np.asarray(self.center_world, dtype=float)
+        return (
+            center,
+            np.array([[c, -s], [s, c]]),
+            np.array([self.half_length_m, self.half_width_m]),
+        )
 
     def project(self, point_world: np.ndarray) -> np.ndarray:
-        """Clamp in the foot's axes: p_foot = R^T (p - c), each axis to its half size."""
-        center = np.asarray(self.center_world, dtype=float)
-        rotation = self.rotation_world_foot
+        """Clamp in the foot's axes: p_foot = R^T (p - c), each axis to [-half, half]."""
+        center, rotation, half = self._frame
         p_foot = rotation.T @ (np.asarray(point_world, dtype=float) - center)
-        half = np.array([self.half_length_m, self.half_width_m])
-        return center + rotation @ np.clip(p_foot, -half, half)
+        return center + rotation @ np.minimum(np.maximum(p_foot, -half), half)
 
     def corners_world(self) -> np.ndarray:
         """The four corners, counter-clockwise, shape (4, 2)."""
@@ -180,7 +184,7 @@ def project_cop(cop_desired_world, support: SupportRegion) -> CopCommand:
     u_des = as_vector2(cop_desired_world, "cop_desired_world")
     u = support.project(u_des)
     return CopCommand(
-        cop_desired_world=u_des, cop_world=u, projection_distance_m=float(np.linalg.norm(u_des - u))
+        cop_desired_world=u_des, cop_world=u, projection_distance_m=math.dist(u_des, u)
     )
 
 

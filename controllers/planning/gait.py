@@ -25,6 +25,7 @@ and step adjustment at once (the next tick).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -310,7 +311,7 @@ class GaitScheduler:
             adjustment = adjust_step(
                 plan, dcm_world, t_step, parameters, swing_side, self._region_world
             )
-            moved = np.linalg.norm(adjustment.landing_world - self._swing.target_world[:2])
+            moved = math.dist(adjustment.landing_world, self._swing.target_world[:2])
             if moved > RETARGET_THRESHOLD_M:
                 self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
@@ -353,7 +354,7 @@ class GaitScheduler:
             current_step_duration_s=self._step_duration_s,
         )
         big_t = adjustment.step_duration_s
-        moved = np.linalg.norm(adjustment.landing_world - swing.target_world[:2])
+        moved = math.dist(adjustment.landing_world, swing.target_world[:2])
         if abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
             self._swing = swing.retimed(t_step, adjustment.landing_world, big_t)
         elif moved > RETARGET_THRESHOLD_M:

@@ -230,7 +230,7 @@ def _region_at(parameters: StepAdjustmentParameters, stance_world, side: str):
 
 def _result(plan, predicted, unclipped, landing, mode, step_duration_s) -> StepAdjustmentResult:
     nominal = plan.footprints_world[1]
-    clip_distance = float(np.linalg.norm(unclipped - landing)) if mode else 0.0
+    clip_distance = math.dist(unclipped, landing) if mode else 0.0
     return StepAdjustmentResult(
         predicted_end_dcm_world=predicted,
         nominal_landing_world=nominal,

@@ -332,16 +332,12 @@ class Level:
             return None
         return float(w[0])
 
-    @property
+    @cached_property
     def stacked(self) -> tuple[np.ndarray, ...]:
         """(A, b, weight, C, lower, upper, slack_weight), the rows of all tasks stacked: a
         persistent level's buffers (views), a constructed level's copies."""
         if self.persistent is not None:
             return self.persistent.stacked
-        return self._stacked_copies
-
-    @cached_property
-    def _stacked_copies(self) -> tuple[np.ndarray, ...]:
         eq, iq = self.equalities, self.inequalities
         n = eq[0].A.shape[1] if eq else (iq[0].C.shape[1] if iq else 0)
 
@@ -386,7 +382,8 @@ def check_levels(levels: Sequence[Level], n: int) -> None:
     at fault. Counts the solve in each group's generation."""
     group = None
     for k, level in enumerate(levels):
-        level.check_columns(n, k)
+        if n not in level._column_counts:
+            level.check_columns(n, k)  # raises, naming the task
         if level.persistent is None or level.persistent.group is group:
             continue
         group = level.persistent.group

@@ -26,8 +26,10 @@ def com_reference_acceleration(
     terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
 ) -> np.ndarray:
     """Implements Eq. 14: x''_ref = [w0^2 (x_com - u_des); z''_ref]."""
-    horizontal = refs.omega_rad_s**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
-    return np.append(horizontal, com_height_acceleration(terms, refs, gains))
+    x_dd = np.empty(3)
+    x_dd[:2] = refs.omega_rad_s**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
+    x_dd[2] = com_height_acceleration(terms, refs, gains)
+    return x_dd
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,9 @@ class PostureTask(Task):
         return len(model.v_index_actuated)
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        actuated = model.v_index_actuated  # rows of q'' (and of v)
-        joints = actuated - 6  # the same joints in q's joint part
-        A[np.arange(len(actuated)), actuated] = 1.0  # J_posture selects q''_a
+        S_a = model.actuated_selection  # q''_a = S_a q''
+        joints = model.v_index_actuated - 6  # the actuated joints in q's joint part
+        A[:, : model.nv] = S_a
         q_joint = terms.q[7:][joints]
         q_desired = np.asarray(refs.posture_joint_positions_rad)[joints]
-        b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * terms.v[actuated]
+        b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * (S_a @ terms.v)
