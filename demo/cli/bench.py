@@ -73,13 +73,8 @@ def add_parser(sub) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from dcm_stepping.controllers.qp.backends.registry import check_solver
-    from dcm_stepping.demo.experiments.bench import (
-        BENCH_VARIANTS,
-        BenchSettings,
-        format_report,
-        run_bench,
-        write_report,
-    )
+    from dcm_stepping.demo.experiments.bench import BENCH_VARIANTS, BenchSettings, run_bench
+    from dcm_stepping.demo.experiments.bench_report import format_report, write_report
     from dcm_stepping.demo.experiments.scenarios import SCENARIOS
 
     known = (*SCENARIOS, *BENCH_VARIANTS)
