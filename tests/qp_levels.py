@@ -33,3 +33,16 @@ def violation(level: Level, x: np.ndarray) -> np.ndarray:
     _, _, _, C, lo, hi, _ = level.stacked
     v = C @ x
     return np.maximum(lo - v, 0.0) + np.maximum(v - hi, 0.0)
+
+
+def infeasible_first_level() -> list[Level]:
+    """x0 >= 1 and x0 <= -1 in the first level (rank 0 cannot hold), then x1 = 2."""
+    return [
+        Level(
+            inequalities=(
+                InequalityTask("x0>=1", [[1.0, 0.0]], [1.0], [np.inf]),
+                InequalityTask("x0<=-1", [[1.0, 0.0]], [-np.inf], [-1.0]),
+            )
+        ),
+        eq_level(([[0.0, 1.0]], [2.0])),
+    ]

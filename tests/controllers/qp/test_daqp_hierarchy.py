@@ -11,7 +11,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
+from qp_levels import (
+    eq_level,
+    infeasible_first_level,
+    random_hierarchy,
+    violation,
+    weighted_residual,
+)
 
 from dcm_stepping.controllers.qp import (
     CascadeSettings,
@@ -132,15 +138,7 @@ def test_lower_inequality_that_cannot_be_met_keeps_the_higher_levels():
 
 
 def test_infeasible_physical_level_is_reported_like_the_cascade():
-    levels = [
-        Level(
-            inequalities=(
-                InequalityTask("x0>=1", [[1.0, 0.0]], [1.0], [np.inf]),
-                InequalityTask("x0<=-1", [[1.0, 0.0]], [-np.inf], [-1.0]),
-            )
-        ),
-        eq_level(([[0.0, 1.0]], [2.0])),
-    ]
+    levels = infeasible_first_level()
     result = DaqpHierarchy(2).solve(levels)
     assert not result.solved and result.infeasible_level == 0 and result.failed_level is None
     assert "infeasible" in result.status

@@ -7,7 +7,13 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from qp_levels import eq_level, random_hierarchy, violation, weighted_residual
+from qp_levels import (
+    eq_level,
+    infeasible_first_level,
+    random_hierarchy,
+    violation,
+    weighted_residual,
+)
 
 from dcm_stepping.controllers.qp import (
     CascadeSettings,
@@ -292,15 +298,7 @@ def test_equalities_met_within_held_rows_by_the_nearest_point():
 
 
 def test_infeasible_rank0_is_reported():
-    levels = [
-        Level(
-            inequalities=(
-                InequalityTask("x0>=1", [[1.0, 0.0]], [1.0], [np.inf]),
-                InequalityTask("x0<=-1", [[1.0, 0.0]], [-np.inf], [-1.0]),
-            )
-        ),
-        eq_level(([[0.0, 1.0]], [2.0])),
-    ]
+    levels = infeasible_first_level()
     result = QPCascade(2).solve(levels)
     assert not result.solved
     assert result.infeasible_level == 0 and result.failed_level is None
