@@ -228,10 +228,6 @@ class Level:
         to overwrite; for any other level, the stacked copies (``stacked``)."""
         return self.stacked
 
-    @property
-    def is_persistent(self) -> bool:
-        return self.persistent is not None
-
     def task(self, name: str) -> EqualityTask | InequalityTask:
         """The task called `name`; an unknown name lists this level's tasks."""
         for t in self.equalities + self.inequalities:
@@ -323,7 +319,7 @@ class Level:
         """c when this level is c ||x - b||^2 alone (one equality task, A = I, one weight for
         every row, no inequality; e.g. a regularisation), else None. Only for a constructed
         level: a persistent level's rows may change after it is built."""
-        if self.is_persistent or self.inequalities or len(self.equalities) != 1:
+        if self.persistent is not None or self.inequalities or len(self.equalities) != 1:
             return None
         task = self.equalities[0]
         n = task.A.shape[1]
