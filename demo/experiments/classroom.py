@@ -8,10 +8,11 @@ connect with the viewer's token, stay a random while, push their robot now and t
 button with a random force, or a drag on the robot), and leave, now and then in the middle of a
 drag, then come back after a random pause. Each gets a robot of its own while the server has
 room, or watches the shared one. At the end, once all have left, the server must be alive and
-take a new page, have logged no error, and hold about the memory (`MEMORY_TARGET_PCT`) and the
-thread count it had at the start: after `SETTLE_S` and one student's visit, which loads what a
-server loads once (the robot's drawing, viser's mesh export); the report has the memory before
-that visit too.
+take a new page, have logged no error, and its process tree (the server, the process the robots
+are forked from, the robots still running) must hold about the memory (`MEMORY_TARGET_PCT`) and
+the threads and processes it had at the start: after `SETTLE_S` and one student's visit, which
+loads what a server loads once (the robot's drawing, viser's mesh export); the report has the
+memory before that visit too, and the server process's alone.
 
 `measure_capacity` adds students one by one, each after the last one's robot has run
 `CAPACITY_SETTLE_S`, until the server makes one watch because a robot fell behind real time:
@@ -75,15 +76,55 @@ def _client_class():
     return ViserWsClient
 
 
+@dataclass(frozen=True)
+class TreeStatus:
+    """A process and its descendants (the students' robots, the process they are forked from)."""
+
+    rss_mb: float  # resident memory of all of them, MiB
+    threads: int  # of all of them
+    processes: int
+    server_rss_mb: float  # of the server process alone
+
+
 def _proc_status(pid: int) -> tuple[float, int]:
-    """(resident memory in MiB, threads) of process `pid`."""
-    rss, threads = float("nan"), -1
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+    """(resident memory in MiB, threads) of process `pid`; (0, 0) if it has gone."""
+    rss, threads = 0.0, 0
+    try:
+        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
+    except OSError:
+        return rss, threads
+    for line in lines:
         if line.startswith("VmRSS:"):
             rss = int(line.split()[1]) / 1024.0
         elif line.startswith("Threads:"):
             threads = int(line.split()[1])
     return rss, threads
+
+
+def _descendants(pid: int) -> list[int]:
+    children: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def tree_status(pid: int) -> TreeStatus:
+    """`pid`'s and its descendants' memory and threads (Linux `/proc`)."""
+    server_rss, threads = _proc_status(pid)
+    rss, processes = server_rss, 1
+    for child in _descendants(pid):
+        child_rss, child_threads = _proc_status(child)
+        rss, threads, processes = rss + child_rss, threads + child_threads, processes + 1
+    return TreeStatus(rss, threads, processes, server_rss)
 
 
 def _free_port() -> int:
@@ -125,8 +166,8 @@ class Server:
     def alive(self) -> bool:
         return self.process.poll() is None
 
-    def status(self) -> tuple[float, int]:
-        return _proc_status(self.process.pid)
+    def status(self) -> TreeStatus:
+        return tree_status(self.process.pid)
 
     def errors(self) -> list[str]:
         return [line for line in self.lines if re.search(r"ERROR|Traceback|Exception", line)]
@@ -211,51 +252,55 @@ def _student(k: int, port: int, settings: ClassroomSettings, end: float, tally: 
         time.sleep(rng.uniform(*settings.away_s))
 
 
-def _settle(server: Server, threads: int, timeout_s: float = 30.0) -> tuple[float, int]:
-    """The server's memory and threads once its thread count is back to `threads` (or the
-    timeout passed)."""
+def _settle(server: Server, threads: int, timeout_s: float = 30.0) -> TreeStatus:
+    """The server's status once its thread count is back to `threads` (or the timeout passed)."""
     deadline = time.monotonic() + timeout_s
-    rss, now = server.status()
-    while now > threads and time.monotonic() < deadline:
+    while server.status().threads > threads and time.monotonic() < deadline:
         time.sleep(0.5)
-        rss, now = server.status()
-    time.sleep(2.0)  # a last publisher round and garbage collection
+    time.sleep(2.0)  # a last publisher round
     return server.status()
 
 
 def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
-    """The classroom run of the module docstring; the report as a JSON-able dict."""
+    """The classroom run of the module docstring; the report as a JSON-able dict. Memory and
+    threads are the server's process tree: the server, the process the students' robots are
+    forked from, and the robots running at the time."""
     client_class = _client_class()
     server = Server(settings.sessions)
     try:
         time.sleep(settings.settle_s)
-        rss_cold, threads_start = server.status()
+        cold = server.status()
         with client_class(server.port, token=VIEWER_TOKEN).hello(timeout_s=60.0) as first:
             first.click("Push")
             time.sleep(2.0)
-        rss_start, threads_start = _settle(server, threads_start)
+        start = _settle(server, cold.threads)
         progress(
-            f"server up (port {server.port}): {rss_cold:.1f} MiB, after a first visit "
-            f"{rss_start:.1f} MiB, {threads_start} threads"
+            f"server up (port {server.port}): {cold.rss_mb:.1f} MiB, after a first visit "
+            f"{start.rss_mb:.1f} MiB ({start.processes} processes, the server "
+            f"{start.server_rss_mb:.1f}), {start.threads} threads"
         )
         tally = _Tally()
-        start = time.monotonic()
-        end = start + settings.seconds
+        began = time.monotonic()
+        end = began + settings.seconds
         students = [
             threading.Thread(target=_student, args=(k, server.port, settings, end, tally))
             for k in range(settings.clients)
         ]
         for student in students:
             student.start()
-        rss_peak, threads_peak = rss_start, threads_start
+        rss_peak, threads_peak, processes_peak = start.rss_mb, start.threads, start.processes
         while any(s.is_alive() for s in students):
             time.sleep(1.0)
-            rss, threads = server.status()
-            rss_peak, threads_peak = max(rss_peak, rss), max(threads_peak, threads)
+            now = server.status()
+            rss_peak = max(rss_peak, now.rss_mb)
+            threads_peak, processes_peak = (
+                max(threads_peak, now.threads),
+                max(processes_peak, now.processes),
+            )
         for student in students:
             student.join()
-        wall = time.monotonic() - start
-        rss_end, threads_end = _settle(server, threads_start)
+        wall = time.monotonic() - began
+        final = _settle(server, start.threads)
         alive = server.alive
         # still serving: one more page, with the presenter's token
         with client_class(server.port, token=PRESENTER_TOKEN).hello(timeout_s=60.0) as last:
@@ -270,14 +315,19 @@ def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
             "server_takes_a_new_page": takes_pages,
             "server_log_errors": len(errors),
             "server_log_error_lines": errors[:10],
-            "rss_before_first_visit_mb": round(rss_cold, 1),
-            "rss_start_mb": round(rss_start, 1),
+            "rss_before_first_visit_mb": round(cold.rss_mb, 1),
+            "rss_start_mb": round(start.rss_mb, 1),
             "rss_peak_mb": round(rss_peak, 1),
-            "rss_end_mb": round(rss_end, 1),
-            "rss_change_pct": round(100.0 * (rss_end - rss_start) / rss_start, 2),
-            "threads_start": threads_start,
+            "rss_end_mb": round(final.rss_mb, 1),
+            "rss_change_pct": round(100.0 * (final.rss_mb - start.rss_mb) / start.rss_mb, 2),
+            "server_rss_start_mb": round(start.server_rss_mb, 1),
+            "server_rss_end_mb": round(final.server_rss_mb, 1),
+            "processes_start": start.processes,
+            "processes_peak": processes_peak,
+            "processes_end": final.processes,
+            "threads_start": start.threads,
             "threads_peak": threads_peak,
-            "threads_end": threads_end,
+            "threads_end": final.threads,
             "load_average_1_5_15": [round(x, 2) for x in load],
             "cpus": os.cpu_count(),
         }
@@ -288,7 +338,8 @@ def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
             and tally.error_notices == 0
             and tally.client_failures == 0
             and abs(report["rss_change_pct"]) <= MEMORY_TARGET_PCT
-            and threads_end <= threads_start
+            and final.threads <= start.threads
+            and final.processes <= start.processes
         )
         return report
     finally:

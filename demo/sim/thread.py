@@ -49,6 +49,56 @@ class CommandReceipt:
     message: str
 
 
+def check_setup(robot: str, preset: str | None, publish_hz: float) -> None:
+    """A clear error for an unknown robot or preset or a publish rate out of range."""
+    spec_path(robot)  # an unknown robot: an error that lists the known ones
+    if preset is not None and preset not in WEB_PRESETS:
+        raise ValueError(f"unknown preset {preset!r}; presets: {', '.join(WEB_PRESETS)}")
+    if not 1.0 <= publish_hz <= 120.0:
+        raise ValueError(f"publish rate must be in [1, 120] Hz, got {publish_hz}")
+
+
+def validate_for(command: object, snapshot: Snapshot):
+    """`command` checked against what `snapshot` shows (`demo.sim.commands.validate`)."""
+    return cmd.validate(
+        command,
+        snapshot.parameters,
+        snapshot.hierarchy,
+        snapshot.body_weight_n,
+        tuple(WEB_PRESETS),
+    )
+
+
+class LatestSnapshot:
+    """The latest published snapshot, for any thread to read or wait on."""
+
+    def __init__(self, first: Snapshot) -> None:
+        self._snapshot = first
+        self._new = threading.Condition()
+
+    def get(self) -> Snapshot:
+        return self._snapshot
+
+    def publish(self, snapshot: Snapshot) -> None:
+        with self._new:
+            self._snapshot = snapshot
+            self._new.notify_all()
+
+    def wait_for(
+        self, predicate: Callable[[Snapshot], bool], timeout_s: float, alive: Callable[[], bool]
+    ) -> Snapshot | None:
+        """The first snapshot (the current one included) that satisfies `predicate`, or None
+        after `timeout_s` or once `alive()` is false."""
+        deadline = time.monotonic() + timeout_s
+        with self._new:
+            while not predicate(self._snapshot):
+                left = deadline - time.monotonic()
+                if left <= 0 or not alive():
+                    return None
+                self._new.wait(min(left, 0.1))
+            return self._snapshot
+
+
 class SimThread:
     """The simulation loop in a daemon thread. `submit` commands, read `latest()`."""
 
@@ -59,24 +109,19 @@ class SimThread:
         factory: SimulationFactory = default_simulation_factory,
         publish_hz: float = 30.0,
     ) -> None:
-        spec_path(robot)  # an unknown robot: an error that lists the known ones
-        if preset is not None and preset not in WEB_PRESETS:
-            raise ValueError(f"unknown preset {preset!r}; presets: {', '.join(WEB_PRESETS)}")
-        if not 1.0 <= publish_hz <= 120.0:
-            raise ValueError(f"publish rate must be in [1, 120] Hz, got {publish_hz}")
+        check_setup(robot, preset, publish_hz)
         self._runner = SimRunner(preset_setup(preset) if preset else robot_setup(robot), factory)
         self._publish_period_s = 1.0 / publish_hz
         self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()
         self._held = threading.Event()  # `hold`: no ticks while nobody watches
         self.started_at = float("inf")  # time.monotonic() at `start`
-        self._new_snapshot = threading.Condition()
         self._refused_lock = threading.Lock()
         self._refused_at_submit = 0
         self._rtf_samples: deque[tuple[float, float]] = deque()
         self._rtf_restarts = self._runner.restarts
         self._seq = 0
-        self._snapshot: Snapshot = self._make_snapshot()
+        self._latest = LatestSnapshot(self._make_snapshot())
         self._thread = threading.Thread(target=self._run, name="dcm-sim", daemon=True)
 
     # -- the interface for other threads --------------------------------------------------
@@ -116,31 +161,17 @@ class SimThread:
         return self._publish_period_s
 
     def latest(self) -> Snapshot:
-        return self._snapshot
+        return self._latest.get()
 
     def wait_for(self, predicate: Callable[[Snapshot], bool], timeout_s: float) -> Snapshot | None:
         """The first snapshot (the current one included) that satisfies `predicate`, or None."""
-        deadline = time.monotonic() + timeout_s
-        with self._new_snapshot:
-            while not predicate(self._snapshot):
-                left = deadline - time.monotonic()
-                if left <= 0 or not self._thread.is_alive():
-                    return None
-                self._new_snapshot.wait(min(left, 0.1))
-            return self._snapshot
+        return self._latest.wait_for(predicate, timeout_s, self._thread.is_alive)
 
     def submit(self, command: object) -> CommandReceipt:
         """Validate `command` against the latest snapshot and queue it; the thread applies it
         before its next tick (and validates it again then)."""
-        snapshot = self._snapshot
         try:
-            checked = cmd.validate(
-                command,
-                snapshot.parameters,
-                snapshot.hierarchy,
-                snapshot.body_weight_n,
-                tuple(WEB_PRESETS),
-            )
+            checked = validate_for(command, self.latest())
         except Exception as error:  # CommandRefused, or anything a strange value raises
             message = str(error) if isinstance(error, cmd.CommandRefused) else repr(error)
             return self._refuse(message)
@@ -269,7 +300,4 @@ class SimThread:
         return self._runner.snapshot(self._seq, rtf, refused)
 
     def _publish(self) -> None:
-        snapshot = self._make_snapshot()
-        with self._new_snapshot:
-            self._snapshot = snapshot
-            self._new_snapshot.notify_all()
+        self._latest.publish(self._make_snapshot())

@@ -7,11 +7,12 @@ Each page that connects gets its own `ClientView` (status, panel, plots, notes, 
   the shared robot;
 - a viewer's page (the viewer's token) watches the shared robot, every control disabled;
 - with `sessions` > 0, a page of a server without a token, or a viewer's page, gets a simulation
-  thread of its own, while fewer than `sessions` run and every running one keeps up with real
-  time (`keeps_up`); otherwise it watches the shared robot, with a notice saying why. The
+  of its own, in a process of its own (`demo.sim.process`: the machine's cores, and all its
+  memory back when it ends), while fewer than `sessions` run and every running one keeps up
+  with real time (`keeps_up`); otherwise it watches the shared robot, with a notice saying why. The
   shared robot is held (`SimThread.hold`) while no page shows it.
 
-A session ends with its page: its thread is stopped and its view dropped. A page's view is built
+A session ends with its page: its process is stopped and its view dropped. A page's view is built
 in a short-lived thread of its own, so connecting never blocks viser's event loop and no thread
 outlives its page. The publisher reads the latest snapshots about 30 times a second and moves
 each page's scene in one atomic batch; every 0.2 s it also updates plots, status, controls,
@@ -21,9 +22,6 @@ decides what the websocket lets in, `demo.web.access` who may connect and as wha
 
 from __future__ import annotations
 
-import ctypes
-import ctypes.util
-import gc
 import logging
 import math
 import threading
@@ -33,6 +31,7 @@ from dataclasses import dataclass
 
 import viser
 
+from dcm_stepping.demo.sim.process import SimProcess, prepare_workers
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
 from dcm_stepping.demo.web.access import Access, Role
@@ -80,29 +79,6 @@ def admit(running: int, cap: int, snapshots: list[Snapshot]) -> Admission:
     return Admission(True)
 
 
-def _end_session(session: SimThread) -> None:
-    """Stop a page's simulation and give its memory back to the system (glibc keeps freed
-    memory otherwise, and a room of students coming and going would look like a leak)."""
-    session.stop(CLOSE_TIMEOUT_S)
-    del session
-    gc.collect()
-    _malloc_trim()
-
-
-def _libc():
-    name = ctypes.util.find_library("c")
-    try:
-        return ctypes.CDLL(name) if name else None
-    except OSError:
-        return None
-
-
-def _malloc_trim() -> None:
-    libc = _libc()
-    if libc is not None and hasattr(libc, "malloc_trim"):
-        libc.malloc_trim(0)  # glibc only
-
-
 class DemoApp:
     """The server, the simulation threads and the publisher; `start`, then `stop`."""
 
@@ -131,7 +107,7 @@ class DemoApp:
         self._models: dict[str, object] = {}
         self._lock = threading.Lock()  # views, sessions, pending
         self._views: dict[int, ClientView] = {}
-        self._sessions: dict[int, SimThread] = {}
+        self._sessions: dict[int, SimProcess] = {}
         self._pending: set[int] = set()  # pages whose view is being built
         self._reserved = 0  # sessions admitted, their thread not registered yet
         self._gone: set[int] = set()  # pages that left while their view was being built
@@ -149,12 +125,14 @@ class DemoApp:
             return dict(self._views)
 
     @property
-    def sessions(self) -> dict[int, SimThread]:
-        """The pages' own simulation threads, by viser client id."""
+    def sessions(self) -> dict[int, SimProcess]:
+        """The pages' own simulations, by viser client id."""
         with self._lock:
             return dict(self._sessions)
 
     def start(self) -> None:
+        if self.session_cap > 0:
+            prepare_workers()  # loads the project in the background, once
         self.sim.start()
         self.server = viser.ViserServer(
             host=self.host, port=self.requested_port, label="DCM stepping", verbose=False
@@ -213,13 +191,17 @@ class DemoApp:
                 admission = self._reserve()
                 if admission.own:
                     try:
-                        session = SimThread(self.robot, self.preset, publish_hz=self.publish_hz)
+                        session = SimProcess(self.robot, self.preset, publish_hz=self.publish_hz)
                         session.start()
+                    except Exception:
+                        log.exception("web: a robot of its own for client %s failed", client_id)
+                        session, admission = None, Admission(False, "your robot did not start")
                     finally:
                         with self._lock:
                             self._reserved -= 1
                             if session is not None:
                                 self._sessions[client_id] = session
+                if session is not None:
                     sim, read_only = session, False
                 else:
                     read_only, notice = True, admission.notice
@@ -293,7 +275,7 @@ class DemoApp:
                 view.end_drag()
         if session is not None:  # stopped in a thread of its own: the loop never waits
             threading.Thread(
-                target=_end_session, args=(session,), name="dcm-close", daemon=True
+                target=session.stop, args=(CLOSE_TIMEOUT_S,), name="dcm-close", daemon=True
             ).start()
 
     def _hold_unwatched(self) -> None:

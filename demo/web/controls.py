@@ -24,6 +24,7 @@ from dcm_stepping.controllers.hid.tasks import MOTION_TASKS
 from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
+from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
 from dcm_stepping.demo.web.presets import WEB_PRESETS
@@ -70,7 +71,9 @@ def _same(a, b) -> bool:
 class Controls:
     """Builds the GUI folders on `client` (its own page) and wires them to `sim`."""
 
-    def __init__(self, client: viser.ClientHandle, sim: SimThread, read_only: bool = False) -> None:
+    def __init__(
+        self, client: viser.ClientHandle, sim: SimThread | SimProcess, read_only: bool = False
+    ) -> None:
         self.client, self.sim, self.read_only = client, sim, read_only
         self._synced: dict[str, viser.GuiInputHandle] = {}
         self._read: dict[str, Callable[[Snapshot], object]] = {}

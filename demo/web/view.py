@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
 from dcm_stepping.demo.web.controls import Controls
@@ -112,7 +113,7 @@ class ClientView:
         self,
         server: viser.ViserServer,
         client: viser.ClientHandle,
-        sim: SimThread,
+        sim: SimThread | SimProcess,
         read_only: bool,
         models,
         who: str,
