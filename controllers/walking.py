@@ -66,7 +66,8 @@ def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
     )
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class TickTiming:
     """Wall time of the parts of one controller tick (s)."""
 
@@ -77,7 +78,8 @@ class TickTiming:
     total_s: float
 
 
-@dataclass(frozen=True, eq=False)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass(eq=False)
 class ControlOutput:
     """One tick of the walking controller: the torques and everything a plot or test needs."""
 

@@ -49,7 +49,8 @@ REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class HidProblem:
     """One tick's cascade: rank 0's two levels, one level per rank, the regularisation.
 
@@ -105,7 +106,8 @@ class TaskLevels:
         return self.levels
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class HidResult:
     """One tick of the HID. `tau` is what to apply (the fallback's torques when not solved)."""
 

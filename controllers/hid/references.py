@@ -32,7 +32,8 @@ class TaskGains:
             )
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class TaskReferences:
     """References of one tick. Positions in the world frame (m), x forward, y left, z up.
 

@@ -23,7 +23,8 @@ from dcm_stepping.robots.spec import SIDES, RobotSpec
 WRENCH_SIZE = 6
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class FootTerms:
     """One sole frame at this tick (world-aligned, at the sole origin)."""
 
@@ -34,7 +35,8 @@ class FootTerms:
     drift: np.ndarray  # (6,) J' q': classical acceleration of the sole at q'' = 0
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class WholeBodyTerms:
     """Everything the tasks need from the rigid-body model at one tick (Eq. 9 and the tasks)."""
 

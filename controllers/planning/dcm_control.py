@@ -153,7 +153,8 @@ class PolygonSupport:
         return closest[np.einsum("ij,ij->i", gap, gap).argmin()]
 
 
-@dataclass(frozen=True, eq=False)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass(eq=False)
 class CopCommand:
     """The CoP of Eq. 13 before and after projection onto the support (world frame, m)."""
 

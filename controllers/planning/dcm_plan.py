@@ -32,7 +32,8 @@ def check_step_duration(step_duration_s: float) -> float:
     return step_duration_s
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class DcmReference:
     """Desired DCM and its time derivative at one instant (world frame, m and m/s)."""
 

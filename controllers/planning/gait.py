@@ -63,7 +63,8 @@ HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the sole
 FIRST_STANCE_SIDE = "left"
 
 
-@dataclass(frozen=True, eq=False)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass(eq=False)
 class GaitReference:
     """What the gait asks of the whole-body controller at one tick, and why (world frame)."""
 

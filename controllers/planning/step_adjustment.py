@@ -85,7 +85,8 @@ class StepAdjustmentParameters:
         return bool(self.mode)
 
 
-@dataclass(frozen=True, eq=False)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass(eq=False)
 class StepAdjustmentResult:
     """What step adjustment decided at one instant (world frame, m).
 

@@ -57,7 +57,8 @@ class SwingParameters:
             )
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class SwingState:
     """Desired swing foot position, velocity, acceleration (world frame, shape (3,) each)."""
 

@@ -34,7 +34,8 @@ _ONES: dict[int, np.ndarray] = {}
 _ONE = np.intp(1)
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class NullSpaceStart:
     """Where the cascade starts instead of solving its first level: x meets that level's
     equations exactly, the columns of Z (n x r, orthonormal) span their null space."""

@@ -107,7 +107,8 @@ class LevelResult:
         return math.nan if self.residuals is None else self.residuals.inequality
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class CascadeResult:
     """One cascade solve. Use ``x`` only when ``solved`` is True.
 

@@ -108,7 +108,8 @@ def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.nda
     return NO_FALL
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class StepReport:
     t_s: float
     output: object  # what the controller returned this tick
