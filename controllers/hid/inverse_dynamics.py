@@ -49,8 +49,7 @@ REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
 
 
-# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
-@dataclass
+@dataclass(frozen=True)
 class HidProblem:
     """One tick's cascade: rank 0's two levels, one level per rank, the regularisation.
 
@@ -84,14 +83,22 @@ class HidProblem:
 class TaskLevels:
     """The ranks of one hierarchy as persistent cascade levels whose rows the tasks fill."""
 
-    def __init__(self, model: WholeBodyModel, hierarchy: Hierarchy) -> None:
+    def __init__(
+        self, model: WholeBodyModel, hierarchy: Hierarchy, physics: PhysicsLevels, last: Level
+    ) -> None:
         self.model = model
         ranks = [
             [(entry.name, entry.task.rows(model), entry.weight) for entry in level]
             for level in hierarchy.levels
         ]
         self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
-        self.labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
+        labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
+        # the whole cascade, under rank 0's two levels and over `last` (the regularisation):
+        # persistent levels, the same objects every tick
+        self.problem = HidProblem(
+            (physics.equations, physics.inequalities, *self.levels, last),
+            ("rank 0: equations", "rank 0: inequalities", *labels, "regularization"),
+        )
         self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
             (entry.task, row.A, row.b)
             for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
@@ -173,7 +180,9 @@ class HierarchicalInverseDynamics:
         if tasks is None:
             if len(self._task_levels) >= TASK_LEVEL_CACHE:
                 self._task_levels.pop(next(iter(self._task_levels)))
-            tasks = self._task_levels[key] = TaskLevels(self.model, hierarchy)
+            tasks = self._task_levels[key] = TaskLevels(
+                self.model, hierarchy, self._physics, self._regularization
+            )
         return tasks
 
     def build(self, terms: WholeBodyTerms, refs: TaskReferences) -> HidProblem:
@@ -182,11 +191,9 @@ class HierarchicalInverseDynamics:
         if self._last_tasks is None or self._last_tasks[0] is not hierarchy:
             self._last_tasks = (hierarchy, self._task_levels_of(hierarchy))
         tasks = self._last_tasks[1]
-        ranks = tasks.update(terms, refs, self.gains)
-        equations, inequalities = self._physics.update(terms, refs)
-        levels = (equations, inequalities, *ranks, self._regularization)
-        labels = ("rank 0: equations", "rank 0: inequalities", *tasks.labels, "regularization")
-        return HidProblem(levels, labels)
+        tasks.update(terms, refs, self.gains)
+        self._physics.update(terms, refs)  # refills tasks.problem's first two levels
+        return tasks.problem
 
     def reset(self) -> None:
         """Forget the fallback torques (e.g. after the simulation was reset)."""

@@ -80,9 +80,9 @@ class WholeBodyModel:
         # joint-position limits of the actuated joints, bounds in rank 0 (the spec may leave
         # them to the simulation alone: `RobotSpec.joint_limits_in_qp`)
         self.joint_limits = spec.joint_limits_in_qp
-        joints = self.v_index_actuated + 1  # in q: after the quaternion
-        self.joint_lower = pin_model.lowerPositionLimit.take(joints)
-        self.joint_upper = pin_model.upperPositionLimit.take(joints)
+        self.q_index_actuated = self.v_index_actuated + 1  # in q: after the quaternion
+        self.joint_lower = pin_model.lowerPositionLimit.take(self.q_index_actuated)
+        self.joint_upper = pin_model.upperPositionLimit.take(self.q_index_actuated)
         half_weight_n = 0.5 * spec.mass_kg * 9.81
         foot_scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1]) * half_weight_n
         self.wrench_scale = np.tile(foot_scale, len(SIDES))  # N and N m per unit of x

@@ -149,9 +149,9 @@ class WorldRegion:
         """The reachable landing point nearest to ``p_world`` (the basis is orthonormal, so the
         nearest point in the heading frame is the nearest in the world)."""
         p = np.asarray(p_world, dtype=float)
-        d = self.basis.T @ (p - self.stance_world)
-        if self.region.contains(d, 0.0):
+        if np.all(self.normals_world @ p <= self.offsets_world_m):  # inside: itself
             return p.copy()
+        d = self.basis.T @ (p - self.stance_world)
         return self.basis @ self.region.nearest(d) + self.stance_world
 
 

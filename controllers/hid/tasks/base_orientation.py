@@ -26,9 +26,7 @@ class BaseOrientationTask(Task):
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
         A[:, 3:6] = IDENTITY_3  # J_base = [0 I 0]
-        rotation_desired = refs.rotation_world_base
-        if rotation_desired is None:  # upright
-            rotation_desired = IDENTITY_3
-        error_world = orientation_error_world(terms.rotation_world_base, rotation_desired)
+        # refs.rotation_world_base None: upright
+        error_world = orientation_error_world(terms.rotation_world_base, refs.rotation_world_base)
         error_base = terms.rotation_world_base.T @ error_world
         b[:] = gains.base_kp * error_base - gains.base_kd * terms.omega_base_local

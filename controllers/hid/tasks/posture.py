@@ -23,8 +23,8 @@ class PostureTask(Task):
 
     def fill(self, A, b, model, terms, refs, gains) -> None:
         S_a = model.actuated_selection  # q''_a = S_a q''
-        joints = model.v_index_actuated - 6  # the actuated joints in q's joint part
         A[:, : model.nv] = S_a
-        q_joint = terms.q[7:][joints]
-        q_desired = np.asarray(refs.posture_joint_positions_rad)[joints]
+        q_joint = terms.q.take(model.q_index_actuated)
+        # the desired positions of all joints (q's joint part, q[7:]), of which the actuated
+        q_desired = np.asarray(refs.posture_joint_positions_rad).take(model.q_index_actuated - 7)
         b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * (S_a @ terms.v)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from dcm_stepping.controllers.hid.tasks.task import IDENTITY_3, Task, orientation_error_world
+from dcm_stepping.controllers.hid.tasks.task import Task, orientation_error_world
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 
 
@@ -62,10 +62,8 @@ class SwingFootTask(Task):
                 kd,
             )
             b[:3] -= drift_linear
-            rotation_desired = refs.rotation_world_swing
-            if rotation_desired is None:  # a level sole
-                rotation_desired = IDENTITY_3
-            error = orientation_error_world(foot.rotation_world_sole, rotation_desired)
+            # refs.rotation_world_swing None: a level sole
+            error = orientation_error_world(foot.rotation_world_sole, refs.rotation_world_swing)
             A[3:, :nv] = J_angular
             b[3:] = kp * error - kd * omega - drift_angular
             return

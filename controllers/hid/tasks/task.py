@@ -79,7 +79,10 @@ IDENTITY_3.flags.writeable = False
 
 
 def orientation_error_world(
-    rotation_world_current: np.ndarray, rotation_world_desired: np.ndarray
+    rotation_world_current: np.ndarray, rotation_world_desired: np.ndarray | None = None
 ) -> np.ndarray:
-    """Rotation vector (rad, world frame) turning the current orientation into the desired one."""
+    """Rotation vector (rad, world frame) turning the current orientation into the desired one
+    (None: the identity, a level sole or an upright base, where R_d R^T is R^T itself)."""
+    if rotation_world_desired is None:
+        return pin.log3(rotation_world_current.T)
     return pin.log3(rotation_world_desired @ rotation_world_current.T)
