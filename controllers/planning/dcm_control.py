@@ -144,7 +144,7 @@ class PolygonSupport:
         edge, outward_normal, inverse_length2 = self._edges
         rel = p - v
         # inside: on the inner side of (or on) every counter-clockwise edge
-        if len(v) >= 3 and np.all(np.einsum("ij,ij->i", rel, outward_normal) <= 0.0):
+        if len(v) >= 3 and (np.einsum("ij,ij->i", rel, outward_normal) <= 0.0).all():
             return p.copy()
         # the closest point of each edge, then the closest of those
         t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)

@@ -288,7 +288,7 @@ class GaitScheduler:
         HULL_REUSE_M since it was last built (standing feet barely move)."""
         feet = np.concatenate((p_feet_world["left"][:2], p_feet_world["right"][:2]))
         cached = self._hull
-        if cached is not None and np.max(np.abs(cached[0] - feet)) <= HULL_REUSE_M:
+        if cached is not None and np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
             return cached[1]
         hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
         self._hull = (feet, hull)

@@ -91,7 +91,7 @@ class ReachableRegion:
 
     def contains(self, d_m, tolerance_m: float = 1e-9) -> bool:
         return bool(
-            np.all(self.normals @ np.asarray(d_m, dtype=float) <= self.offsets_m + tolerance_m)
+            (self.normals @ np.asarray(d_m, dtype=float) <= self.offsets_m + tolerance_m).all()
         )
 
     def nearest(self, d_m) -> np.ndarray:
@@ -149,7 +149,7 @@ class WorldRegion:
         """The reachable landing point nearest to ``p_world`` (the basis is orthonormal, so the
         nearest point in the heading frame is the nearest in the world)."""
         p = np.asarray(p_world, dtype=float)
-        if np.all(self.normals_world @ p <= self.offsets_world_m):  # inside: itself
+        if (self.normals_world @ p <= self.offsets_world_m).all():  # inside: itself
             return p.copy()
         d = self.basis.T @ (p - self.stance_world)
         return self.basis @ self.region.nearest(d) + self.stance_world

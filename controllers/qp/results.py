@@ -17,7 +17,8 @@ import numpy as np
 from dcm_stepping.controllers.qp.problem import Level
 
 
-@dataclass(frozen=True)
+# a per-solve record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class LevelSolution:
     """One solve of a level: w = [z, s], y the row multipliers (copies, OSQP's sign)."""
 
