@@ -126,26 +126,27 @@ class PolygonSupport:
         return cls(convex_hull(np.vstack(pts)))
 
     @cached_property
-    def _edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _edges(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Edge vectors e_k (vertex k to vertex k + 1, counter-clockwise, closing the
-        polygon), their normals rotated a quarter turn clockwise, and 1 / |e_k|^2 (0 for a
-        degenerate edge)."""
+        polygon), their normals n_k rotated a quarter turn clockwise, 1 / |e_k|^2 (0 for a
+        degenerate edge), and n_k . v_k (the edge's line is n_k . p = n_k . v_k)."""
         v = self.vertices_world
         edge = np.concatenate((v[1:], v[:1])) - v
         length2 = np.square(edge).sum(axis=1)
         inverse = np.divide(1.0, length2, out=np.zeros_like(length2), where=length2 > 0.0)
-        return edge, np.stack((edge[:, 1], -edge[:, 0]), axis=1), inverse
+        outward_normal = np.stack((edge[:, 1], -edge[:, 0]), axis=1)
+        return edge, outward_normal, inverse, np.einsum("ij,ij->i", v, outward_normal)
 
     def project(self, point_world: np.ndarray) -> np.ndarray:
         v = self.vertices_world
         p = np.asarray(point_world, dtype=float)
         if len(v) == 1:
             return v[0].copy()
-        edge, outward_normal, inverse_length2 = self._edges
-        rel = p - v
-        # inside: on the inner side of (or on) every counter-clockwise edge
-        if len(v) >= 3 and (np.einsum("ij,ij->i", rel, outward_normal) <= 0.0).all():
+        edge, outward_normal, inverse_length2, offsets = self._edges
+        # inside: on the inner side of (or on) every counter-clockwise edge, n_k . p <= n_k . v_k
+        if len(v) >= 3 and (outward_normal @ p <= offsets).all():
             return p.copy()
+        rel = p - v
         # the closest point of each edge, then the closest of those
         t = np.minimum(np.maximum(np.einsum("ij,ij->i", rel, edge) * inverse_length2, 0.0), 1.0)
         closest = v + t[:, None] * edge

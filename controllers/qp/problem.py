@@ -367,9 +367,9 @@ class BufferGroup:
         over the values (NaN or inf anywhere makes it non-finite; a finite sum that overflows
         only sends the caller to the exact test) and a count of NaN among the bounds (they may
         be infinite)."""
-        return math.isfinite(self.values.dot(self.ones)) and not np.count_nonzero(
-            np.isnan(self.bounds)
-        )
+        if not math.isfinite(self.values.dot(self.ones)):
+            return False
+        return not self.bounds.shape[0] or not np.count_nonzero(np.isnan(self.bounds))
 
 
 def check_levels(levels: Sequence[Level], n: int) -> None:
