@@ -8,6 +8,8 @@ same in both models, in the same order.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
@@ -17,12 +19,18 @@ def _rotation_from_wxyz(quat_wxyz: np.ndarray) -> np.ndarray:
     return pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
 
 
+@functools.cache
+def _pinocchio_order(nq: int) -> np.ndarray:
+    """The indices of qpos that make q: the quaternion wxyz -> xyzw, the rest in place."""
+    return np.r_[0:3, 4:7, 3, 7:nq]
+
+
 def mujoco_to_pinocchio(qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(q, v) in Pinocchio's convention from MuJoCo's (qpos, qvel)."""
-    q = np.array(qpos, dtype=float)
+    qpos = np.asarray(qpos, dtype=float)
+    q = qpos.take(_pinocchio_order(qpos.shape[0]))
     v = np.array(qvel, dtype=float)
-    w, x, y, z = q[3:7].tolist()
-    q[3], q[4], q[5], q[6] = x, y, z, w
+    w, x, y, z = qpos[3:7].tolist()
     rotation_world_base = pin.Quaternion(w, x, y, z).normalized().toRotationMatrix()
     v[0:3] = qvel[0:3].dot(rotation_world_base)  # R^T v
     return q, v

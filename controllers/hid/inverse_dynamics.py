@@ -104,6 +104,8 @@ class TaskLevels:
             for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
             for entry, row in zip(level, persistent.equalities, strict=True)
         ]
+        for task, A, _ in self._fills:
+            task.fill_constant(A, model)
 
     def update(
         self, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -69,13 +70,18 @@ class DcmPlan:
             raise IndexError(f"step must be in [0, {self.n_steps - 1}], got {step}")
         return self.boundary_dcm_world[step + 1]
 
+    @cached_property
+    def _boundary_from_footprint(self) -> np.ndarray:
+        """xi_{0,k} - u_k of every step (the plan's arrays are read-only: computed once)."""
+        return self.boundary_dcm_world - self.footprints_world
+
     def desired(self, t_s: float, step: int = 0) -> DcmReference:
         """Desired DCM and DCM velocity ``t_s`` seconds into ``step``. Implements Eq. 3.
 
         xi_d = (xi_{0,k} - u_k) e^(w0 t) + u_k and xi_d' = w0 (xi_{0,k} - u_k) e^(w0 t). Past T
         (a late support switch) the same solution is extrapolated, still on footprint u_k.
         """
-        rel = self.boundary_dcm_world[step] - self.footprints_world[step]
+        rel = self._boundary_from_footprint[step]
         grow = math.exp(self.omega_per_s * t_s)
         return DcmReference(
             dcm_world=rel * grow + self.footprints_world[step],

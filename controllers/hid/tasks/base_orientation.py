@@ -24,8 +24,10 @@ class BaseOrientationTask(Task):
     def rows(self, model: WholeBodyModel) -> int:
         return 3
 
-    def fill(self, A, b, model, terms, refs, gains) -> None:
+    def fill_constant(self, A, model) -> None:
         A[:, 3:6] = IDENTITY_3  # J_base = [0 I 0]
+
+    def fill(self, A, b, model, terms, refs, gains) -> None:
         # refs.rotation_world_base None: upright
         error_world = orientation_error_world(terms.rotation_world_base, refs.rotation_world_base)
         error_base = terms.rotation_world_base.T @ error_world

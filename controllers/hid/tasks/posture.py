@@ -21,9 +21,11 @@ class PostureTask(Task):
     def rows(self, model: WholeBodyModel) -> int:
         return len(model.v_index_actuated)
 
+    def fill_constant(self, A, model) -> None:
+        A[:, : model.nv] = model.actuated_selection  # q''_a = S_a q''
+
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        S_a = model.actuated_selection  # q''_a = S_a q''
-        A[:, : model.nv] = S_a
+        S_a = model.actuated_selection  # A's constant entries (fill_constant)
         q_joint = terms.q.take(model.q_index_actuated)
         # the desired positions of all joints (q's joint part, q[7:]), of which the actuated
         q_desired = np.asarray(refs.posture_joint_positions_rad).take(model.q_index_actuated - 7)

@@ -57,8 +57,14 @@ class Task(ABC):
     ) -> None:
         """Write this tick's rows into A (rows x n_variables) and b (rows).
 
-        A and b hold this task's rows of the previous tick (zeros the first time; no other
-        task writes them): entries that never change need not be written again."""
+        A and b hold this task's rows of the previous tick (zeros and :meth:`fill_constant`'s
+        entries the first time; no other task writes them): entries that never change need
+        not be written again."""
+
+    def fill_constant(self, A: np.ndarray, model: WholeBodyModel) -> None:
+        """Write the entries of A that are the same at every tick (once, before the first
+        :meth:`fill`); none by default."""
+        return None
 
     def compute(
         self,
@@ -70,6 +76,7 @@ class Task(ABC):
         """This tick's rows in fresh arrays (to inspect a task alone)."""
         rows = self.rows(model)
         A, b = np.zeros((rows, model.n_variables)), np.zeros(rows)
+        self.fill_constant(A, model)
         self.fill(A, b, model, terms, refs, gains)
         return TaskMap(self.name, A, b)
 
