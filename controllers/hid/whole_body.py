@@ -134,14 +134,13 @@ class WholeBodyModel:
         v_com = data.vcom[0].copy()
         com_jac = data.Jcom.copy()
         # drift terms: the accelerations at q'' = 0 that computeAllTerms left in data.a
-        pin.updateFramePlacements(model, data)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         com_drift = data.acom[0].copy()
         feet = {}
         frame = pin.LOCAL_WORLD_ALIGNED
         jacobians = []
         for side, frame_id in self.sole_frame_ids.items():
-            placement = data.oMf[frame_id]
+            placement = pin.updateFramePlacement(model, data, frame_id)  # the soles' frames only
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector

@@ -91,10 +91,9 @@ def check_fall(models: RobotModels, data: mujoco.MjData, warnings_before: np.nda
     if number.tobytes() != warnings_before.tobytes():
         names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(number != warnings_before)]
         return FallCheck(True, f"MuJoCo warning {', '.join(names)}", unstable=True)
-    height = data.qpos[2]
+    height, w, x, y, z = data.qpos[2:7].tolist()
     if height < FALL_HEIGHT_FRACTION * models.spec.nominal_base_height_m:
         return FallCheck(True, f"pelvis at {height:.2f} m, below 60 % of its nominal height")
-    w, x, y, z = data.qpos[3:7].tolist()
     # z axis of the base in the world: cos(tilt) = R[2, 2] = 1 - 2 (x^2 + y^2) for a unit
     # quaternion
     norm2 = w * w + x * x + y * y + z * z
