@@ -64,7 +64,8 @@ def _fill_passive(a, b, model, terms, jc_t) -> None:
 
 def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> None:
     """Eq. 11 rows of the stance soles; those of a sole that is not in stance are 0 = 0
-    (written only with `clear_swing`: they stay so while the contact state does).
+    (written only with `clear_swing`, as are the constant entries of a point foot's rows: they
+    stay so while the contact state does).
 
     A point foot in stance: Eq. 11 on the contact point's linear acceleration only (the foot
     may roll about it), and its wrench's moment held at zero (a point transmits no moment), so
@@ -74,11 +75,13 @@ def _fill_stance(a, b, model, terms, refs, gains, clear_swing: bool = True) -> N
         r = slice(6 * k, 6 * k + 6)
         if side in refs.stance_sides and model.point_contact[side]:
             foot = terms.feet[side]
-            a[r] = 0.0
+            if clear_swing:  # the moment rows (and the zeros) stay while the contact state does
+                a[r] = 0.0
+                moments = model.wrench_slice(side)
+                rows = np.arange(6 * k + 3, 6 * k + 6)
+                a[rows, np.arange(moments.start + 3, moments.stop)] = 1.0
+                b[r] = 0.0
             a[6 * k : 6 * k + 3, :nv] = foot.jacobian[:3]
-            moments = model.wrench_slice(side)
-            a[np.arange(6 * k + 3, 6 * k + 6), np.arange(moments.start + 3, moments.stop)] = 1.0
-            b[r] = 0.0
             b[6 * k : 6 * k + 3] = (
                 -foot.drift[:3] - gains.stance_damping * foot.twist_sole_world[:3]
             )

@@ -60,7 +60,7 @@ class EquationPattern:
         # (count_nonzero: numpy's reductions (all, any, max) cost several times more here)
         if info != 0 or np.count_nonzero(np.abs(qr.diagonal()) > PIVOT_TOL * norms) < m0:
             return None
-        y, info = lapack.dtrtrs(qr, e, lower=0, trans=1)  # R^T y = e
+        y, info = lapack.dtrtrs(qr, e, 0, 1)  # R^T y = e (upper R, transposed)
         if info != 0:
             return None
         full = np.empty((n_sub, n_sub), order="F")
