@@ -27,6 +27,6 @@ class PostureTask(Task):
     def fill(self, A, b, model, terms, refs, gains) -> None:
         S_a = model.actuated_selection  # A's constant entries (fill_constant)
         q_joint = terms.q.take(model.q_index_actuated)
-        # the desired positions of all joints (q's joint part, q[7:]), of which the actuated
+        # refs hold every joint's desired position, in the order of q's joint part (q[7:])
         q_desired = np.asarray(refs.posture_joint_positions_rad).take(model.q_index_actuated - 7)
         b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * (S_a @ terms.v)
