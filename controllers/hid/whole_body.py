@@ -23,7 +23,8 @@ from dcm_stepping.robots.spec import SIDES, RobotSpec
 WRENCH_SIZE = 6
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class FootTerms:
     """One sole frame at this tick (world-aligned, at the sole origin)."""
 
@@ -34,7 +35,8 @@ class FootTerms:
     drift: np.ndarray  # (6,) J' q': classical acceleration of the sole at q'' = 0
 
 
-@dataclass(frozen=True)
+# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+@dataclass
 class WholeBodyTerms:
     """Everything the tasks need from the rigid-body model at one tick (Eq. 9 and the tasks)."""
 
@@ -78,9 +80,9 @@ class WholeBodyModel:
         # joint-position limits of the actuated joints, bounds in rank 0 (the spec may leave
         # them to the simulation alone: `RobotSpec.joint_limits_in_qp`)
         self.joint_limits = spec.joint_limits_in_qp
-        joints = self.v_index_actuated + 1  # in q: after the quaternion
-        self.joint_lower = pin_model.lowerPositionLimit.take(joints)
-        self.joint_upper = pin_model.upperPositionLimit.take(joints)
+        self.q_index_actuated = self.v_index_actuated + 1  # in q: after the quaternion
+        self.joint_lower = pin_model.lowerPositionLimit.take(self.q_index_actuated)
+        self.joint_upper = pin_model.upperPositionLimit.take(self.q_index_actuated)
         half_weight_n = 0.5 * spec.mass_kg * 9.81
         foot_scale = np.array([1.0, 1.0, 1.0, 0.1, 0.1, 0.1]) * half_weight_n
         self.wrench_scale = np.tile(foot_scale, len(SIDES))  # N and N m per unit of x
@@ -132,14 +134,13 @@ class WholeBodyModel:
         v_com = data.vcom[0].copy()
         com_jac = data.Jcom.copy()
         # drift terms: the accelerations at q'' = 0 that computeAllTerms left in data.a
-        pin.updateFramePlacements(model, data)
         pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         com_drift = data.acom[0].copy()
         feet = {}
         frame = pin.LOCAL_WORLD_ALIGNED
         jacobians = []
         for side, frame_id in self.sole_frame_ids.items():
-            placement = data.oMf[frame_id]
+            placement = pin.updateFramePlacement(model, data, frame_id)  # the soles' frames only
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector

@@ -21,10 +21,12 @@ class PostureTask(Task):
     def rows(self, model: WholeBodyModel) -> int:
         return len(model.v_index_actuated)
 
+    def fill_constant(self, A, model) -> None:
+        A[:, : model.nv] = model.actuated_selection  # q''_a = S_a q''
+
     def fill(self, A, b, model, terms, refs, gains) -> None:
-        S_a = model.actuated_selection  # q''_a = S_a q''
-        joints = model.v_index_actuated - 6  # the actuated joints in q's joint part
-        A[:, : model.nv] = S_a
-        q_joint = terms.q[7:][joints]
-        q_desired = np.asarray(refs.posture_joint_positions_rad)[joints]
+        S_a = model.actuated_selection  # A's constant entries (fill_constant)
+        q_joint = terms.q.take(model.q_index_actuated)
+        # refs hold every joint's desired position, in the order of q's joint part (q[7:])
+        q_desired = np.asarray(refs.posture_joint_positions_rad).take(model.q_index_actuated - 7)
         b[:] = gains.posture_kp * (q_desired - q_joint) - gains.posture_kd * (S_a @ terms.v)
