@@ -5,11 +5,12 @@ else touches them. Other threads (the web page's callbacks) talk to it through o
 validated commands (`demo.sim.commands`) and read the latest `Snapshot` (`demo.sim.snapshot`),
 published about `publish_hz` times per wall second. The loop runs at `speed` x real time when
 the controller is fast enough, and as fast as it can otherwise, without trying to catch up
-(the snapshot reports the real-time factor it reached). Falls and exceptions in the step are
-handled by the runner (count, event, reset); anything else is caught here, so no command can
-stop the thread. At most `MAX_QUEUED_COMMANDS` commands wait at a time (a page that floods the
-channel gets refusals, not unbounded memory). `inject` queues a fault of `demo.sim.faults`, which
-`submit` refuses: the page cannot send one.
+(the snapshot reports the real-time factor it reached). Ticks run in bursts up to `RUN_AHEAD_S`
+ahead of the wall clock, then the thread sleeps (a sleep per tick costs CPU). Falls and
+exceptions in the step are handled by the runner (count, event, reset); anything else is caught
+here, so no command can stop the thread. At most `MAX_QUEUED_COMMANDS` commands wait at a time
+(a page that floods the channel gets refusals, not unbounded memory). `inject` queues a fault of
+`demo.sim.faults`, which `submit` refuses: the page cannot send one.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from dcm_stepping.robots.registry import spec_path
 
 log = logging.getLogger(__name__)
 MAX_LAG_S = 0.1  # behind real time by more than this: give up catching up
+RUN_AHEAD_S = 0.01  # ticks run in bursts up to this far ahead of real time, then one sleep
 RTF_WINDOW_S = 2.0
 MAX_QUEUED_COMMANDS = 500
 
@@ -214,7 +216,7 @@ class SimThread:
                     self._anchor()
                 else:
                     target = self._anchor_wall + (runner.t_s - self._anchor_sim) / runner.speed
-                    if target > now:
+                    if target > now + RUN_AHEAD_S:
                         self._wait(min(target - now, max(next_publish - now, 0.0)))
                     else:
                         if now - target > MAX_LAG_S:
