@@ -9,8 +9,9 @@ Each page that connects gets its own `ClientView` (status, panel, plots, notes, 
 - with `sessions` > 0, a page of a server without a token, or a viewer's page, gets a simulation
   of its own, in a process of its own (`demo.sim.process`: the machine's cores, and all its
   memory back when it ends), while fewer than `sessions` run and every running one keeps up
-  with real time (`keeps_up`); otherwise it watches the shared robot, with a notice saying why. The
-  shared robot is held (`SimThread.hold`) while no page shows it.
+  with real time (`keeps_up`), one new robot at a time (`admit`); otherwise it watches the
+  shared robot, with a notice saying why. The shared robot is held (`SimThread.hold`) while no
+  page shows it.
 
 A session ends with its page: its process is stopped and its view dropped. A page's view is built
 in a short-lived thread of its own, so connecting never blocks viser's event loop and no thread
@@ -68,10 +69,14 @@ class Admission:
     notice: str = ""
 
 
-def admit(running: int, cap: int, snapshots: list[Snapshot]) -> Admission:
-    """A new session while fewer than `cap` run (`running`) and all `snapshots` keep up."""
+def admit(running: int, cap: int, snapshots: list[Snapshot], starting: int = 0) -> Admission:
+    """A new session while fewer than `cap` run (`running`), none is `starting` (its first
+    `SETTLING_S`, which cannot be judged yet) and all `snapshots` keep up: robots are added one
+    at a time, each after the machine has shown it holds the last one."""
     if running >= cap:
         return Admission(False, f"all {cap} robots of this class are taken")
+    if starting:
+        return Admission(False, "another robot is starting; reload in a few seconds for your own")
     behind = [s for s in snapshots if not keeps_up(s)]
     if behind:
         rtf = min(s.real_time_factor for s in behind)
@@ -247,15 +252,14 @@ class DemoApp:
         """`admit`, and if admitted, a place held until the session is registered."""
         with self._lock:
             now = time.monotonic()
-            judged = [  # running, and past their slow start
-                s
-                for s in (self.sim, *self._sessions.values())
-                if not s.held and now - s.started_at >= SETTLING_S
-            ]
+            running = [s for s in (self.sim, *self._sessions.values()) if not s.held]
+            judged = [s for s in running if now - s.started_at >= SETTLING_S]
+            starting = sum(now - s.started_at < SETTLING_S for s in self._sessions.values())
             admission = admit(
                 len(self._sessions) + self._reserved,
                 self.session_cap,
                 [s.latest() for s in judged],
+                starting + self._reserved,
             )
             self._reserved += admission.own
         return admission

@@ -162,6 +162,7 @@ def test_sessions_up_to_the_cap_then_watching_and_nothing_left_behind(monkeypatc
     from dcm_stepping.demo.web import app as app_module
 
     monkeypatch.setattr(app_module, "keeps_up", lambda _s: True)  # the cap alone decides here
+    monkeypatch.setattr(app_module, "SETTLING_S", 0.0)  # no robot waits for another's start
     demo = DemoApp(
         port=0, robot="active", preset="stand", access=Access(PRESENTER, VIEWER), sessions=2
     )
@@ -214,6 +215,8 @@ def test_admission_counts_the_cap_and_real_time():
     assert keeps_up(S(float("nan"))) and keeps_up(S(0.0, paused=True))
     assert admit(0, 2, [S(1.0)]) == Admission(True)
     assert not admit(2, 2, [S(1.0)]).own and "2" in admit(2, 2, []).notice
+    starting = admit(1, 4, [S(1.0)], starting=1)
+    assert not starting.own and "starting" in starting.notice
     behind = admit(0, 2, [S(1.0), S(0.5)])
     assert not behind.own and "0.50" in behind.notice
 
