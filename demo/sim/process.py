@@ -160,8 +160,9 @@ class SimProcess:
         self._snapshots.close()
 
     def hold(self, held: bool) -> None:
-        self._held = bool(held)
-        self._send(("hold", self._held))
+        if bool(held) != self._held:
+            self._held = bool(held)
+            self._send(("hold", self._held))
 
     @property
     def held(self) -> bool:

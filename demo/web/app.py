@@ -1,6 +1,7 @@
-"""The web demo: a viser server, the shared simulation thread, each page's view of it or of its own.
+"""The web demo: a viser server, the shared simulation, each page's view of it or of its own.
 
-`DemoApp.start()` starts the shared simulation thread, the viser server and a publisher thread.
+`DemoApp.start()` starts the shared simulation (a thread; with sessions, a process), the viser
+server and a publisher thread.
 Each page that connects gets its own `ClientView` (status, panel, plots, notes, 3D scene):
 
 - a presenter's page (the presenter's token, or any page of a server that asks for none) drives
@@ -105,7 +106,10 @@ class DemoApp:
         self.robot, self.preset, self.publish_hz = robot, preset, publish_hz
         self.access = access or Access()
         self.session_cap = sessions
-        self.sim = SimThread(robot, preset, publish_hz=publish_hz)
+        # with sessions, the shared robot too runs in a process: the server's own process then
+        # only serves the pages, and no robot competes with them for its interpreter
+        shared = SimProcess if sessions > 0 else SimThread
+        self.sim = shared(robot, preset, publish_hz=publish_hz)
         self.frames_published = 0
         self.guard: WebGuard | None = None
         self._stopping = threading.Event()
