@@ -24,6 +24,9 @@ decides what the websocket lets in, `demo.web.access` who may connect and as wha
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
+import gc
 import logging
 import math
 import threading
@@ -85,6 +88,20 @@ def admit(running: int, cap: int, snapshots: list[Snapshot], starting: int = 0) 
     return Admission(True)
 
 
+def release_memory() -> None:
+    """Collect the pages that left now (a page's view, scene and GUI handles form reference
+    cycles, which Python's collector would otherwise reach only later, while new pages fragment
+    the heap around them) and hand free memory back to the system (glibc's `malloc_trim`)."""
+    gc.collect()
+    name = ctypes.util.find_library("c")
+    try:
+        libc = ctypes.CDLL(name) if name else None
+    except OSError:
+        libc = None
+    if libc is not None and hasattr(libc, "malloc_trim"):
+        libc.malloc_trim(0)
+
+
 class DemoApp:
     """The server, the simulation threads and the publisher; `start`, then `stop`."""
 
@@ -113,6 +130,7 @@ class DemoApp:
         self.frames_published = 0
         self.guard: WebGuard | None = None
         self._stopping = threading.Event()
+        self._page_left = threading.Event()  # the publisher then gives the page's memory back
         self._models: dict[str, object] = {}
         self._lock = threading.Lock()  # views, sessions, pending
         self._views: dict[int, ClientView] = {}
@@ -276,6 +294,7 @@ class DemoApp:
             if client_id in self._pending:
                 self._gone.add(client_id)
         self._hold_unwatched()
+        self._page_left.set()
         if view is not None:
             if self.guard is not None:
                 self.guard.view_only_uuids.difference_update(view.view_only_uuids)
@@ -301,6 +320,9 @@ class DemoApp:
             if slow:
                 next_slow = now + SLOW_PERIOD_S
                 self._hold_unwatched()  # again: pages come and go on two threads
+                if self._page_left.is_set():
+                    self._page_left.clear()
+                    release_memory()
             for client_id, view in self.views.items():
                 try:
                     self.frames_published += view.frame()
