@@ -12,7 +12,8 @@ take a new page, have logged no error, and its process tree (the server, the pro
 are forked from, the robots still running) must hold about the memory (`MEMORY_TARGET_PCT`) and
 the threads and processes it had at the start: after `SETTLE_S` and one student's visit, which
 loads what a server loads once (the robot's drawing, viser's mesh export); the report has the
-memory before that visit too, and the server process's alone.
+memory before that visit too. The server process alone must hold it as well: the tree's own
+baseline would otherwise hide its growth.
 
 `measure_capacity` adds students one by one, each after the last one's robot has run
 `CAPACITY_SETTLE_S`, until the server makes one watch because a robot fell behind real time:
@@ -322,6 +323,9 @@ def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
             "rss_change_pct": round(100.0 * (final.rss_mb - start.rss_mb) / start.rss_mb, 2),
             "server_rss_start_mb": round(start.server_rss_mb, 1),
             "server_rss_end_mb": round(final.server_rss_mb, 1),
+            "server_rss_change_pct": round(
+                100.0 * (final.server_rss_mb - start.server_rss_mb) / start.server_rss_mb, 2
+            ),
             "processes_start": start.processes,
             "processes_peak": processes_peak,
             "processes_end": final.processes,
@@ -338,6 +342,7 @@ def run_classroom(settings: ClassroomSettings, progress=print) -> dict:
             and tally.error_notices == 0
             and tally.client_failures == 0
             and abs(report["rss_change_pct"]) <= MEMORY_TARGET_PCT
+            and abs(report["server_rss_change_pct"]) <= MEMORY_TARGET_PCT
             and final.threads <= start.threads
             and final.processes <= start.processes
         )

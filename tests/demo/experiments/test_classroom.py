@@ -32,6 +32,8 @@ def test_three_students_come_push_and_go_and_the_server_is_as_before():
     assert report["client_failures"] == 0, summary
     assert report["threads_end"] <= report["threads_start"], summary
     assert abs(report["rss_change_pct"]) <= MEMORY_TARGET_PCT, summary
+    assert abs(report["server_rss_change_pct"]) <= MEMORY_TARGET_PCT, summary
+    assert report["processes_end"] <= report["processes_start"], summary
     assert report["passed"], summary
 
 
