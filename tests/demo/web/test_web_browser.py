@@ -374,3 +374,34 @@ def test_a_viewer_link_opens_a_page_with_every_control_disabled(browser):
     finally:
         context.close()
         demo.stop()
+
+
+def test_a_students_page_drives_its_own_robot_in_a_process_of_its_own(browser):
+    """`sessions`: the page gets a robot of its own, run by a child process; the page's push
+    button pushes that robot, and the shared one (held: no page shows it) is left alone."""
+    from dcm_stepping.demo.sim.process import SimProcess
+    from dcm_stepping.demo.web.app import DemoApp
+
+    demo = DemoApp(port=0, robot="active", preset="walk", sessions=1)
+    demo.start()
+    try:
+        p = Page(browser, demo.url)
+        (session,) = demo.sessions.values()
+        assert isinstance(session, SimProcess) and session.alive
+        assert page_view(demo).sim is session and not page_view(demo).read_only
+        shared_pushes = demo.sim.latest().counters.pushes
+        for _ in range(3):  # a busy machine now and then loses an input event
+            click(p.page.get_by_role("button", name="Push", exact=True))
+            if session.wait_for(lambda s: s.counters.pushes >= 1, 15) is not None:
+                break
+        assert session.latest().counters.pushes >= 1
+        assert demo.sim.held and demo.sim.latest().counters.pushes == shared_pushes
+        moved = session.wait_for(lambda s: s.t_s > 1.0, 20)
+        assert moved is not None and moved.counters.falls == 0
+        p.page.close()
+        deadline = time.monotonic() + 10
+        while (demo.sessions or session.alive) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert demo.sessions == {} and not session.alive
+    finally:
+        demo.stop()
