@@ -49,8 +49,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=int,
         default=0,
         metavar="N",
-        help="give up to N pages (viewers; everyone without a token) a robot of their own, while "
-        "every robot keeps up with real time (default 0: one shared robot)",
+        help="give up to N pages (viewers; everyone without a token) a robot of their own, each "
+        "in a process of its own, one at a time while every robot keeps up with real time "
+        "(default 0: one shared robot)",
     )
     p.add_argument(
         "--token",
