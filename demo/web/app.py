@@ -312,6 +312,18 @@ class DemoApp:
             self.sim.hold(not any(v.sim is self.sim for v in self.views.values()))
 
     # -- the publisher --------------------------------------------------------------------
+    def _update_pages(self, slow: bool) -> None:
+        """One frame for every page (and, if `slow`, the rest); a method of its own, so that no
+        local of the loop keeps a page that has left (and its memory) alive."""
+        for client_id, view in self.views.items():
+            try:
+                self.frames_published += view.frame()
+                if slow:
+                    view.slow_update()
+            except Exception:  # the pages must keep going whatever a frame does
+                if client_id in self.server.get_clients():
+                    log.exception("web: update failed")
+
     def _loop(self) -> None:
         next_frame = next_slow = time.perf_counter()
         while not self._stopping.is_set():
@@ -323,13 +335,6 @@ class DemoApp:
                 if self._page_left.is_set():
                     self._page_left.clear()
                     release_memory()
-            for client_id, view in self.views.items():
-                try:
-                    self.frames_published += view.frame()
-                    if slow:
-                        view.slow_update()
-                except Exception:  # the pages must keep going whatever a frame does
-                    if client_id in self.server.get_clients():
-                        log.exception("web: update failed")
+            self._update_pages(slow)
             next_frame = max(next_frame + FRAME_PERIOD_S, time.perf_counter() - FRAME_PERIOD_S)
             self._stopping.wait(max(next_frame - time.perf_counter(), 0.001))
