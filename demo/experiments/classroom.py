@@ -37,6 +37,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from dcm_stepping.demo.cli.paths import writable_dir
+from dcm_stepping.demo.experiments.processes import TreeStatus, tree_status
 
 MEMORY_TARGET_PCT = 5.0
 SETTLE_S = 8.0  # the server's start: imports done, the shared robot walking
@@ -75,57 +76,6 @@ def _client_class():
     from viser_ws import ViserWsClient
 
     return ViserWsClient
-
-
-@dataclass(frozen=True)
-class TreeStatus:
-    """A process and its descendants (the students' robots, the process they are forked from)."""
-
-    rss_mb: float  # resident memory of all of them, MiB
-    threads: int  # of all of them
-    processes: int
-    server_rss_mb: float  # of the server process alone
-
-
-def _proc_status(pid: int) -> tuple[float, int]:
-    """(resident memory in MiB, threads) of process `pid`; (0, 0) if it has gone."""
-    rss, threads = 0.0, 0
-    try:
-        lines = Path(f"/proc/{pid}/status").read_text().splitlines()
-    except OSError:
-        return rss, threads
-    for line in lines:
-        if line.startswith("VmRSS:"):
-            rss = int(line.split()[1]) / 1024.0
-        elif line.startswith("Threads:"):
-            threads = int(line.split()[1])
-    return rss, threads
-
-
-def _descendants(pid: int) -> list[int]:
-    children: dict[int, list[int]] = {}
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        children.setdefault(int(fields[1]), []).append(int(stat.parent.name))
-    found, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
-
-
-def tree_status(pid: int) -> TreeStatus:
-    """`pid`'s and its descendants' memory and threads (Linux `/proc`)."""
-    server_rss, threads = _proc_status(pid)
-    rss, processes = server_rss, 1
-    for child in _descendants(pid):
-        child_rss, child_threads = _proc_status(child)
-        rss, threads, processes = rss + child_rss, threads + child_threads, processes + 1
-    return TreeStatus(rss, threads, processes, server_rss)
 
 
 def _free_port() -> int:

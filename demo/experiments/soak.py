@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dcm_stepping.demo.cli.paths import writable_dir
+from dcm_stepping.demo.experiments.processes import process_status
 from dcm_stepping.robots.registry import spec_path, validate_robot_argument
 
 MEMORY_TARGET_PCT = 10.0
@@ -34,13 +35,8 @@ MAX_SAMPLE_PERIOD_S = 60.0
 
 def rss_mb() -> float:
     """Resident memory of this process now (peak if /proc is missing), in MiB."""
-    try:
-        for line in Path("/proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024.0
-    except OSError:
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    rss, _threads = process_status("self")
+    return rss or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 class _ErrorCount(logging.Handler):

@@ -13,46 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from browser_page import (
+    UI_TIMEOUT_MS,
+    Page,
+    chromium,
+    click,
+    select,
+    sync_api,
+)
 from viser_ws import page_view
 
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import MAX_LAG_S
-from dcm_stepping.demo.web.screenshot import CHROMIUM, CHROMIUM_ARGS
-
-if not Path(CHROMIUM).exists():
-    pytest.skip(f"{CHROMIUM} is missing (apt-get install -y chromium)", allow_module_level=True)
-sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-
-LOAD_TIMEOUT_MS = 60_000
-UI_TIMEOUT_MS = 30_000  # a slow, busy machine renders a notification late
-# Software WebGL takes all the CPU it gets: render at about 5 frames per second in the tests.
-THROTTLE_RENDERING = """(() => {
-  const raf = window.requestAnimationFrame.bind(window);
-  window.requestAnimationFrame = (callback) => setTimeout(() => raf(callback), 200);
-})();"""
-
-
-def click(locator) -> None:
-    """Click without playwright's scroll-and-settle wait (slow under software WebGL)."""
-    locator.wait_for(timeout=LOAD_TIMEOUT_MS)
-    locator.dispatch_event("click")
-
-
-def select(page, label: str, option: str) -> None:
-    """Pick `option` in the dropdown labelled `label` (opening it again if it did not open)."""
-    box = page.get_by_label(label, exact=True)
-    item = page.get_by_role("option", name=option, exact=True)
-    for _ in range(3):
-        if not item.is_visible():
-            box.click(force=True, timeout=LOAD_TIMEOUT_MS)
-        try:
-            item.wait_for(timeout=10_000)
-        except sync_api.TimeoutError:
-            continue
-        item.dispatch_event("click")
-        return
-    pytest.fail(f"the dropdown {label!r} did not open")
 
 
 @pytest.fixture(scope="module")
@@ -68,33 +41,7 @@ def app():
 
 @pytest.fixture(scope="module")
 def browser():
-    with sync_api.sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=CHROMIUM, args=list(CHROMIUM_ARGS))
-        yield chromium
-        chromium.close()
-
-
-class Page:
-    """A page of the demo and the websocket frames it received."""
-
-    def __init__(self, browser, url: str) -> None:
-        self.page = browser.new_page(viewport={"width": 1000, "height": 700})
-        self.page.add_init_script(THROTTLE_RENDERING)
-        self.frames = 0
-        self.page.on("websocket", lambda ws: ws.on("framereceived", self._count))
-        self.page.goto(url)
-        self.page.get_by_role("button", name="Push", exact=True).wait_for(timeout=LOAD_TIMEOUT_MS)
-
-    def _count(self, _frame) -> None:
-        self.frames += 1
-
-    def frame_rate(self, seconds: float = 1.5, *others: Page) -> list[float]:
-        """Websocket frames per second received by this page (and `others`, at the same time)."""
-        pages = (self, *others)
-        start, t0 = [q.frames for q in pages], time.perf_counter()
-        self.page.wait_for_timeout(int(1000 * seconds))
-        elapsed = time.perf_counter() - t0
-        return [(q.frames - n) / elapsed for q, n in zip(pages, start, strict=True)]
+    yield from chromium()
 
 
 @pytest.fixture(scope="module")
@@ -346,62 +293,3 @@ def test_dragging_on_the_robot_pushes_it(app, page, tmp_path):
     force = pushed.push_force_world
     assert 10.0 < np.linalg.norm(force) <= pushed.body_weight_n
     assert force[1] < 0  # the camera looks from the robot's front right: screen left is -y
-
-
-def test_a_viewer_link_opens_a_page_with_every_control_disabled(browser):
-    """The token in the page's address reaches the websocket (as a cookie) in a real browser,
-    and a viewer's page shows its controls disabled; without the token, no page."""
-    from dcm_stepping.demo.web.access import Access, Role
-    from dcm_stepping.demo.web.app import DemoApp
-
-    access = Access("browser-presenter-0123456789", "browser-viewer-0123456789")
-    demo = DemoApp(port=0, robot="active", preset="stand", access=access)
-    demo.start()
-    context = browser.new_context(viewport={"width": 1000, "height": 700})
-    try:
-        p = context.new_page()
-        p.add_init_script(THROTTLE_RENDERING)
-        assert p.goto(demo.url).status == 403
-        p.goto(access.url(demo.url, Role.VIEWER))
-        push = p.get_by_role("button", name="Push", exact=True)
-        push.wait_for(timeout=LOAD_TIMEOUT_MS)
-        sync_api.expect(push).to_be_disabled(timeout=UI_TIMEOUT_MS)
-        for name in ("Reset", "Step 10 ms"):
-            sync_api.expect(p.get_by_role("button", name=name, exact=True)).to_be_disabled()
-        sync_api.expect(p.get_by_label("Paused", exact=True)).to_be_disabled()
-        sync_api.expect(p.get_by_label("Camera follows robot", exact=True)).to_be_enabled()
-        assert page_view(demo).read_only and page_view(demo).who == "viewer"
-    finally:
-        context.close()
-        demo.stop()
-
-
-def test_a_students_page_drives_its_own_robot_in_a_process_of_its_own(browser):
-    """`sessions`: the page gets a robot of its own, run by a child process; the page's push
-    button pushes that robot, and the shared one (held: no page shows it) is left alone."""
-    from dcm_stepping.demo.sim.process import SimProcess
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(port=0, robot="active", preset="walk", sessions=1)
-    demo.start()
-    try:
-        p = Page(browser, demo.url)
-        (session,) = demo.sessions.values()
-        assert isinstance(session, SimProcess) and session.alive
-        assert page_view(demo).sim is session and not page_view(demo).read_only
-        shared_pushes = demo.sim.latest().counters.pushes
-        for _ in range(3):  # a busy machine now and then loses an input event
-            click(p.page.get_by_role("button", name="Push", exact=True))
-            if session.wait_for(lambda s: s.counters.pushes >= 1, 15) is not None:
-                break
-        assert session.latest().counters.pushes >= 1
-        assert demo.sim.held and demo.sim.latest().counters.pushes == shared_pushes
-        moved = session.wait_for(lambda s: s.t_s > 1.0, 20)
-        assert moved is not None and moved.counters.falls == 0
-        p.page.close()
-        deadline = time.monotonic() + 10
-        while (demo.sessions or session.alive) and time.monotonic() < deadline:
-            time.sleep(0.1)
-        assert demo.sessions == {} and not session.alive
-    finally:
-        demo.stop()
