@@ -4,8 +4,10 @@ A robot is a spec file (`robots.spec_file`) beside an MJCF robot file and its sc
 pointing at a URDF, from which both are generated (`robots.urdf_scene`) into a cache folder.
 Pinocchio's MJCF parser cannot follow `<include>`, so it reads the robot file (no floor) while
 MuJoCo reads the scene, which includes that very file. The free joint becomes Pinocchio's free
-flyer; MJCF sites become Pinocchio frames. The spec is then completed from the model
-(`robots.model_numbers`): mass, CoM height, leg length, hip width, ankle torque.
+flyer; MJCF sites become Pinocchio frames, placed as MuJoCo places them (Pinocchio's MJCF reader
+misplaces a site on a body without a joint below another such body: `pinocchio_model`). The spec
+is then completed from the model (`robots.model_numbers`): mass, CoM height, leg length, hip
+width, ankle torque; `load_robot` runs the model check (`robots.model_check`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import warnings
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -21,13 +24,15 @@ import mujoco
 import numpy as np
 import pinocchio as pin
 
+from dcm_stepping.robots.model_check import ModelCheck, check_models
 from dcm_stepping.robots.model_numbers import complete_spec
 from dcm_stepping.robots.registry import distribution_file, package_roots, spec_path
 from dcm_stepping.robots.spec import RobotSpec
 from dcm_stepping.robots.spec_file import SpecError, SpecFile, read_spec_file
+from dcm_stepping.robots.spec_table import SpecWarning
 from dcm_stepping.robots.urdf_scene import robot_mjcf, scene_mjcf
 
-GENERATOR_VERSION = "1"  # bump when robots.urdf_scene writes different files
+GENERATOR_VERSION = "2"  # bump when robots.urdf_scene writes different files
 
 
 @dataclass(frozen=True)
@@ -60,6 +65,29 @@ class RobotModels:
         return self.pin_model.getFrameId(self.spec.foot(side).sole_frame)
 
 
+def pinocchio_model(robot_file: Path, mj_model: mujoco.MjModel) -> pin.Model:
+    """Pinocchio's model of the MJCF `robot_file`, every site frame placed as in `mj_model`
+    (MuJoCo's model of the same file): the site's pose in its body composed with the body
+    frame, which Pinocchio has right (it composes the site with the body's pose in its parent
+    body only, wrong when that parent has no joint either)."""
+    pin_model = pin.buildModelFromMJCF(str(robot_file))
+    for site in range(mj_model.nsite):
+        name = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_SITE, site)
+        body = mujoco.mj_id2name(mj_model, mujoco.mjtObj.mjOBJ_BODY, mj_model.site_bodyid[site])
+        if not (pin_model.existFrame(name, pin.OP_FRAME) and pin_model.existFrame(body, pin.BODY)):
+            continue
+        rotation = np.zeros(9)
+        mujoco.mju_quat2Mat(rotation, mj_model.site_quat[site])
+        site_in_body = pin.SE3(rotation.reshape(3, 3), mj_model.site_pos[site].copy())
+        frame_id = pin_model.getFrameId(name, pin.OP_FRAME)
+        frame = pin_model.frames[frame_id]
+        frame.placement = pin_model.frames[pin_model.getFrameId(body, pin.BODY)].placement * (
+            site_in_body
+        )
+        pin_model.frames[frame_id] = frame
+    return pin_model
+
+
 def _model_file(source: SpecFile) -> Path:
     """The model file a spec file names: relative to the spec, or 'distribution:relative'."""
     text = source.model_file
@@ -89,16 +117,19 @@ def _generated_files(source: SpecFile, urdf: Path) -> tuple[Path, Path | None]:
     """The robot MJCF generated from the URDF (cached by content) and its scene's path."""
     distribution, sep, relative = source.model_file.partition(":")
     roots = package_roots(distribution, relative) if sep and len(distribution) > 1 else {}
-    key = hashlib.sha256(
-        "\n".join(
-            [GENERATOR_VERSION, mujoco.__version__, source.path.read_text(), urdf.read_text()]
-        ).encode()
-    ).hexdigest()[:16]
+    texts = [GENERATOR_VERSION, mujoco.__version__, str(source.path), source.path.read_text()]
+    key = hashlib.sha256("\n".join([*texts, urdf.read_text()]).encode()).hexdigest()[:16]
     folder = _cache_dir() / f"{source.name}-{key}"
     folder.mkdir(parents=True, exist_ok=True)
-    robot_file = folder / "robot.xml"
+    robot_file, warnings_file = folder / "robot.xml", folder / "warnings.txt"
     if not robot_file.is_file():
-        _write_once(robot_file, robot_mjcf(source, urdf, roots))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", SpecWarning)
+            text = robot_mjcf(source, urdf, roots, _cache_dir() / "meshes")
+        _write_once(warnings_file, "".join(f"{w.message}\n" for w in caught))
+        _write_once(robot_file, text)
+    for message in warnings_file.read_text().splitlines():  # said at every load, not once
+        warnings.warn(message, SpecWarning, stacklevel=4)
     return robot_file, folder / "scene.xml"
 
 
@@ -126,11 +157,11 @@ def _load(path: Path, mtime_ns: int) -> tuple[RobotSpec, Path, Path]:
         scene_file = (source.path.parent / source.scene_file).resolve()
         if not scene_file.is_file():
             raise SpecError(f"{source.path} [model]: scene file {scene_file} does not exist")
-        pin_model = pin.buildModelFromMJCF(str(robot_file))
         mj_model = mujoco.MjModel.from_xml_path(str(scene_file))
+        pin_model = pinocchio_model(robot_file, mj_model)
     else:
         robot_file, scene_file = _generated_files(source, model_file)
-        pin_model = pin.buildModelFromMJCF(str(robot_file))
+        pin_model = pinocchio_model(robot_file, mujoco.MjModel.from_xml_path(str(robot_file)))
         mj_model = None
     joints = _check_same_joints(source.name, mj_model, pin_model) if mj_model else None
     spec = complete_spec(source, pin_model, mj_model, robot_file, scene_file, joints)
@@ -150,10 +181,23 @@ def load_robot_spec(robot: str) -> RobotSpec:
 
 
 def load_robot(robot: str) -> RobotModels:
-    """Build the MuJoCo scene and the Pinocchio model of `robot` (name or spec file path)."""
+    """Build the MuJoCo scene and the Pinocchio model of `robot` (name or spec file path);
+    a model check that finds a problem stops it (`robots.model_check`)."""
+    models = build_models(robot)
+    check_robot_models(models).raise_on_problems()
+    return models
+
+
+def check_robot_models(models: RobotModels) -> ModelCheck:
+    """The model check of built models (MuJoCo vs Pinocchio at the nominal posture)."""
+    return check_models(models.spec, models.mj_model, models.pin_model, models.nominal_q_pin())
+
+
+def build_models(robot: str) -> RobotModels:
+    """The two models of `robot`, unchecked (`load_robot` checks them)."""
     spec = load_robot_spec(robot)
     mj_model = mujoco.MjModel.from_xml_path(str(spec.scene_xml))
-    pin_model = pin.buildModelFromMJCF(str(spec.robot_xml))
+    pin_model = pinocchio_model(spec.robot_xml, mj_model)
     where = str(spec.model.spec_file or spec.name)
     joints = _check_same_joints(where, mj_model, pin_model)
     if joints != spec.joints:

@@ -10,11 +10,14 @@
   the sole, all joints at zero) and hip width (between the two chains' first joints): measured
   unless the spec file gives them;
 - ankle torque: True when both feet are flat and every joint between the base and each sole
-  has a motor (then the CoP can move in the sole and the foot can be oriented).
+  has a motor (then the CoP can move in the sole and the foot can be oriented); a leg joint
+  left out of [motors] without a [passive_damping_nms] entry gets a warning naming it;
+- ankle height (the last joint of a sole's chain above the sole): measured unless given.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import mujoco
@@ -23,15 +26,31 @@ import pinocchio as pin
 
 from dcm_stepping.robots.spec import SIDES, ContactSettings, FootSpec, ModelSource, RobotSpec
 from dcm_stepping.robots.spec_file import SpecError, SpecFile
+from dcm_stepping.robots.spec_table import SpecWarning
+from dcm_stepping.robots.urdf_scene import center_site_name
 
 LEVEL_TOLERANCE_RAD = 0.01
 HEIGHT_TOLERANCE_M = 1e-3
 
 
+def controller_sole_frame(source: SpecFile, side: str) -> str:
+    """The frame the controller calls the sole: the spec's, or the site at the rectangle's
+    centre that `rectangle_center_m` asks for (generated for URDF models)."""
+    foot = source.feet[side]
+    if foot["rectangle_center_m"] == (0.0, 0.0):
+        return foot["sole_frame"]
+    if source.model_kind == "mjcf":
+        raise SpecError(
+            f"{source.path} [feet.{side}] rectangle_center_m: for an MJCF robot, put a site at "
+            "the rectangle's centre in the MJCF and name it in sole_frame"
+        )
+    return center_site_name(foot["sole_frame"])
+
+
 def _sole_ids(source: SpecFile, pin_model: pin.Model) -> dict[str, int]:
     ids = {}
     for side in SIDES:
-        name = source.feet[side]["sole_frame"]
+        name = controller_sole_frame(source, side)
         if not pin_model.existFrame(name):
             frames = sorted({f.name for f in pin_model.frames})
             raise SpecError(
@@ -98,6 +117,29 @@ def _chain(pin_model: pin.Model, frame_id: int) -> list[int]:
     return [j for j in pin_model.supports[joint] if j > 1]
 
 
+def _warn_unpowered_leg_joints(source: SpecFile, pin_model: pin.Model, chains: dict) -> None:
+    """A leg joint neither in [motors] nor in [passive_damping_nms]: passive, maybe by mistake."""
+    for side in SIDES:
+        names = [pin_model.names[j] for j in chains[side]]
+        left_out = [n for n in names if n not in source.motors_nm]
+        undeclared = [n for n in left_out if n not in source.passive_damping_nms]
+        if undeclared:
+            warnings.warn(
+                f"{source.path} [motors]: the {side} leg's joint(s) {', '.join(undeclared)} have "
+                "no motor, so they are passive and the robot has no ankle torque (no CoP to "
+                "move); add them to [motors], or to [passive_damping_nms] (0.0 allowed) if they "
+                "are meant to be passive",
+                SpecWarning,
+                stacklevel=2,
+            )
+
+
+def _ankle_height(pin_model, data, sole_id: int, chain: list[int]) -> float:
+    """The last joint of the sole's chain above the sole frame, along the sole's normal (m)."""
+    sole = data.oMf[sole_id]
+    return float(sole.rotation[:, 2] @ (data.oMi[chain[-1]].translation - sole.translation))
+
+
 def complete_spec(
     source: SpecFile,
     pin_model: pin.Model,
@@ -155,6 +197,14 @@ def complete_spec(
         "hip_width_m": float(abs(hips["left"][1] - hips["right"][1])),
         **source.geometry,
     }
+    _warn_unpowered_leg_joints(source, pin_model, chains)
+    pin.framesForwardKinematics(pin_model, data, q)
+    feet = {}
+    for s in SIDES:
+        foot = dict(source.feet[s], sole_frame=controller_sole_frame(source, s))
+        if foot["ankle_height_m"] is None:
+            foot["ankle_height_m"] = _ankle_height(pin_model, data, sole_ids[s], chains[s])
+        feet[s] = foot
     flat = all(source.feet[s]["contact"] == "flat" for s in SIDES)
     all_motors = all(pin_model.names[j] in source.motors_nm for s in SIDES for j in chains[s])
     if mj_model is not None:
@@ -166,7 +216,7 @@ def complete_spec(
         name=source.name,
         title=source.title,
         base_body=source.base_body,
-        feet=tuple(FootSpec(**source.feet[s]) for s in SIDES),
+        feet=tuple(FootSpec(**feet[s]) for s in SIDES),
         joints=joints,
         actuated_joints=actuated,
         torque_limits_nm=tuple(source.motors_nm[j] for j in actuated),
@@ -181,7 +231,7 @@ def complete_spec(
         pendulum_frequency_rad_s=source.pendulum_frequency_rad_s,
         has_ankle_torque=flat and all_motors,
         model=ModelSource(
-            robot_file, scene_file, source.model_kind, source.locked_joints, source.path
+            robot_file, scene_file, source.model_kind, tuple(source.locked_joints), source.path
         ),
         gait=source.gait,
         reach=source.reach,

@@ -30,9 +30,11 @@ class FootSpec:
     `contact` is "flat" (a sole polygon: the CoP may move inside it, Sec. IV-C) or "point"
     (a 3-D force in a friction cone, no moment). `corners_sole` are the contact points in the
     sole frame (m): four for a flat foot (toe-left, toe-right, heel-left, heel-right), one for a
-    point foot (its origin). The sole frame sits on the sole surface, axes aligned with the foot.
+    point foot (its origin). The sole frame sits on the sole surface, axes aligned with the foot,
+    at the rectangle's centre: where the spec file's `rectangle_center_m` moves the rectangle off
+    the named frame, `sole_frame` is a site generated at the centre.
     `ankle_height_m`: the ankle joints' axes above the sole frame (the lever a swinging foot on
-    passive ankles is steered by).
+    passive ankles is steered by; measured on the model unless the spec file gives it).
     """
 
     side: str
@@ -46,6 +48,8 @@ class FootSpec:
     contact_radius_m: float = 0.01  # radius of the contact spheres of a generated scene
     # URDF only: the sole frame is a new site on `body` at this offset (m, body frame)
     sole_offset_m: tuple[float, float, float] | None = None
+    # the rectangle's centre in the spec file's sole frame (m): toe and heel may differ
+    rectangle_center_m: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -107,7 +111,7 @@ class ModelSource:
     robot_file: Path
     scene_file: Path | None = None  # MJCF only: the scene that includes robot_file
     kind: str = "mjcf"  # "mjcf" or "urdf"
-    locked_joints: tuple[str, ...] = ()  # URDF only: joints welded at zero
+    locked_joints: tuple[str, ...] = ()  # URDF only: joints welded (at the spec's positions)
     spec_file: Path | None = None  # the spec file it was read from
 
 

@@ -50,7 +50,9 @@ class SpecFile:
     model_file: str  # as written: a path relative to the spec, or "package-name:relative/path"
     scene_file: str | None
     base_body: str
-    locked_joints: tuple[str, ...]
+    locked_joints: dict[str, float]  # joint -> position it is welded at (rad or m)
+    visual_meshes: str  # "keep", "convert" (trimesh) or "none"
+    forward_axis: str  # the base frame's axis the robot faces: "+x", "-x", "+y", "-y"
     feet: dict[str, dict]  # side -> body, sole_frame, contact, half sizes, corners, heights
     motors_nm: dict[str, float]
     passive_damping_nms: dict[str, float]
@@ -112,7 +114,10 @@ _FOOT_FIELDS = (
     "ankle_height_m",
     "contact_radius_m",
     "sole_offset_m",
+    "rectangle_center_m",
 )
+VISUAL_MESHES = ("keep", "convert", "none")
+FORWARD_AXES = ("+x", "-x", "+y", "-y")
 
 
 def _offset(t: SpecTable) -> tuple[float, float, float] | None:
@@ -125,6 +130,30 @@ def _offset(t: SpecTable) -> tuple[float, float, float] | None:
     if not all(abs(v) <= 1.0 for v in value):
         raise SpecError(f"{t.where}: sole_offset_m must be within 1 m of the body, got {value}")
     return tuple(float(v) for v in value)
+
+
+def _center(t: SpecTable) -> tuple[float, float]:
+    value = t.data.get("rectangle_center_m", [0.0, 0.0])
+    ok = isinstance(value, list) and len(value) == 2
+    if not ok or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise SpecError(f"{t.where}: rectangle_center_m must be [x, y] in m, got {value!r}")
+    if not all(abs(v) <= 0.5 for v in value):
+        raise SpecError(f"{t.where}: rectangle_center_m must be within 0.5 m, got {value}")
+    return (float(value[0]), float(value[1]))
+
+
+def _locked_joints(model: SpecTable) -> dict[str, float]:
+    """`locked_joints`: a list of names (welded at zero) or a table name = position."""
+    locked = model.data.get("locked_joints", [])
+    if isinstance(locked, list) and all(isinstance(j, str) for j in locked):
+        return dict.fromkeys(locked, 0.0)
+    if isinstance(locked, dict):
+        table = SpecTable(f"{model.where} locked_joints", locked, tuple(locked))
+        return table.numbers_by_name(table.where, -10.0, 10.0, "rad or m")
+    raise SpecError(
+        f"{model.where}: locked_joints must be a list of joint names (welded at zero) or a "
+        "table joint = position (rad or m)"
+    )
 
 
 def _feet(top: SpecTable) -> dict[str, dict]:
@@ -143,6 +172,9 @@ def _feet(top: SpecTable) -> dict[str, dict]:
         half_width = t.number("half_width_m", 0.0 if point else ..., 0.0, 1.0, "m")
         if point and (half_length or half_width):
             raise SpecError(f"{t.where}: a point foot has half_length_m = half_width_m = 0")
+        center = _center(t)
+        if point and center != (0.0, 0.0):
+            raise SpecError(f"{t.where}: a point foot has no rectangle_center_m")
         corners = (
             ((0.0, 0.0, 0.0),)
             if point
@@ -158,9 +190,11 @@ def _feet(top: SpecTable) -> dict[str, dict]:
             "half_length_m": half_length,
             "half_width_m": half_width,
             "corners_sole": corners,
-            "ankle_height_m": t.number("ankle_height_m", 0.0 if point else ..., 0.0, 1.0, "m"),
+            # None: measured on the model (robots.model_numbers)
+            "ankle_height_m": t.number("ankle_height_m", 0.0 if point else None, 0.0, 1.0, "m"),
             "contact_radius_m": t.number("contact_radius_m", 0.01, 0.001, 0.1, "m"),
             "sole_offset_m": _offset(t),
+            "rectangle_center_m": center,
         }
     return result
 
@@ -197,15 +231,23 @@ def read_spec_file(path: Path) -> SpecFile:
     except tomllib.TOMLDecodeError as error:
         raise SpecError(f"{path}: not valid TOML: {error}") from None
     top = SpecTable(str(path), data, _TOP_FIELDS)
-    model = top.table("model", ("mjcf", "scene", "urdf", "base_body", "locked_joints"), True)
+    model = top.table(
+        "model",
+        ("mjcf", "scene", "urdf", "base_body", "locked_joints", "visual_meshes", "forward_axis"),
+        True,
+    )
     if ("mjcf" in model.data) == ("urdf" in model.data):
         raise SpecError(f"{model.where}: give exactly one of 'mjcf' (with 'scene') or 'urdf'")
     kind = "mjcf" if "mjcf" in model.data else "urdf"
-    locked = model.data.get("locked_joints", [])
-    if kind == "mjcf" and locked:
-        raise SpecError(f"{model.where}: locked_joints is for URDF models only")
-    if not (isinstance(locked, list) and all(isinstance(j, str) for j in locked)):
-        raise SpecError(f"{model.where}: locked_joints must be a list of joint names")
+    locked = _locked_joints(model)
+    for urdf_only in ("locked_joints", "visual_meshes"):
+        if kind == "mjcf" and model.data.get(urdf_only):
+            raise SpecError(f"{model.where}: {urdf_only} is for URDF models only")
+    if kind == "mjcf" and model.data.get("forward_axis", "+x") != "+x":
+        raise SpecError(
+            f"{model.where}: forward_axis is for URDF models only; turn the base body's frame in "
+            "the MJCF so that the robot faces its +x"
+        )
     posture = top.table(
         "posture", ("keyframe", "joint_positions_rad", "base_height_m", "limit_margin_rad")
     )
@@ -246,7 +288,9 @@ def read_spec_file(path: Path) -> SpecFile:
         model_file=model.text(kind),
         scene_file=model.text("scene") if kind == "mjcf" else None,
         base_body=model.text("base_body"),
-        locked_joints=tuple(locked),
+        locked_joints=locked,
+        visual_meshes=model.text("visual_meshes", "keep", VISUAL_MESHES),
+        forward_axis=model.text("forward_axis", "+x", FORWARD_AXES),
         feet=_feet(top),
         motors_nm=motors.numbers_by_name(motors.where, 0.0, 1e5, "N m"),
         passive_damping_nms=damping.numbers_by_name(damping.where, 0.0, 1e3, "N m s/rad"),

@@ -10,6 +10,14 @@ class SpecError(ValueError):
     """A spec file that cannot be used; the message names the file and the field."""
 
 
+class SpecWarning(UserWarning):
+    """A spec or model that loads, but not as written (the message names the field and a fix)."""
+
+
+# fields renamed since the format was published: old name -> new name (an error names the new)
+RENAMED_FIELDS: dict[str, str] = {}
+
+
 class SpecTable:
     """One TOML table; reads typed fields and refuses unknown ones."""
 
@@ -18,6 +26,9 @@ class SpecTable:
         if not isinstance(data, dict):
             raise SpecError(f"{where} must be a table")
         unknown = sorted(set(data) - set(allowed))
+        renamed = [f"{k!r} is now {RENAMED_FIELDS[k]!r}" for k in unknown if k in RENAMED_FIELDS]
+        if renamed:
+            raise SpecError(f"{where}: renamed field(s): {'; '.join(renamed)}")
         if unknown:
             raise SpecError(f"{where}: unknown field(s) {unknown}; valid: {', '.join(allowed)}")
         self.data = data

@@ -1,13 +1,15 @@
 """The MuJoCo scene of a URDF robot, generated at run time with `mujoco.MjSpec`.
 
-From the URDF: the links' inertias and visual meshes, the joints (locked ones welded at zero),
-a free joint on the base body. Added from the spec: torque motors on the motor joints, no
-joint damping, friction loss or armature but the spec's passive damping (the controller models
-exactly what is simulated), the foot contact (spheres at a flat sole's corners, or one sphere
-under a point foot, their lowest points on the sole frame; nothing else collides), the contact
-settings (cone, impratio, friction), a 1 ms `implicitfast` step. The robot file is written as
-MJCF and read by both MuJoCo (through the scene, which adds floor, light and the nominal
-keyframe) and Pinocchio, so the two models read the very same numbers.
+From the URDF: the links' inertias and visual meshes, the joints (locked ones welded at the
+spec's positions), a free joint on the base body; what published URDFs need first (meshes
+MuJoCo cannot read, invalid inertias, mimic joints, a base not facing +x) is done by
+`robots.urdf_fixes`. Added from the spec: torque motors on the motor joints, no joint damping,
+friction loss or armature but the spec's passive damping (the controller models exactly what is
+simulated), the foot contact (spheres at a flat sole's corners, or one sphere under a point
+foot, their lowest points on the sole frame; nothing else collides), the contact settings
+(cone, impratio, friction), a 1 ms `implicitfast` step. The robot file is written as MJCF and
+read by both MuJoCo (through the scene, which adds floor, light and the nominal keyframe) and
+Pinocchio, so the two models read the very same numbers.
 """
 
 from __future__ import annotations
@@ -20,6 +22,13 @@ import numpy as np
 
 from dcm_stepping.robots.spec import SIDES
 from dcm_stepping.robots.spec_file import SpecError, SpecFile
+from dcm_stepping.robots.urdf_fixes import (
+    fix_inertias,
+    lock_joint,
+    prepare_meshes,
+    remove_equalities,
+    turn_base_frame,
+)
 
 _PACKAGE_URI = re.compile(r'filename="package://([^/"]+)/([^"]*)"')
 _FILENAME = re.compile(r'filename="([^"]*)"')
@@ -89,18 +98,42 @@ def _body(spec: mujoco.MjSpec, name: str, where: str) -> mujoco.MjsBody:
     return body
 
 
-def robot_mjcf(source: SpecFile, urdf: Path, package_roots: dict[str, Path]) -> str:
+def center_site_name(sole_frame: str) -> str:
+    """The site at a sole rectangle's centre when `rectangle_center_m` moves it off the frame."""
+    return f"{sole_frame}_center"
+
+
+def _check_foot_body(sole: mujoco.MjsBody, body: str, where: str) -> None:
+    """`[feet.*] body` must be the sole link or one of its parents."""
+    parents = []
+    link = sole
+    while link is not None and link.name != "world":
+        if link.name == body:
+            return
+        parents.append(link.name)
+        link = link.parent
+    raise SpecError(
+        f"{where} body: {body!r} is not the sole link {sole.name!r} nor one of its parents "
+        f"({', '.join(parents[1:]) or 'none'}); set body to the foot link among them"
+    )
+
+
+def robot_mjcf(
+    source: SpecFile, urdf: Path, package_roots: dict[str, Path], mesh_folder: Path
+) -> str:
     """The robot of `source` (a URDF spec file) as MJCF text, without floor or keyframe."""
     spec = mujoco.MjSpec.from_string(urdf_text_for_mujoco(urdf, package_roots))
     spec.modelname = source.name
+    where = f"{source.path} [model]"
     joints = {j.name: j for j in spec.joints}
-    for name in source.locked_joints:
+    remove_equalities(spec, set(source.locked_joints), where)
+    for name, position in source.locked_joints.items():
         if name not in joints:
             raise SpecError(
-                f"{source.path} [model]: locked joint {name!r} is not a joint of {urdf.name}; "
+                f"{where}: locked joint {name!r} is not a joint of {urdf.name}; "
                 f"joints: {', '.join(joints)}"
             )
-        spec.delete(joints.pop(name))
+        lock_joint(spec, joints.pop(name), position)
     for name in (*source.motors_nm, *source.passive_damping_nms):
         if name not in joints:
             raise SpecError(
@@ -111,7 +144,9 @@ def robot_mjcf(source: SpecFile, urdf: Path, package_roots: dict[str, Path]) -> 
         joint.damping = [source.passive_damping_nms.get(name, 0.0), 0.0, 0.0]
         joint.frictionloss = 0.0
         joint.armature = 0.0
-    base = _body(spec, source.base_body, f"{source.path} [model] base_body")
+    base = _body(spec, source.base_body, f"{where} base_body")
+    fix_inertias(spec, base, f"{where} urdf")
+    turn_base_frame(base, source.forward_axis)
     base.add_freejoint(name="root")
     # visuals stay (group 1, no contact); the URDF's collision geometry goes
     for geom in list(spec.geoms):
@@ -119,10 +154,7 @@ def robot_mjcf(source: SpecFile, urdf: Path, package_roots: dict[str, Path]) -> 
             spec.delete(geom)
         else:
             geom.group = 1
-    used = {g.meshname for g in spec.geoms if g.type == mujoco.mjtGeom.mjGEOM_MESH}
-    for mesh in list(spec.meshes):
-        if mesh.name not in used:
-            spec.delete(mesh)
+    prepare_meshes(spec, source.visual_meshes, mesh_folder, where)
     friction = source.contact.friction
     for side in SIDES:
         foot = source.feet[side]
@@ -130,9 +162,13 @@ def robot_mjcf(source: SpecFile, urdf: Path, package_roots: dict[str, Path]) -> 
         offset = foot["sole_offset_m"]
         if offset is None:  # the sole frame is a link of the URDF
             sole, offset = _body(spec, foot["sole_frame"], f"{where} sole_frame"), (0.0, 0.0, 0.0)
+            _check_foot_body(sole, foot["body"], where)
         else:  # a new site on the foot's body (Pinocchio reads MJCF sites as frames)
             sole = _body(spec, foot["body"], f"{where} body")
             sole.add_site(name=foot["sole_frame"], pos=list(offset))
+        if foot["rectangle_center_m"] != (0.0, 0.0):  # the controller's sole frame: the centre
+            offset = np.add(offset, (*foot["rectangle_center_m"], 0.0))
+            sole.add_site(name=center_site_name(foot["sole_frame"]), pos=list(offset))
         r = foot["contact_radius_m"]
         for k, corner in enumerate(foot["corners_sole"]):
             sole.add_geom(

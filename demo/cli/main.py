@@ -13,8 +13,12 @@ from dcm_stepping.robots.registry import ROBOTS
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    from dcm_stepping.demo.cli.robots import format_robot_table
+    from dcm_stepping.demo.cli.robots import format_robot_table, model_check_report
 
+    if args.check is not None:
+        report, passed = model_check_report(args.check)
+        print(report)
+        return 0 if passed else 1
     print(format_robot_table(), end="")
     return 0
 
@@ -30,6 +34,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     robots = sub.add_parser("robots", help=f"list the robots ({', '.join(sorted(ROBOTS))})")
+    robots.add_argument(
+        "--check",
+        metavar="NAME|PATH",
+        help="compare MuJoCo and Pinocchio on this robot's model (a name or a spec file) and "
+        "print every number compared; exit status 1 on a problem",
+    )
     robots.set_defaults(func=_cmd_robots)
     from dcm_stepping.demo.cli import push_sweep as push_sweep_cli
     from dcm_stepping.demo.cli import scenario as scenario_cli

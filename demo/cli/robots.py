@@ -5,7 +5,7 @@ from __future__ import annotations
 import pinocchio as pin
 
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency
-from dcm_stepping.robots.model import load_robot
+from dcm_stepping.robots.model import build_models, check_robot_models, load_robot
 from dcm_stepping.robots.registry import ROBOTS, robot_available
 
 
@@ -78,3 +78,9 @@ def format_robot_table() -> str:
         lines.append("")
     lines.append("Any other robot: --robot PATH/robot.toml (spec file format: README).")
     return "\n".join(lines).rstrip() + "\n"
+
+
+def model_check_report(robot: str) -> tuple[str, bool]:
+    """`robots --check`: the model check's numbers for `robot`, and whether it passed."""
+    check = check_robot_models(build_models(robot))
+    return check.report(), not check.problems
