@@ -77,20 +77,24 @@ def _inertia_matrix(body: mujoco.MjsBody) -> np.ndarray:
     return np.diag(body.inertia)
 
 
-def _inertia_is_valid(inertia: np.ndarray) -> bool:
-    """Positive definite and the principal moments obey A + B >= C (MuJoCo's compiler test)."""
+def _inertia_is_valid(inertia: np.ndarray, moving: bool) -> bool:
+    """MuJoCo's compiler tests: the principal moments obey A + B >= C, and on a moving link
+    (not on a welded one) they are positive."""
     moments = np.linalg.eigvalsh(inertia)
+    if not moving and np.all(np.abs(moments) <= mujoco.mjMINVAL):
+        return True
     return bool(moments[0] > mujoco.mjMINVAL and moments[0] + moments[1] >= moments[2] * 0.9999)
 
 
 def fix_inertias(spec: mujoco.MjSpec, base: mujoco.MjsBody, where: str) -> tuple[str, ...]:
-    """Give every moving link (the base, or a link with a joint) with mass and an invalid
-    inertia that of a water sphere of its mass (MuJoCo accepts any inertia on a welded link);
-    the names of the links fixed (each also a warning)."""
+    """Give every link with mass and an inertia MuJoCo refuses (`_inertia_is_valid`) that of a
+    water sphere of its mass; the names of the links fixed (each also a warning)."""
     fixed = []
     for body in spec.bodies:
         moving = body.name == base.name or len(body.joints) > 0
-        if not moving or body.mass <= 0.0 or _inertia_is_valid(_inertia_matrix(body)):
+        if body.mass <= 0.0 or _inertia_is_valid(_inertia_matrix(body), moving):
+            if not moving and np.all(np.abs(_inertia_matrix(body)) <= mujoco.mjMINVAL):
+                body.fullinertia, body.inertia = [np.nan] * 6, [0.0, 0.0, 0.0]  # round-off
             continue
         radius = (3.0 * body.mass / (4.0 * np.pi * WATER_DENSITY_KG_M3)) ** (1.0 / 3.0)
         moment = 0.4 * body.mass * radius**2

@@ -145,6 +145,12 @@ def robot_mjcf(
         joint.frictionloss = 0.0
         joint.armature = 0.0
     base = _body(spec, source.base_body, f"{where} base_body")
+    if base.parent.name != "world":
+        roots = [b.name for b in spec.worldbody.bodies]
+        raise SpecError(
+            f"{where} base_body: {base.name!r} is not a root link of {urdf.name} (the free joint "
+            f"goes on the root): set base_body = {roots[0]!r}"
+        )
     fix_inertias(spec, base, f"{where} urdf")
     turn_base_frame(base, source.forward_axis)
     base.add_freejoint(name="root")
@@ -200,7 +206,12 @@ def robot_mjcf(
     }
     spec.option.cone = cone[source.contact.cone]
     spec.option.impratio = source.contact.impratio
-    spec.compile()
+    try:
+        spec.compile()
+    except ValueError as error:  # what MuJoCo still refuses in the URDF
+        raise SpecError(
+            f"{source.path} [model] urdf: MuJoCo cannot compile {urdf}: {error}"
+        ) from None
     return spec.to_xml()
 
 

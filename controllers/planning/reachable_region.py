@@ -71,7 +71,9 @@ class ReachableRegion:
         if not (0.0 < hip_height_m < reach_m):
             raise ValueError(
                 f"the hip height ({hip_height_m:.3f} m) must be below the usable leg length "
-                f"({reach_m:.3f} m = {max_leg_extension} x {leg_length_m} m)"
+                f"({reach_m:.3f} m = {max_leg_extension} x {leg_length_m} m): bend the knees "
+                "more in the spec's [posture], or raise its [reach] max_leg_extension "
+                f"(at least {min(1.0, hip_height_m / leg_length_m + 0.01):.2f}, at most 1.0)"
             )
         if not min_separation_m < hip_width_m:
             raise ValueError(

@@ -102,7 +102,8 @@ def test_a_mimic_joint_left_free_is_uncoupled_with_a_warning(tmp_path):
 
 def test_a_locked_joint_is_held_at_the_spec_position(tmp_path):
     at_zero = load_robot(str(write_small_biped(tmp_path / "zero")))
-    turned = load_robot(str(write_small_biped(tmp_path / "turned", locked="{shoulder = 1.2}")))
+    locked = "{shoulder = 1.2, finger = 0.0}"
+    turned = load_robot(str(write_small_biped(tmp_path / "turned", locked=locked)))
     for models, angle in ((at_zero, 0.0), (turned, 1.2)):
         finger = models.pin_model.getFrameId("finger", pin.BODY)
         data = models.pin_model.createData()
@@ -187,4 +188,10 @@ def test_a_renamed_field_names_the_new_one(tmp_path, monkeypatch):
     monkeypatch.setitem(spec_table.RENAMED_FIELDS, "foot_center_m", "rectangle_center_m")
     path = write_small_biped(tmp_path, replace=("half_width_m = 0.04", "foot_center_m = [0, 0]"))
     with pytest.raises(SpecError, match="'foot_center_m' is now 'rectangle_center_m'"):
+        load_robot(str(path))
+
+
+def test_a_base_body_below_the_root_link_names_the_root(tmp_path):
+    path = write_small_biped(tmp_path, replace=MODEL[0:1] + ('base_body = "arm"',))
+    with pytest.raises(SpecError, match=r"\[model\] base_body: 'arm' .* base_body = 'base_link'"):
         load_robot(str(path))
