@@ -230,6 +230,9 @@ def _hip_and_sides(spec: RobotSpec, pin_model, pin_data) -> list[CheckItem]:
         s: base.rotation.T @ (pin_data.oMf[ids[s]].translation - base.translation) for s in SIDES
     }
     lateral = float(in_base["left"][1] - in_base["right"][1])
+    toe_x = [float((base.rotation.T @ pin_data.oMf[ids[s]].rotation[:, 0])[0]) for s in SIDES]
+    facing_back = all(x < -TOE_ALIGNMENT for x in toe_x)  # both toes along the base's -x
+    hint = ' (its toes point along -x: forward_axis = "-x")' if facing_back else ""
     items.append(
         CheckItem(
             "left foot at +y",
@@ -241,11 +244,11 @@ def _hip_and_sides(spec: RobotSpec, pin_model, pin_data) -> list[CheckItem]:
             "[feet.left], [feet.right], [model] forward_axis",
             "the plans walk along +x with the left foot at +y: the foot named left is on the "
             "right; swap [feet.left] and [feet.right], or, if the robot faces another axis of its "
-            'base frame, say which in [model] forward_axis (e.g. "-x"; URDF models)',
+            'base frame, say which in [model] forward_axis (e.g. "-x"; URDF models)' + hint,
         )
     )
     if all(spec.foot(s).contact == "flat" for s in SIDES):
-        toes = min(float((base.rotation.T @ pin_data.oMf[ids[s]].rotation[:, 0])[0]) for s in SIDES)
+        toes = min(toe_x)
         items.append(
             CheckItem(
                 "toes point forward (+x)",

@@ -118,7 +118,8 @@ def test_a_locked_joint_is_held_at_the_spec_position(tmp_path):
 
 
 def test_a_robot_facing_minus_x_is_refused_or_turned(tmp_path):
-    with pytest.raises(SpecError, match=r"robot.toml \[feet.left\].*forward_axis"):
+    hint = r"robot.toml \[feet.left\].*toes point along -x: forward_axis = \"-x\""
+    with pytest.raises(SpecError, match=hint):
         load_robot(str(write_small_biped(tmp_path / "a", facing_minus_x=True)))
     path = write_small_biped(
         tmp_path / "b", facing_minus_x=True, replace=_model_field('forward_axis = "-x"')
