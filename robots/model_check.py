@@ -29,6 +29,7 @@ FLOOR_TOLERANCE_M = 5e-3  # a foot's lowest point above (or in) the floor at the
 # a tilted ball foot reaches below its sole frame by r (1 - cos tilt), 2.8 mm on Bolt
 HIP_MARGIN_M = 0.0  # the hip must be below the usable leg length by more than this
 TOE_ALIGNMENT = 0.7  # a flat sole's x axis . the forward axis (cos 45 deg)
+LEFT_OF_RIGHT_M = 0.01  # the left sole at least this far to the left of the right one
 
 
 @dataclass(frozen=True)
@@ -238,7 +239,7 @@ def _hip_and_sides(spec: RobotSpec, pin_model, pin_data) -> list[CheckItem]:
             "left foot at +y",
             f"left y {in_base['left'][1]:+.4f} m",
             f"right y {in_base['right'][1]:+.4f} m",
-            max(0.0, -lateral),
+            max(0.0, LEFT_OF_RIGHT_M - lateral),  # short of the least separation
             0.0,
             "m",
             "[feet.left], [feet.right], [model] forward_axis",
