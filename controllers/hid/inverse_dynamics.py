@@ -171,8 +171,8 @@ class HierarchicalInverseDynamics:
 
     def set_qp_solver(self, name: str) -> None:
         """Solve every level with the QP back end `name` ("osqp", or an installed optional
-        extra: "daqp", "proxsuite"), or the whole hierarchy in one DAQP call
-        ("daqp-hierarchy"); a fresh solver, so nothing is warm started."""
+        extra: "daqp", "proxsuite"), or by the readable cascade alone ("textbook"); a fresh
+        solver, so nothing is warm started."""
         self.cascade = hierarchy_solver(name, self.model.n_variables, self.cascade.settings)
 
     def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:

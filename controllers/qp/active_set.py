@@ -143,7 +143,13 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         if sol is None:
             return None
         p, nu = sol[:n_w], sol[n_w:]
-        if np.abs(p).max(initial=0.0) <= 1e-12 * (1.0 + np.abs(w).max(initial=0.0)):
+        # a step whose cost decrease is rounding (flat directions, eps-regularised) is zero
+        gradient = P @ w + f
+        decrease = -float(gradient @ p) - 0.5 * float(p @ P @ p)
+        cost = float(f @ w) + 0.5 * float(w @ P @ w)
+        if decrease <= 1e-13 * (1.0 + abs(cost)) or np.abs(p).max(initial=0.0) <= 1e-12 * (
+            1.0 + np.abs(w).max(initial=0.0)
+        ):
             wrong = np.where(equal[active], 0.0, -nu * side[active])
             if wrong.max(initial=0.0) <= y_tol:
                 y = np.zeros(n_rows)
@@ -159,10 +165,10 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         with np.errstate(divide="ignore", invalid="ignore"):
             up = np.where(free & (Ap > 1e-14), (upper - v) / Ap, np.inf)
             down = np.where(free & (Ap < -1e-14), (lower - v) / Ap, np.inf)
-        j_up, j_down = int(np.argmin(up)), int(np.argmin(down))
-        if up[j_up] < alpha:
+        j_up, j_down = (int(np.argmin(up)), int(np.argmin(down))) if n_rows else (0, 0)
+        if n_rows and up[j_up] < alpha:
             alpha, blocking, block_side = max(up[j_up], 0.0), j_up, 1
-        if down[j_down] < alpha:
+        if n_rows and down[j_down] < alpha:
             alpha, blocking, block_side = max(down[j_down], 0.0), j_down, -1
         w = w + alpha * p
         if blocking >= 0:

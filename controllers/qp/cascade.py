@@ -140,17 +140,16 @@ class QPCascade:
 
 
 def hierarchy_solver(name: str, n: int, settings: CascadeSettings | None = None):
-    """The solver of a hierarchy over x in R^n called `name`: the Python cascade with the
-    per-level back end "osqp", "daqp" or "proxsuite", or the engine "daqp-hierarchy" (the
-    whole hierarchy in one DAQP call, :class:`controllers.qp.daqp_hierarchy.DaqpHierarchy`).
-    Both have ``solve(levels, eliminate) -> CascadeResult``, ``n`` and ``settings``."""
+    """The solver of a hierarchy over x in R^n called `name`: this cascade with the per-level
+    back end "osqp", "daqp" or "proxsuite", or "textbook", the readable cascade alone
+    (:class:`controllers.qp.strict_priority.StrictPriorityCascade`). Both have
+    ``solve(levels, eliminate) -> CascadeResult``, ``n`` and ``settings``."""
     from dataclasses import replace
 
-    from dcm_stepping.controllers.qp.backends.registry import ENGINES, check_solver
+    from dcm_stepping.controllers.qp.backends.registry import TEXTBOOK, check_solver
+    from dcm_stepping.controllers.qp.strict_priority import StrictPriorityCascade
 
     settings = settings if settings is not None else CascadeSettings()
-    if check_solver(name) in ENGINES:
-        from dcm_stepping.controllers.qp.daqp_hierarchy import DaqpHierarchy
-
-        return DaqpHierarchy(n, settings)
+    if check_solver(name) == TEXTBOOK:
+        return StrictPriorityCascade(n, settings)
     return QPCascade(n, replace(settings, qp_solver=name))

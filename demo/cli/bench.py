@@ -44,8 +44,8 @@ def add_parser(sub) -> None:
         type=_names,
         default=("osqp",),
         metavar="NAME[,NAME]",
-        help="QP back end(s) of the cascade, or the one-call engine daqp-hierarchy; side by side "
-        "when several; installed: " + ", ".join(available_solvers()),
+        help="QP back end(s) of the cascade, or the readable cascade alone (textbook); side by "
+        "side when several; installed: " + ", ".join(available_solvers()),
     )
     p.add_argument(
         "--scenarios",

@@ -16,7 +16,7 @@ torques (and pushes) the closed loop applied, replayed open loop. MuJoCo is dete
 the replay retraces the closed loop's trajectory exactly (``physics_replay_exact`` says whether
 it did): the same contacts, the same simulated time, no controller.
 
-Several QP back ends or engines (``--qp-solver osqp,daqp-hierarchy``) run the same scenarios one
+Several QP back ends or engines (``--qp-solver osqp,textbook``) run the same scenarios one
 after the other in the same process, so their numbers compare like for like. ``--repeat N`` runs
 every scenario of every back end N times, round after round (so that a slow spell of a shared
 machine falls on all of them alike); each scenario reports its median run (the lower one of the

@@ -8,15 +8,14 @@ states it) and keeps one problem object per shape (n_z, n_slack, n_rows):
   active set (:mod:`controllers.qp.backends.dense_levels`);
 * ``proxsuite`` (optional extra): ProxQP's dense back end, warm started.
 
-Besides these per-level back ends of the Python cascade, ``daqp-hierarchy`` names an engine
-that solves the whole hierarchy in one call of DAQP's hierarchical mode
-(:mod:`controllers.qp.daqp_hierarchy`); :func:`check_solver` accepts all of them.
+Besides these per-level back ends, ``textbook`` names the readable cascade alone
+(:mod:`controllers.qp.strict_priority`); :func:`check_solver` accepts all of them.
 """
 
 from __future__ import annotations
 
 BACKENDS = ("osqp", "daqp", "proxsuite")
-ENGINES = {"daqp-hierarchy": "daqp"}  # whole-hierarchy engines and the module each needs
+TEXTBOOK = "textbook"  # the readable cascade, every level by its exact active set
 OSQP_INFTY = 1e30  # OSQP's infinity (also used to clip the bounds of the other back ends)
 
 
@@ -25,16 +24,17 @@ class QPProblemError(ValueError):
     failed QP, for which the HID's fallback acts, not a programming error."""
 
 
+def _importable(module: str) -> bool:
+    try:
+        __import__(module)
+    except ImportError:
+        return False
+    return True
+
+
 def available_backends() -> tuple[str, ...]:
     """The QP back ends importable here, the default (osqp) first."""
-    out = []
-    for name in BACKENDS:
-        try:
-            __import__(name)
-        except ImportError:
-            continue
-        out.append(name)
-    return tuple(out)
+    return tuple(name for name in BACKENDS if _importable(name))
 
 
 def check_backend(name: str) -> str:
@@ -61,23 +61,14 @@ def problem_class(name: str):
 
 
 def available_solvers() -> tuple[str, ...]:
-    """The installed per-level back ends, then the installed whole-hierarchy engines."""
-    backends = available_backends()
-    engines = [name for name, module in ENGINES.items() if module in backends]
-    return (*backends, *engines)
+    """The installed per-level back ends, then the readable cascade."""
+    return (*available_backends(), TEXTBOOK)
 
 
 def check_solver(name: str) -> str:
-    """`name` if it is an installed back end or engine; else a ValueError saying what to do."""
-    module = ENGINES.get(name)
-    if module is None:
-        if name not in BACKENDS:
-            known = ", ".join((*BACKENDS, *ENGINES))
-            raise ValueError(f"unknown QP solver {name!r}; known: {known}")
-        return check_backend(name)
-    if module not in available_backends():
-        raise ValueError(
-            f"QP solver {name!r} needs {module}: pip install {module} "
-            "(or pip install 'dcm-stepping[qp]')"
-        )
-    return name
+    """`name` if it is an installed back end or "textbook"; else a ValueError saying what to do."""
+    if name == TEXTBOOK:
+        return name
+    if name not in BACKENDS:
+        raise ValueError(f"unknown QP solver {name!r}; known: {', '.join((*BACKENDS, TEXTBOOK))}")
+    return check_backend(name)

@@ -24,24 +24,14 @@ from dcm_stepping.controllers.qp import (
 )
 from dcm_stepping.controllers.qp.level import OsqpSettings
 
-
-def nullspace_reference(levels: list[tuple[np.ndarray, np.ndarray, np.ndarray]], n: int):
-    """Independent numpy reference: x_k = x_{k-1} + pinv(W^1/2 A_k N) W^1/2 (b_k - A_k x)."""
-    x, N = np.zeros(n), np.eye(n)
-    for A, b, w in levels:
-        sw = np.sqrt(w)
-        AN = A @ N
-        x = x + np.linalg.pinv(sw[:, None] * AN, rcond=1e-10) @ (sw * (b - A @ x))
-        N = N - np.linalg.pinv(AN, rcond=1e-10) @ AN
-    return x
-
-
 # --- equality hierarchies -------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("try_least_squares", [True, False])
 @pytest.mark.parametrize("seed", range(5))
-def test_conflicting_equalities_follow_priority_like_nullspace_reference(seed, try_least_squares):
+def test_conflicting_equalities_follow_priority_like_the_reference(
+    seed, try_least_squares, reference_cascade
+):
     rng = np.random.default_rng(seed)
     n = 8
     A0, A1, A2 = (rng.standard_normal((m, n)) for m in (3, 4, 5))
@@ -49,14 +39,13 @@ def test_conflicting_equalities_follow_priority_like_nullspace_reference(seed, t
     b0, b1, b2 = (rng.standard_normal(m) for m in (3, 4, 5))
     b1[0] = b0[0] + 2.0  # ... with another target: level 0 must win
     w1 = rng.uniform(0.5, 3.0, 4)
-    spec = [(A0, b0, np.ones(3)), (A1, b1, w1), (A2, b2, np.full(5, 0.1))]
     levels = [eq_level((A0, b0)), eq_level((A1, b1, w1)), eq_level((A2, b2, 0.1))]
     settings = CascadeSettings(try_least_squares=try_least_squares)
     result = QPCascade(n, settings).solve(levels)
     assert result.solved and result.status == "solved"
     expected_method = "least squares" if try_least_squares else "osqp polished"
     assert [lv.method for lv in result.levels] == [expected_method] * 3
-    x_ref = nullspace_reference(spec, n)
+    x_ref = reference_cascade(levels, n)
     np.testing.assert_allclose(result.x, x_ref, atol=1e-5 * max(1.0, np.abs(x_ref).max()))
     assert abs(A0[0] @ result.x - b0[0]) < 1e-6
     assert result.levels[0].equality_residual_norm < 1e-6

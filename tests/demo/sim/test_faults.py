@@ -241,14 +241,7 @@ def test_single_steps_add_up_to_at_most_one_second():
 
 
 # -- a client that leaves mid-drag or mid-push (the web app, a websocket client) --------------
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="stand")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "stand"}  # the `app` fixture
 
 
 def connected(app, timeout_s: float = 20.0):

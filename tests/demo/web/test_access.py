@@ -58,12 +58,7 @@ def wait_until(predicate, timeout_s: float = 15.0) -> bool:
     return True
 
 
-@pytest.fixture(scope="module")
-def app():
-    demo = DemoApp(port=0, robot="active", preset="stand", access=Access(PRESENTER, VIEWER))
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"robot": "active", "preset": "stand", "access": Access(PRESENTER, VIEWER)}
 
 
 # -- the token ---------------------------------------------------------------------------------

@@ -47,14 +47,7 @@ TRAVERSALS = (
 )
 
 
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(port=0, robot="active", preset="stand")  # the default host
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"robot": "active", "preset": "stand"}  # the default host
 
 
 def http_get(port: int, path: str, host: str = "127.0.0.1") -> tuple[int, bytes]:

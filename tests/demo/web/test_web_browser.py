@@ -27,16 +27,7 @@ from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.thread import MAX_LAG_S
 
-
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
-    assert not demo.sim.alive
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}
 
 
 @pytest.fixture(scope="module")

@@ -1,0 +1,190 @@
+"""The strict-priority cascade of Sec. IV as the textbook states it (Herzog et al. 2016).
+
+Level k inherits from the levels above a point x, a basis Z (n x r, orthonormal columns) of
+the null space of every equality row above, and every inequality row above as a hard bound.
+Over x = x_above + Z z and one slack s_j per row of its own inequalities it solves
+
+    min_{z, s}  ||W_k^(1/2) (A_k x - b_k)||^2 + ||V_k^(1/2) s||^2 + eps ||z||^2
+    s.t.        held_lower <= C_held x     <= held_upper     (every level above: hard)
+                lower_k    <= C_k x + s    <= upper_k        (its own: relaxed by s)
+
+and hands on x, Z shrunk to the null space of A_k Z (so no level below changes A_k x) and its
+own rows held with the slack they needed (bounds widened to C_k x), so that no level below
+makes them worse. z = 0 with the smallest slacks is always feasible: the held rows contain x.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcm_stepping.controllers.qp.active_set import primal_active_set
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms
+from dcm_stepping.controllers.qp.problem import Level, check_levels
+from dcm_stepping.controllers.qp.results import (
+    CascadeResult,
+    LevelRecord,
+    LevelSolution,
+    interval_violation,
+)
+from dcm_stepping.controllers.qp.settings import CascadeSettings
+
+__all__ = ["AboveLevel", "StrictPriorityCascade", "solve_level", "strict_priority_cascade"]
+
+
+@dataclass
+class AboveLevel:
+    """What the levels above leave to the next one: the point x (n,), the basis Z (n x r) of
+    the freedom left, and their inequality rows held as hard bounds on C_held x."""
+
+    x: np.ndarray
+    Z: np.ndarray
+    C_held: np.ndarray
+    held_lower: np.ndarray
+    held_upper: np.ndarray
+
+    @classmethod
+    def start(cls, n: int) -> AboveLevel:
+        """Nothing above: x = 0, all of R^n free, no held row."""
+        return cls(np.zeros(n), np.eye(n), np.zeros((0, n)), np.zeros(0), np.zeros(0))
+
+
+@dataclass
+class LevelStep:
+    """One level solved: what it hands on, its own rows' slack, and the consumed rank."""
+
+    below: AboveLevel
+    w: np.ndarray  # [z, s]: the step in the null space and the own rows' slacks
+    rank_consumed: int
+    solved: bool
+    iterations: int
+
+
+def null_space_basis(rows: np.ndarray, rank_tol: float) -> tuple[np.ndarray, int]:
+    """An orthonormal basis of {z : rows z = 0} and the rank of rows (its singular values above
+    rank_tol; the caller scales the rows to unit norm in x)."""
+    if not rows.shape[0] or not rows.shape[1]:
+        return np.eye(rows.shape[1]), 0
+    _, sigma, vt = np.linalg.svd(rows)
+    rank = int(np.count_nonzero(sigma > rank_tol))
+    return vt[rank:].T, rank
+
+
+def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> LevelStep:
+    """Level k of the cascade, the module docstring's QP, solved exactly (primal active set)."""
+    A, b, w, C, lower, upper, slack_weight = level.stacked
+    x, Z = above.x, above.Z
+    r, m_in = Z.shape[1], C.shape[0]
+    # The cost over w = [z, s]: H = (A Z)^T W (A Z) + eps I, g = -(A Z)^T W (b - A x).
+    AZ = A @ Z
+    H = AZ.T @ (w[:, None] * AZ) + settings.regularization * np.eye(r)
+    g = -AZ.T @ (w * (b - A @ x))
+    # The rows in z, relative to x: the held ones hard, then the level's own with their slack.
+    G = np.vstack([above.C_held @ Z, C @ Z])
+    v = np.concatenate([above.C_held @ x, C @ x])
+    lower_z = np.concatenate([above.held_lower, lower]) - v
+    upper_z = np.concatenate([above.held_upper, upper]) - v
+    if r:
+        found = primal_active_set(H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in))
+    else:  # the levels above fixed x: only the own rows' slacks are left to choose
+        found = (np.clip(0.0, lower_z[G.shape[0] - m_in :], upper_z[G.shape[0] - m_in :]), None, 0)
+    if found is None:
+        return LevelStep(above, np.zeros(r + m_in), 0, False, 0)
+    w_found, _, iterations = found
+    x_below = x + Z @ w_found[:r]
+    # Consume the equality rows (unit norm in x, zero rows skipped), hold the inequalities.
+    norms = row_norms(A)
+    moving = norms > 0.0
+    Z_null, rank = null_space_basis(AZ[moving] / norms[moving, None], settings.rank_tol)
+    # Every row held with what it needed at x_below (the held ones met to rounding).
+    C_held = np.vstack([above.C_held, C])
+    v_held = C_held @ x_below
+    held_lower = np.concatenate([above.held_lower, lower - settings.hold_tol])
+    held_upper = np.concatenate([above.held_upper, upper + settings.hold_tol])
+    below = AboveLevel(
+        x=x_below,
+        Z=Z @ Z_null,
+        C_held=C_held,
+        held_lower=np.minimum(held_lower, v_held),
+        held_upper=np.maximum(held_upper, v_held),
+    )
+    return LevelStep(below, w_found, rank, True, iterations)
+
+
+def strict_priority_cascade(
+    levels: Sequence[Level],
+    n: int,
+    settings: CascadeSettings | None = None,
+    eliminate: Callable[[], NullSpaceStart | None] | None = None,
+) -> CascadeResult:
+    """Solve `levels` in priority order, levels[0] first, each by :func:`solve_level`.
+
+    eliminate: x and Z of levels[0] (equations only) from a structure its caller knows; the
+        cascade starts below it. A physical level (index below ``settings.physical_levels``)
+        whose own rows needed slack marks the result infeasible; a level whose QP fails stops
+        the cascade (the levels after it are "skipped").
+    """
+    settings = settings if settings is not None else CascadeSettings()
+    t_start = time.perf_counter()
+    check_levels(levels, n)
+    above, records, x_after = AboveLevel.start(n), [], []
+    failed_level = infeasible_level = None
+    for k, level in enumerate(levels):
+        t0 = time.perf_counter()
+        start = eliminate() if k == 0 and eliminate is not None else None
+        if start is not None:
+            rank = n - start.Z.shape[1]
+            above = AboveLevel(start.x, start.Z, above.C_held, above.held_lower, above.held_upper)
+            records.append(LevelRecord.of(level, None, "eliminated", None, 0.0, rank))
+            x_after.append(above.x)
+            continue
+        step = solve_level(level, above, settings)
+        status = "solved" if step.solved else "active set failed"
+        solution = LevelSolution(
+            step.w, np.zeros(0), step.solved, status, "textbook", step.iterations, 0.0
+        )
+        rows = level.rows_snapshot(settings.copy_rows)
+        elapsed = time.perf_counter() - t0
+        records.append(LevelRecord.of(level, rows, "", solution, elapsed, step.rank_consumed))
+        if not step.solved:
+            failed_level = k
+            break
+        _, _, _, C, lower, upper, _ = level.stacked
+        violation = interval_violation(C @ step.below.x, lower, upper)
+        physical = k < settings.physical_levels and infeasible_level is None
+        if physical and violation.max(initial=0.0) > settings.infeasible_slack_tol:
+            infeasible_level = k
+        above = step.below
+        x_after.append(above.x)
+    if failed_level is not None:
+        status = f"level {failed_level} failed: active set failed"
+    elif infeasible_level is not None:
+        status = f"level {infeasible_level} (physical consistency) infeasible: needed slack"
+    else:
+        status = "solved"
+    return CascadeResult(
+        x=above.x,
+        solved=failed_level is None and infeasible_level is None,
+        status=status,
+        infeasible_level=infeasible_level,
+        failed_level=failed_level,
+        solve_time_s=time.perf_counter() - t_start,
+        x_after_level=tuple(x_after),
+        level_records=tuple(records),
+        n_levels=len(levels),
+    )
+
+
+class StrictPriorityCascade:
+    """:func:`strict_priority_cascade` behind the solver interface of
+    :func:`controllers.qp.cascade.hierarchy_solver` (``solve(levels, eliminate)``)."""
+
+    def __init__(self, n: int, settings: CascadeSettings | None = None) -> None:
+        self.n = n
+        self.settings = settings if settings is not None else CascadeSettings()
+
+    def solve(self, levels: Sequence[Level], eliminate=None) -> CascadeResult:
+        return strict_priority_cascade(levels, self.n, self.settings, eliminate)

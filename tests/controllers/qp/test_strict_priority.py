@@ -1,0 +1,114 @@
+"""The readable strict-priority cascade (`strict_priority`): the textbook's properties, checked
+against closed forms, and the default cascade (`QPCascade`) checked against it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from qp_levels import eq_level, infeasible_first_level, random_hierarchy, violation
+from qp_levels import weighted_residual as residual
+
+from dcm_stepping.controllers.qp import (
+    CascadeSettings,
+    EqualityTask,
+    InequalityTask,
+    Level,
+    NullSpaceStart,
+    QPCascade,
+)
+from dcm_stepping.controllers.qp.strict_priority import (
+    AboveLevel,
+    solve_level,
+    strict_priority_cascade,
+)
+
+
+def regularization(n: int, weight: float = 1e-4) -> Level:
+    return Level(equalities=(EqualityTask("regularization", np.eye(n), np.zeros(n), weight),))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_equality_levels_are_the_null_space_projections_in_closed_form(seed):
+    # x_k = x_{k-1} + pinv(W^1/2 A_k N) W^1/2 (b_k - A_k x), N the projector on what is left
+    rng = np.random.default_rng(seed)
+    n, spec = 8, []
+    for m, rank in ((3, 3), (4, 2), (6, 6)):  # rank-deficient, weighted rows in the middle
+        A = rng.standard_normal((m, rank)) @ rng.standard_normal((rank, n))
+        spec.append((A, 3.0 * rng.standard_normal(m), rng.uniform(0.1, 10.0, m)))
+    x, N = np.zeros(n), np.eye(n)
+    for A, b, w in spec:
+        sw, AN = np.sqrt(w), A @ N
+        x = x + np.linalg.pinv(sw[:, None] * AN, rcond=1e-10) @ (sw * (b - A @ x))
+        N = N - np.linalg.pinv(AN, rcond=1e-10) @ AN
+    result = strict_priority_cascade([eq_level(t) for t in spec], n)
+    assert result.solved and [lv.rank_consumed for lv in result.levels] == [3, 2, 3]
+    np.testing.assert_allclose(result.x, x, atol=1e-7 * max(1.0, np.abs(x).max()))
+
+
+def test_one_level_holds_what_the_levels_above_left():
+    # x0 <= 1 held from above; the level wants x = (3, 2) and gets (1, 2): the held row wins,
+    # its own inequality x1 <= 1 gives way (slack 1) to the equality that weighs more
+    above = AboveLevel(np.zeros(2), np.eye(2), np.array([[1.0, 0.0]]), [-np.inf], [1.0])
+    level = Level(
+        (EqualityTask("target", np.eye(2), [3.0, 2.0], 10.0),),
+        (InequalityTask("x1 <= 1", [[0.0, 1.0]], [-np.inf], [1.0], 1e-3),),
+    )
+    step = solve_level(level, above, CascadeSettings())
+    assert step.solved
+    np.testing.assert_allclose(step.below.x, [1.0, (2.0 * 10.0 + 1e-3) / (10.0 + 1e-3)], atol=1e-7)
+    assert step.below.Z.shape == (2, 0) and step.rank_consumed == 2
+    # both rows held below with what they needed: x1 <= 2 now, x0 <= 1 still
+    assert step.below.held_upper[0] == pytest.approx(1.0)
+    assert step.below.held_upper[1] == pytest.approx(step.below.x[1])
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_lower_levels_never_change_higher_residuals(seed):
+    rng = np.random.default_rng(seed)
+    n = 10
+    levels = random_hierarchy(rng, n) + [regularization(n)]
+    full = strict_priority_cascade(levels, n)
+    assert full.solved
+    for k in range(1, len(levels)):
+        upto = strict_priority_cascade(levels[:k], n)
+        for level in levels[:k]:
+            assert np.linalg.norm(residual(level, full.x)) == pytest.approx(
+                np.linalg.norm(residual(level, upto.x)), abs=1e-6
+            )
+            assert (
+                np.linalg.norm(violation(level, full.x))
+                <= np.linalg.norm(violation(level, upto.x)) + 1e-6
+            )
+    assert np.linalg.norm(residual(levels[2], full.x)) > 0.1  # a real conflict
+
+
+@pytest.mark.parametrize("try_least_squares", [True, False])
+@pytest.mark.parametrize("seed", range(6))
+def test_the_default_cascade_equals_the_readable_one(seed, try_least_squares, reference_cascade):
+    rng = np.random.default_rng(seed)
+    n = 10
+    levels = random_hierarchy(rng, n) + [regularization(n)]
+    settings = CascadeSettings(try_least_squares=try_least_squares)
+    result = QPCascade(n, settings).solve(levels)
+    assert result.solved
+    np.testing.assert_allclose(result.x, reference_cascade(levels, n), atol=1e-4)
+
+
+def test_an_eliminated_first_level_starts_the_cascade_below_it(reference_cascade):
+    rng = np.random.default_rng(300)
+    n = 16
+    A0, b0 = rng.standard_normal((6, n)), rng.standard_normal(6)
+    _, s, vt = np.linalg.svd(A0)
+    start = NullSpaceStart(np.linalg.pinv(A0) @ b0, vt[len(s) :].T.copy())
+    levels = [eq_level((A0, b0))] + random_hierarchy(rng, n)[1:] + [regularization(n)]
+    result = strict_priority_cascade(levels, n, eliminate=lambda: start)
+    assert result.solved and result.levels[0].method == "eliminated"
+    assert result.levels[0].rank_consumed == 6
+    np.testing.assert_allclose(result.x, reference_cascade(levels, n), atol=1e-7)
+
+
+def test_an_infeasible_physical_level_is_reported_and_the_levels_below_still_solve():
+    result = strict_priority_cascade(infeasible_first_level(), 2)
+    assert not result.solved and result.infeasible_level == 0 and result.failed_level is None
+    assert "infeasible" in result.status
+    assert result.x[1] == pytest.approx(2.0, abs=1e-6)
