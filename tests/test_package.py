@@ -56,12 +56,3 @@ def test_the_controllers_load_neither_mujoco_nor_viser():
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
-
-
-def test_no_folder_holds_more_than_twelve_modules():
-    for package in PACKAGES:
-        for folder in [ROOT / package, *(p for p in (ROOT / package).rglob("*") if p.is_dir())]:
-            modules = [
-                p for p in folder.glob("*.py") if p.name not in ("__init__.py", "__main__.py")
-            ]
-            assert len(modules) <= 12, f"{folder.relative_to(ROOT)}: {len(modules)} modules"

@@ -4,11 +4,10 @@ Every constraint yields its affine map in x = [q'', lambda] with a fixed number 
 the contact state (rows of a swinging foot's contact become 0 = 0), so that each QP level keeps
 its shapes from tick to tick.
 
-Two ways in: the functions (``floating_base_dynamics``, ``stance_contact``, ...) build checked
-task objects, one call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent
-buffers and rewrites only their values every tick (the controller's fast path: Eq. 9 once for
-all joints, its base, passive and actuated rows copied out of it, both soles' wrench rows in
-one product). Both use the same row definitions; a test checks that they agree.
+Two ways in, one set of row functions (``_fill_dynamics``, ``_fill_stance``, ...): the task
+builders (``floating_base_dynamics``, ``stance_contact``, ...) return checked task objects, one
+call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent buffers and has the
+same row functions rewrite their values every tick. A test checks that they agree.
 """
 
 from __future__ import annotations
@@ -223,13 +222,7 @@ class PhysicsLevels:
         cones.upper[:] = 0.0  # lower stays -inf
         self._cones = cone_view(cones.C, nv)
         self._rotations_t = np.empty((len(SIDES), 1, 3, 3))
-        # Eq. 9 for every joint, [M, -Jc^T], and -N: the base, passive and torque rows are
-        # rows of it.
-        self._dynamics = np.zeros((nv, n))
-        self._bias = np.zeros(nv)
-        self._minus_scale = -model.wrench_scale
-        self._passive_rows = model.v_index_passive.astype(np.intp)
-        self._actuated_rows = model.v_index_actuated.astype(np.intp)
+        self._base_rows = np.arange(6)
         self._stance: tuple[str, ...] | None = None
         first_stance = 6 + n_passive
         self._patterns = {
@@ -248,23 +241,15 @@ class PhysicsLevels:
         }
 
     def update(self, terms: WholeBodyTerms, refs: TaskReferences) -> tuple[Level, Level]:
-        model, gains, nv = self.model, self.gains, self.model.nv
-        dyn, bias = self._dynamics, self._bias
-        dyn[:, :nv] = terms.mass_matrix
-        np.multiply(terms.contact_jacobian.T, self._minus_scale, out=dyn[:, nv:])  # -Jc^T
-        np.negative(terms.nonlinear_effects, out=bias)
+        """Rewrite both levels' rows for this tick with the row functions above."""
+        model, gains = self.model, self.gains
+        jc_t = _scaled_contact_jacobian_t(model, terms)
         eq = self.equations
         base = eq.equalities[0]
-        base.A[:] = dyn[:6]
-        base.b[:] = bias[:6]
-        if len(self._passive_rows):
+        _fill_dynamics(base.A, base.b, model, terms, self._base_rows, jc_t)
+        if len(model.v_index_passive):
             passive = eq.equalities[1]
-            dyn.take(self._passive_rows, axis=0, out=passive.A)
-            np.subtract(
-                bias.take(self._passive_rows),
-                model.passive_damping * terms.v.take(self._passive_rows),
-                out=passive.b,
-            )
+            _fill_passive(passive.A, passive.b, model, terms, jc_t)
         stance, unloaded = eq.equalities[-2], eq.equalities[-1]
         # only a contact switch changes the unloaded sole's rows and the zero contact rows of
         # a sole that is not in stance
@@ -273,14 +258,11 @@ class PhysicsLevels:
         if switched:
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
-        limits, cones = self.inequalities.inequalities[:2]
+        limits = self.inequalities.inequalities[0]
+        _fill_torque_limits(limits.C, limits.lower, limits.upper, model, terms, jc_t)
         if model.joint_limits:
             joints = self.inequalities.inequalities[2]
             fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
-        dyn.take(self._actuated_rows, axis=0, out=limits.C)
-        bias.take(self._actuated_rows, out=limits.lower)
-        np.add(limits.lower, model.torque_limits, out=limits.upper)
-        np.subtract(limits.lower, model.torque_limits, out=limits.lower)
         fill_cones(self._cones, terms, self._cone_rows, self._rotations_t)
         return self.equations, self.inequalities
 

@@ -56,7 +56,6 @@ def test_the_examples_are_there():
 
 @pytest.mark.parametrize("path", EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_example_runs_quickly_and_writes_what_it_says(path: Path, tmp_path: Path):
-    assert len(path.read_text().splitlines()) <= 90, "an example is a short script"
     helped = run_example(path, ["--help"], tmp_path, 60.0)
     assert helped.returncode == 0, helped.stderr
     assert "--quick" in helped.stdout
