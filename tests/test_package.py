@@ -1,6 +1,7 @@
 """The package as a user imports it: one name, every module importable on its own (no import
 cycle), and the controllers free of the simulation and the web page."""
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -56,3 +57,25 @@ def test_the_controllers_load_neither_mujoco_nor_viser():
     )
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_type_checker_follows_every_import():
+    # mypy on this interpreter's install (the README's `pip install -e .`, no PYTHONPATH): it
+    # finds each dcm_stepping module only when the install is a path (.pth), not an import hook
+    source = "\n".join(f"import {name}" for name in _modules())
+    env = {key: value for key, value in os.environ.items() if key != "PYTHONPATH"}
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy", "--python-executable", sys.executable]
+        + ["--follow-imports=skip", "--cache-dir", os.devnull, "-c", source],
+        capture_output=True,
+        text=True,
+        cwd="/",
+        env=env,
+    )
+    unresolved = [
+        line
+        for line in out.stdout.splitlines()
+        if "dcm_stepping" in line and ("import-not-found" in line or "import-untyped" in line)
+    ]
+    assert not unresolved, "\n".join(unresolved[:5])
+    assert out.returncode in (0, 1), out.stderr
