@@ -119,23 +119,8 @@ class QPCascade:
                 break
             x_after.append(state.x)
 
-        infeasible_level = state.infeasible_level
-        if failed_level is not None:
-            status = f"level {failed_level} failed: {records[failed_level].status}"
-        elif infeasible_level is not None:
-            status = f"level {infeasible_level} (physical consistency) infeasible: needed slack"
-        else:
-            status = "solved"
-        return CascadeResult(
-            x=state.x,
-            solved=failed_level is None and infeasible_level is None,
-            status=status,
-            infeasible_level=infeasible_level,
-            failed_level=failed_level,
-            solve_time_s=perf() - t_start,
-            x_after_level=tuple(x_after),
-            level_records=tuple(records),
-            n_levels=n_levels,
+        return CascadeResult.of_levels(
+            state.x, records, x_after, failed_level, state.infeasible_level, t_start, n_levels
         )
 
 

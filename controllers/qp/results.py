@@ -8,6 +8,7 @@ rarely reads them; a test or a plot does).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import NamedTuple
@@ -129,6 +130,28 @@ class CascadeResult:
     x_after_level: tuple[np.ndarray, ...] = ()
     level_records: tuple[LevelRecord, ...] = field(default=(), repr=False, compare=False)
     n_levels: int = 0
+
+    @classmethod
+    def of_levels(cls, x, records, x_after, failed_level, infeasible_level, t_start_s, n_levels):
+        """The result of a cascade that solved `records` (one per level reached) and left x;
+        its status names the failed or infeasible level, if any."""
+        if failed_level is not None:
+            status = f"level {failed_level} failed: {records[failed_level].status}"
+        elif infeasible_level is not None:
+            status = f"level {infeasible_level} (physical consistency) infeasible: needed slack"
+        else:
+            status = "solved"
+        return cls(
+            x=x,
+            solved=failed_level is None and infeasible_level is None,
+            status=status,
+            infeasible_level=infeasible_level,
+            failed_level=failed_level,
+            solve_time_s=time.perf_counter() - t_start_s,
+            x_after_level=tuple(x_after),
+            level_records=tuple(records),
+            n_levels=n_levels,
+        )
 
     @cached_property
     def levels(self) -> tuple[LevelResult, ...]:

@@ -159,22 +159,8 @@ def strict_priority_cascade(
             infeasible_level = k
         above = step.below
         x_after.append(above.x)
-    if failed_level is not None:
-        status = f"level {failed_level} failed: active set failed"
-    elif infeasible_level is not None:
-        status = f"level {infeasible_level} (physical consistency) infeasible: needed slack"
-    else:
-        status = "solved"
-    return CascadeResult(
-        x=above.x,
-        solved=failed_level is None and infeasible_level is None,
-        status=status,
-        infeasible_level=infeasible_level,
-        failed_level=failed_level,
-        solve_time_s=time.perf_counter() - t_start,
-        x_after_level=tuple(x_after),
-        level_records=tuple(records),
-        n_levels=len(levels),
+    return CascadeResult.of_levels(
+        above.x, records, x_after, failed_level, infeasible_level, t_start, len(levels)
     )
 
 
