@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from dcm_stepping.controllers.hid.contact_wrench_cone import cop_half_sizes_m
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
@@ -129,13 +130,11 @@ class WalkingController:
         self.spec = spec
         self.model = WholeBodyModel(pin_model, spec)
         self.omega = spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m)
-        foot = spec.feet[0]
         if region is None:
             region = reachable_region(spec, self.model.hip_height_m())
         self.gait = GaitScheduler(
             self.omega,
-            max(foot.half_length_m - spec.cop_margin_m, 0.0),
-            max(foot.half_width_m - spec.cop_margin_m, 0.0),
+            *cop_half_sizes_m(spec),  # the CoP's rectangle, as in the wrench cone
             cop_in_foot=spec.has_ankle_torque,
             parameters=parameters if parameters is not None else default_gait_parameters(spec),
             region=region,

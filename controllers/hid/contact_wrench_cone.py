@@ -13,15 +13,27 @@ import numpy as np
 
 from dcm_stepping.controllers.hid.references import TaskGains
 from dcm_stepping.controllers.hid.whole_body import WRENCH_SIZE, WholeBodyModel
-from dcm_stepping.robots.spec import SIDES
+from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 CONE_ROWS = 11  # rows of `contact_wrench_rows` per foot
 
 
-def contact_wrench_rows(half_length_m: float, half_width_m: float, mu: float) -> np.ndarray:
+def cop_half_sizes_m(spec: RobotSpec) -> tuple[float, float]:
+    """Half length and half width of the rectangle the CoP may use: the sole shrunk by the
+    spec's ``cop_margin_m`` on every side (what the wrench cone and Eq. 13's projection use)."""
+    foot = spec.feet[0]
+    margin = spec.cop_margin_m
+    return max(foot.half_length_m - margin, 0.0), max(foot.half_width_m - margin, 0.0)
+
+
+def contact_wrench_rows(
+    half_length_m: float, half_width_m: float, mu: float, cop_half_sizes_m=None
+) -> np.ndarray:
     """Rows G with G w_sole <= 0 for a wrench w = [f, m] in the sole frame (Sec. IV-C):
-    fz >= 0; |fx|, |fy| <= mu fz (friction pyramid); CoP inside the sole rectangle,
-    |m_x| <= half_width fz and |m_y| <= half_length fz; |m_z| <= mu * half_width fz."""
+    fz >= 0; |fx|, |fy| <= mu fz (friction pyramid); CoP inside the rectangle
+    ``cop_half_sizes_m`` (default: the sole), |m_x| <= its half width fz and |m_y| <= its half
+    length fz; |m_z| <= mu * half_width fz (the whole sole's torsional friction)."""
+    cop_length, cop_width = cop_half_sizes_m or (half_length_m, half_width_m)
     return np.array(
         [
             [0, 0, -1, 0, 0, 0],
@@ -29,10 +41,10 @@ def contact_wrench_rows(half_length_m: float, half_width_m: float, mu: float) ->
             [-1, 0, -mu, 0, 0, 0],
             [0, 1, -mu, 0, 0, 0],
             [0, -1, -mu, 0, 0, 0],
-            [0, 0, -half_width_m, 1, 0, 0],
-            [0, 0, -half_width_m, -1, 0, 0],
-            [0, 0, -half_length_m, 0, 1, 0],
-            [0, 0, -half_length_m, 0, -1, 0],
+            [0, 0, -cop_width, 1, 0, 0],
+            [0, 0, -cop_width, -1, 0, 0],
+            [0, 0, -cop_length, 0, 1, 0],
+            [0, 0, -cop_length, 0, -1, 0],
             [0, 0, -mu * half_width_m, 0, 0, 1],
             [0, 0, -mu * half_width_m, 0, 0, -1],
         ],
@@ -43,8 +55,8 @@ def contact_wrench_rows(half_length_m: float, half_width_m: float, mu: float) ->
 def cone_rows(model: WholeBodyModel, gains: TaskGains) -> np.ndarray:
     """The wrench rows of one sole, force part then moment part, each scaled like x's wrench
     columns (a scalar per part): shape (1, 2, CONE_ROWS, 3), for :func:`fill_cones`."""
-    foot = model.spec.feet[0]
-    g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, gains.friction_coefficient)
+    foot, mu = model.spec.feet[0], gains.friction_coefficient
+    g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, mu, cop_half_sizes_m(model.spec))
     scale = model.wrench_scale[:WRENCH_SIZE]
     if not (np.all(scale[:3] == scale[0]) and np.all(scale[3:] == scale[3])):
         raise ValueError("the wrench scale must be one number for forces, one for moments")

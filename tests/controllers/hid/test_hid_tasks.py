@@ -282,3 +282,26 @@ def test_equation_pattern_null_space_and_refusal():
     np.testing.assert_allclose(start.x, np.linalg.pinv(A) @ b, atol=1e-12)  # min norm
     A[3, :7] = A[2, :7]  # dependent rows: no shortcut, the cascade's own QR decides
     assert pattern.eliminate(A, b) is None
+
+
+def test_the_cop_margin_bounds_the_wrench_cone_and_the_projected_cop(model):
+    # a CoP half a margin inside the sole's edge is refused by the cone rows and moved inside
+    # the same rectangle by Eq. 13's projection: the ball shown is a CoP the QP may apply
+    from dcm_stepping.controllers.hid.contact_wrench_cone import (
+        contact_wrench_rows,
+        cop_half_sizes_m,
+    )
+    from dcm_stepping.controllers.planning.dcm_control import RectangleSupport, project_cop
+
+    spec, foot = model.spec, model.spec.feet[0]
+    assert spec.cop_margin_m > 0.0
+    length, width = cop_half_sizes_m(spec)
+    assert length == pytest.approx(foot.half_length_m - spec.cop_margin_m)
+    g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, 0.7, (length, width))
+    fz = 100.0
+    for x, y in ((length, 0.0), (0.0, -width)):  # on the rectangle's edge: allowed
+        assert np.all(g @ np.array([0.0, 0.0, fz, y * fz, -x * fz, 0.0]) <= 1e-9)
+    x_out = foot.half_length_m - 0.5 * spec.cop_margin_m  # inside the sole, outside its margin
+    assert np.max(g @ np.array([0.0, 0.0, fz, 0.0, -x_out * fz, 0.0])) > 0.0
+    shown = project_cop([x_out, 0.0], RectangleSupport(np.zeros(2), length, width))
+    assert shown.cop_world[0] == pytest.approx(length)
