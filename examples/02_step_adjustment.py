@@ -1,8 +1,9 @@
 """Step adjustment on one push, on the LIPM (Khadiv et al. 2016, Sec. III, Eq. 6-8).
 
 What it shows:
-- the paper's controller closed around an exact LIPM: the DCM plan (Eq. 4-5), DCM tracking by
-  the CoP inside the stance foot (Eq. 12-13) and step adjustment (Eq. 6-8), walking;
+- the paper's controller closed around an exact LIPM, run by the robot's own gait scheduler:
+  the DCM plan (Eq. 4-5), DCM tracking by the CoP inside the stance foot (Eq. 12-13) and step
+  adjustment (Eq. 6-8), walking (times count from the first lift-off);
 - a lateral push of 10 % of body weight for 0.3 s: the landing point moves, the DCM comes back
   to its plan within a step or two; without step adjustment the DCM runs away;
 - Eq. 6-8 by hand at the end of the push: the DCM predicted at the end of the step (Eq. 6), the
@@ -19,7 +20,6 @@ from matplotlib.figure import Figure  # drawn with Agg, no window
 
 from dcm_stepping.controllers.lipm.closed_loop import ClosedLoopConfig, LipmPush, run_closed_loop
 from dcm_stepping.controllers.planning.dcm_plan import plan_dcm
-from dcm_stepping.controllers.planning.footsteps import walking_plan
 from dcm_stepping.controllers.planning.step_adjustment import (
     StepAdjustmentParameters,
     adjust_step,
@@ -33,23 +33,24 @@ args = parser.parse_args()
 
 T, push_start_s, push_s = 0.5, 1.1, 0.3  # the push ends at 80 % of step 2 (steps start at k T)
 push = LipmPush.from_force_fraction(push_start_s, args.push, push_s, direction_world=(0.0, 1.0))
-footsteps = walking_plan(step_length_m=0.15, step_width_m=0.2, n_steps=None)
 logs = {}
 for mode in ("location", "off"):
     config = ClosedLoopConfig(
-        com_height_m=0.767, step_duration_s=T, step_adjustment=StepAdjustmentParameters(mode)
+        com_height_m=0.767,
+        step_duration_s=T,
+        step_length_m=0.15,
+        step_adjustment=StepAdjustmentParameters(mode),
     )
-    logs[mode] = run_closed_loop(footsteps, config, 2.5 if args.quick else 4.0, (push,))
+    logs[mode] = run_closed_loop(config, 2.5 if args.quick else 4.0, (push,))
 log = logs["location"]
 
 k = int(round((push_start_s + push_s) / 0.001))  # the tick at the end of the push
 i = int(log.step_index[k])  # the step then, and the time into it
-tau = log.time_s[k] - log.step_start_times_s[i]
-window = footsteps.positions_world(i, 4)
-window[0] = log.footprints_world[i]  # the stance foot, where it landed
-plan = plan_dcm(window, T, log.omega_per_s)
-adj = adjust_step(plan, log.dcm_world[k], tau, StepAdjustmentParameters("location"))
-print(f"t = {log.time_s[k]:.2f} s, {tau:.2f} s into step {i}, DCM error {log.dcm_error_m[k]:.3f} m")
+t_step = log.time_s[k] - log.step_start_times_s[i]
+plan = plan_dcm(log.plan_footprints_world[k], T, log.omega)  # stance foot where it landed
+adj = adjust_step(plan, log.dcm_world[k], t_step, StepAdjustmentParameters("location"))
+print(f"t = {log.time_s[k]:.2f} s, {t_step:.2f} s into step {i}", end=", ")
+print(f"DCM error {log.dcm_error_m[k]:.3f} m")
 np.set_printoptions(precision=3, suppress=True)  # positions in m, to the mm
 print(f"Eq. 6  xi_es  = {adj.predicted_end_dcm_world} (plan: {plan.end_dcm(0)})")
 print(f"Eq. 7  u_1,es = {adj.landing_world} (nominal: {plan.footprints_world[1]})")

@@ -1,7 +1,7 @@
 """The linear inverted pendulum model and its divergent component of motion (Eq. 1-2).
 
 `pendulum`: Eq. 1-2 and their exact solution; `pendulum_fit`: w identified from a robot's own
-motion; `closed_loop`: the paper's stepping controller closed around a LIPM (teaching, tests;
+motion; `closed_loop`: the robot's gait scheduler and DCM law closed around a LIPM (teaching, tests;
 imported on its own, since it uses `controllers.planning`).
 """
 

@@ -14,7 +14,7 @@ T is up; the new stance footprint is where the swing foot landed, i.e. its last 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
@@ -25,11 +25,12 @@ from dcm_stepping.controllers.lipm.pendulum import (
     natural_frequency,
     propagate,
 )
-from dcm_stepping.controllers.planning.dcm_control import RectangleSupport, dcm_control
-from dcm_stepping.controllers.planning.dcm_plan import DcmPlanner, check_step_duration
-from dcm_stepping.controllers.planning.footsteps import FootstepPlan
-from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentParameters, adjust_step
-from dcm_stepping.controllers.planning.swing import SwingParameters, SwingTrajectory
+from dcm_stepping.controllers.planning.dcm_control import dcm_control
+from dcm_stepping.controllers.planning.dcm_plan import check_step_duration
+from dcm_stepping.controllers.planning.gait import GaitScheduler
+from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentParameters
+from dcm_stepping.controllers.planning.swing import SwingParameters
 
 
 @dataclass(frozen=True)
@@ -119,11 +120,19 @@ class LipmSimulator:
 
 @dataclass(frozen=True)
 class ClosedLoopConfig:
-    """Settings of :func:`run_closed_loop` (SI units; active: CoP by Eq. 13 within the foot)."""
+    """Settings of :func:`run_closed_loop` (SI units; active: CoP by Eq. 13 within the foot).
+
+    n_steps: steps before the loop stops walking (the last one a closing step beside the one
+    before, as the robot stops), None: walk on. transfer_duration_s: the double support before
+    the first lift-off, in which the DCM moves onto the first stance foot (not logged).
+    """
 
     com_height_m: float = 0.9
     gravity_mps2: float = STANDARD_GRAVITY_MPS2
     step_duration_s: float = 0.6
+    step_length_m: float = 0.2
+    step_width_m: float = 0.2
+    n_steps: int | None = None
     n_preview_steps: int = 3
     time_step_s: float = 0.001
     ankles: Literal["active", "passive"] = "active"
@@ -132,21 +141,38 @@ class ClosedLoopConfig:
     dcm_gain_per_s: float = 3.0
     step_adjustment: StepAdjustmentParameters = field(default_factory=StepAdjustmentParameters)
     swing: SwingParameters = field(default_factory=SwingParameters)
+    transfer_duration_s: float = 0.5
 
     def __post_init__(self) -> None:
         if self.ankles not in ("active", "passive"):
             raise ValueError(f"ankles must be 'active' or 'passive', got {self.ankles!r}")
         check_step_duration(self.step_duration_s)
-        if self.dcm_gain_per_s < 0.0:
-            raise ValueError(f"dcm_gain_per_s must be >= 0 1/s, got {self.dcm_gain_per_s}")
+        if self.n_steps is not None and self.n_steps < 2:
+            raise ValueError(f"n_steps must be >= 2 or None, got {self.n_steps}")
+        self.gait_parameters()  # validates the gait's own ranges
+
+    def gait_parameters(self) -> GaitParameters:
+        """The scheduler's parameters: no standing before the transfer."""
+        return GaitParameters(
+            step_duration_s=self.step_duration_s,
+            step_length_m=self.step_length_m,
+            step_width_m=self.step_width_m,
+            swing_apex_m=self.swing.apex_height_m,
+            dcm_gain_per_s=self.dcm_gain_per_s,
+            step_adjustment=self.step_adjustment.mode,
+            stand_before_walk_s=0.0,
+            transfer_duration_s=self.transfer_duration_s,
+        )
 
 
 @dataclass(frozen=True, eq=False)
 class ClosedLoopLog:
-    """Logged arrays of a closed-loop run, one row per time step (world frame, m, s)."""
+    """Logged arrays of a closed-loop run from the first lift-off, one row per time step (world
+    frame, m, s); footprints by step: where each stance foot stood and its nominal place."""
 
     time_s: np.ndarray
     step_index: np.ndarray
+    single_support: np.ndarray  # (n,) bool: one foot on the ground
     dcm_world: np.ndarray
     dcm_desired_world: np.ndarray
     com_world: np.ndarray
@@ -155,10 +181,11 @@ class ClosedLoopLog:
     modification_world: np.ndarray
     landing_target_world: np.ndarray
     swing_foot_world: np.ndarray
+    plan_footprints_world: np.ndarray  # (n, n_preview + 1, 2): u_0 .. u_n of the tick's plan
     footprints_world: np.ndarray
     nominal_footprints_world: np.ndarray
     step_start_times_s: np.ndarray
-    omega_per_s: float
+    omega: float
 
     @property
     def dcm_error_m(self) -> np.ndarray:
@@ -167,93 +194,104 @@ class ClosedLoopLog:
 
 
 def run_closed_loop(
-    footsteps: FootstepPlan,
     config: ClosedLoopConfig,
     duration_s: float,
     pushes: tuple[LipmPush, ...] = (),
-    initial_dcm_offset_world=(0.0, 0.0),
-    initial_com_world=None,
+    dcm_offset_at_lift_off_world=(0.0, 0.0),
 ) -> ClosedLoopLog:
-    """Run planner + DCM law + step adjustment on the LIPM for ``duration_s``. Eq. 1-8, 12-13.
-
-    The DCM starts on the plan of step 0 plus ``initial_dcm_offset_world``, the CoM at
-    ``initial_com_world`` (default: on the DCM, at rest).
-    """
+    """The robot's gait scheduler and the DCM law on the LIPM for ``duration_s`` after the
+    first lift-off (Eq. 1-8, 12-13). Push times count from the lift-off too;
+    ``dcm_offset_at_lift_off_world`` moves the DCM then (the CoM keeps its place)."""
     if not duration_s > 0.0:
         raise ValueError(f"duration_s must be > 0 s, got {duration_s}")
     omega = natural_frequency(config.com_height_m, config.gravity_mps2)
-    big_t, dt = config.step_duration_s, config.time_step_s
-    planner = DcmPlanner(big_t, omega, config.n_preview_steps)
-    nominal_footsteps = footsteps
-    plan = planner.plan(footsteps, 0)
-    xi0 = plan.start_dcm() + as_vector2(initial_dcm_offset_world, "initial_dcm_offset_world")
-    com0 = xi0 if initial_com_world is None else as_vector2(initial_com_world, "initial_com_world")
-    sim = LipmSimulator(omega, com0, omega * (xi0 - com0), dt, pushes)
+    dt, half_width = config.time_step_s, 0.5 * config.step_width_m
+    gait = GaitScheduler(
+        omega,
+        config.foot_half_length_m,
+        config.foot_half_width_m,
+        cop_in_foot=config.ankles == "active",
+        parameters=config.gait_parameters(),
+        n_preview_steps=config.n_preview_steps,
+        region=config.step_adjustment.region,
+        swing_freeze_fraction=config.swing.min_replan_fraction,
+    )
+    feet = {"left": np.array([0.0, half_width, 0.0]), "right": np.array([0.0, -half_width, 0.0])}
+    gait.reset(0.0, feet)
+    sim = LipmSimulator(omega, np.zeros(2), np.zeros(2), dt)
     n = int(round(duration_s / dt))
-    log_xi, log_xi_d, log_com, log_u, log_u_des, log_mod, log_land = np.zeros((7, n, 2))
-    swing_log, step_log = np.zeros((n, 3)), np.zeros(n, dtype=int)
-    i, tick_in_step, starts = 0, 0, [0.0]
-
-    def new_swing(step):
-        if plan.n_steps < 1:
-            return None
-        start = footsteps.footprint(step - 1).position_world
-        return SwingTrajectory.plan(
-            [*start, 0.0], [*plan.footprints_world[1], 0.0], big_t, config.swing
+    rows: list[tuple] = []
+    footprints, nominal, starts = [feet["left"][:2].copy()], [feet["left"][:2].copy()], []
+    lift_off_s = None
+    while len(rows) < n:
+        t_s = sim.time_s
+        stop = config.n_steps is not None and gait.steps_completed >= config.n_steps - 2
+        if stop and gait.parameters.walking:  # the step after this one is the closing one
+            gait.parameters = gait.parameters.replaced(walking=False)
+        ref = gait.update(t_s, sim.dcm_world, feet)
+        single = ref.phase == "single_support"
+        if single and lift_off_s is None:  # the log (and the pushes' clock) starts here
+            lift_off_s = t_s
+            sim.pushes = tuple(replace(p, start_time_s=p.start_time_s + t_s) for p in pushes)
+            offset = as_vector2(dcm_offset_at_lift_off_world, "dcm_offset_at_lift_off_world")
+            sim.apply_velocity_change(omega * offset)
+            ref = gait.update(t_s, sim.dcm_world, feet)
+        if ref.step_index == len(footprints):  # a step has ended: its foot landed there
+            footprints.append(rows[-1][10][:2].copy())
+            nominal.append(rows[-1][-1])
+        if single and ref.step_index == len(starts):
+            starts.append(t_s - lift_off_s)
+        cop = dcm_control(
+            sim.dcm_world,
+            ref.dcm_desired_world,
+            ref.dcm_desired_velocity_world,
+            omega,
+            config.dcm_gain_per_s,
+            ref.support,
         )
-
-    swing = new_swing(0)
-    landing_side = footsteps.footprint(1).side if swing is not None else None
-    for k in range(n):
-        if tick_in_step * dt >= big_t - 1e-9 and plan.n_steps >= 1:
-            i += 1
-            footsteps = footsteps.replaced(i, swing.target_world[:2])
-            plan = planner.plan(footsteps, i)
-            swing = new_swing(i)
-            landing_side = footsteps.footprint(i + 1).side if swing is not None else None
-            tick_in_step = 0
-            starts.append(k * dt)
-        tau = tick_in_step * dt
-        xi = sim.dcm_world
-        ref = plan.desired(tau)
-        stance = plan.footprints_world[0]
-        if config.ankles == "active":
-            support = RectangleSupport(stance, config.foot_half_length_m, config.foot_half_width_m)
-            cmd = dcm_control(
-                xi, ref.dcm_world, ref.dcm_velocity_world, omega, config.dcm_gain_per_s, support
-            )
-            u_des, u = cmd.cop_desired_world, cmd.cop_world
-        else:
-            u_des = u = stance
-        if swing is not None:
-            adj = adjust_step(plan, xi, tau, config.step_adjustment, landing_side)
-            land, target = adj.landing_world, swing.target_world
-            if abs(land[0] - target[0]) > 1e-12 or abs(land[1] - target[1]) > 1e-12:
-                swing = swing.retargeted(tau, land)
-            log_mod[k] = swing.target_world[:2] - adj.nominal_landing_world
-            log_land[k] = swing.target_world[:2]
-            swing_log[k] = swing.evaluate(tau).position_world
-        else:  # standing at the end of a finite plan: the other foot rests on its footprint
-            swing_log[k, :2] = footsteps.footprint(i - 1).position_world
-        log_xi[k], log_xi_d[k], log_com[k] = xi, ref.dcm_world, sim.com_world
-        log_u[k], log_u_des[k] = u, u_des
-        step_log[k] = i
-        sim.step(u)
-        tick_in_step += 1
-    nominal_fp = nominal_footsteps.positions_world(0, i + 1)
+        if single:
+            feet[ref.swing_side] = ref.swing.position_world
+        if lift_off_s is not None:
+            rows.append(_log_row(t_s - lift_off_s, ref, sim, cop, config.n_preview_steps))
+        sim.step(cop.cop_world)
+    if rows[-1][2]:  # the last step has not landed: its foot is where it would land
+        footprints.append(rows[-1][9].copy())
+        nominal.append(rows[-1][-1])
+    columns = [np.array(c) for c in zip(*rows, strict=True)]
     return ClosedLoopLog(
-        time_s=np.arange(n) * dt,
-        step_index=step_log,
-        dcm_world=log_xi,
-        dcm_desired_world=log_xi_d,
-        com_world=log_com,
-        cop_world=log_u,
-        cop_desired_world=log_u_des,
-        modification_world=log_mod,
-        landing_target_world=log_land,
-        swing_foot_world=swing_log,
-        footprints_world=footsteps.positions_world(0, i + 1),
-        nominal_footprints_world=nominal_fp,
+        *columns[:12],
+        footprints_world=np.array(footprints),
+        nominal_footprints_world=np.array(nominal),
         step_start_times_s=np.array(starts),
-        omega_per_s=omega,
+        omega=omega,
+    )
+
+
+def _log_row(t_s, ref, sim, cop, n_preview: int) -> tuple:
+    """One tick of the log, in ClosedLoopLog's field order, then the nominal landing point."""
+    adjustment, single = ref.adjustment, ref.phase == "single_support"
+    stance = np.asarray(ref.support.project(sim.dcm_world))  # a point of the support
+    if single:
+        target = ref.footprints_world[1] + adjustment.modification_world
+        nominal = adjustment.nominal_landing_world
+        preview = ref.footprints_world
+        swing_xyz = ref.swing.position_world
+    else:  # standing: the feet where they are, no plan
+        target = nominal = stance
+        preview = np.full((n_preview + 1, 2), np.nan)
+        swing_xyz = np.full(3, np.nan)
+    return (
+        t_s,
+        ref.step_index,
+        single,
+        sim.dcm_world,
+        ref.dcm_desired_world,
+        sim.com_world.copy(),
+        cop.cop_world,
+        cop.cop_desired_world,
+        adjustment.modification_world if single else np.zeros(2),
+        target,
+        np.array(swing_xyz, dtype=float),
+        preview,
+        nominal,
     )
