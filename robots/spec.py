@@ -141,7 +141,7 @@ class RobotSpec:
     reach: ReachRegion = field(default_factory=ReachRegion)
     swing: SwingDefaults = field(default_factory=SwingDefaults)
     contact: ContactSettings = field(default_factory=ContactSettings)
-    cop_margin_m: float = 0.01  # the CoP stays this far inside the sole (wrench cone, Eq. 13)
+    cop_margin_m: float = 0.0  # the CoP stays this far inside the sole (wrench cone, Eq. 13)
     # a hierarchy without the CoM task gets it in double support (controllers.walking): in a
     # rank of its own above the others ("own-rank") or in rank 1 ("rank-1")
     double_support_com: str = "own-rank"

@@ -261,7 +261,7 @@ def read_spec_file(path: Path) -> SpecFile:
         swing=_dataclass_from(
             top.table("swing", tuple(_SWING_RANGES)), SwingDefaults, _SWING_RANGES
         ),
-        cop_margin_m=top.number("cop_margin_m", 0.01, 0.0, 0.2, "m"),
+        cop_margin_m=top.number("cop_margin_m", 0.0, 0.0, 0.2, "m"),
         double_support_com=top.text("double_support_com", "own-rank", ("own-rank", "rank-1")),
         joint_limits_in_qp=top.flag("joint_limits_in_qp", True),
     )

@@ -287,14 +287,17 @@ def test_equation_pattern_null_space_and_refusal():
 def test_the_cop_margin_bounds_the_wrench_cone_and_the_projected_cop(model):
     # a CoP half a margin inside the sole's edge is refused by the cone rows and moved inside
     # the same rectangle by Eq. 13's projection: the ball shown is a CoP the QP may apply
+    from dataclasses import replace
+
     from dcm_stepping.controllers.hid.contact_wrench_cone import (
         contact_wrench_rows,
         cop_half_sizes_m,
     )
     from dcm_stepping.controllers.planning.dcm_control import RectangleSupport, project_cop
 
-    spec, foot = model.spec, model.spec.feet[0]
-    assert spec.cop_margin_m > 0.0
+    assert model.spec.cop_margin_m == 0.0  # the default: the whole sole, as in the paper
+    spec = replace(model.spec, cop_margin_m=0.01)
+    foot = spec.feet[0]
     length, width = cop_half_sizes_m(spec)
     assert length == pytest.approx(foot.half_length_m - spec.cop_margin_m)
     g = contact_wrench_rows(foot.half_length_m, foot.half_width_m, 0.7, (length, width))
