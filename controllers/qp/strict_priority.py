@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcm_stepping.controllers.qp.active_set import primal_active_set
-from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
 from dcm_stepping.controllers.qp.problem import Level, check_levels
 from dcm_stepping.controllers.qp.results import (
     CascadeResult,
@@ -75,13 +75,13 @@ def null_space_basis(rows: np.ndarray, rank_tol: float) -> tuple[np.ndarray, int
 
 def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> LevelStep:
     """Level k of the cascade, the module docstring's QP, solved exactly (primal active set)."""
-    A, b, w, C, lower, upper, slack_weight = level.stacked
+    A, b, weight, C, lower, upper, slack_weight = level.stacked
     x, Z = above.x, above.Z
     r, m_in = Z.shape[1], C.shape[0]
     # The cost over w = [z, s]: H = (A Z)^T W (A Z) + eps I, g = -(A Z)^T W (b - A x).
     AZ = A @ Z
-    H = AZ.T @ (w[:, None] * AZ) + settings.regularization * np.eye(r)
-    g = -AZ.T @ (w * (b - A @ x))
+    H = AZ.T @ (weight[:, None] * AZ) + settings.regularization * np.eye(r)
+    g = -AZ.T @ (weight * (b - A @ x))
     # The rows in z, relative to x: the held ones hard, then the level's own with their slack.
     G = np.vstack([above.C_held @ Z, C @ Z])
     v = np.concatenate([above.C_held @ x, C @ x])
@@ -96,7 +96,7 @@ def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> L
     w_found, _, iterations = found
     x_below = x + Z @ w_found[:r]
     # Consume the equality rows (unit norm in x, zero rows skipped), hold the inequalities.
-    norms = row_norms(A)
+    norms = np.linalg.norm(A, axis=1)
     moving = norms > 0.0
     Z_null, rank = null_space_basis(AZ[moving] / norms[moving, None], settings.rank_tol)
     # Every row held with what it needed at x_below (the held ones met to rounding).
