@@ -100,7 +100,15 @@ def _solve_kkt(K: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     return sol if np.isfinite(sol).all() else None
 
 
-def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=None):
+def _decrease(P, f, w, p) -> float:
+    """How much the step p lowers the cost 1/2 w'Pw + f'w, relative to 1 + |cost|."""
+    cost = float(f @ w) + 0.5 * float(w @ P @ w)
+    return (-float((P @ w + f) @ p) - 0.5 * float(p @ P @ p)) / (1.0 + abs(cost))
+
+
+def primal_active_set(
+    H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=None, decrease_tol=None
+):
     """The QP's optimum by a primal active-set method from a feasible point, or None.
 
     The last resort of an unfinished OSQP solve whose iterate names no usable active set. The
@@ -109,6 +117,8 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
     QP on the working set; a step that would leave a row stops at it and adds it, a zero step
     drops the row whose multiplier has the wrong sign, and when none has, the KKT conditions
     hold: that is the optimum (convex QP, H positive definite). Returns (w, y, steps).
+    decrease_tol: a step that lowers the cost by less (relative) counts as zero too (an
+    eps-regularised QP's flat directions, where the step is rounding).
     """
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
     n_w = n_z + n_slack
@@ -143,12 +153,8 @@ def primal_active_set(H, g, slack_weights, G, lower, upper, slack_coefficients, 
         if sol is None:
             return None
         p, nu = sol[:n_w], sol[n_w:]
-        # a step whose cost decrease is rounding (flat directions, eps-regularised) is zero
-        gradient = P @ w + f
-        decrease = -float(gradient @ p) - 0.5 * float(p @ P @ p)
-        cost = float(f @ w) + 0.5 * float(w @ P @ w)
-        if decrease <= 1e-13 * (1.0 + abs(cost)) or np.abs(p).max(initial=0.0) <= 1e-12 * (
-            1.0 + np.abs(w).max(initial=0.0)
+        if np.abs(p).max(initial=0.0) <= 1e-12 * (1.0 + np.abs(w).max(initial=0.0)) or (
+            decrease_tol is not None and _decrease(P, f, w, p) <= decrease_tol
         ):
             wrong = np.where(equal[active], 0.0, -nu * side[active])
             if wrong.max(initial=0.0) <= y_tol:

@@ -88,7 +88,9 @@ def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> L
     lower_z = np.concatenate([above.held_lower, lower]) - v
     upper_z = np.concatenate([above.held_upper, upper]) - v
     if r:
-        found = primal_active_set(H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in))
+        found = primal_active_set(
+            H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in), decrease_tol=1e-13
+        )
     else:  # the levels above fixed x: only the own rows' slacks are left to choose
         found = (np.clip(0.0, lower_z[G.shape[0] - m_in :], upper_z[G.shape[0] - m_in :]), None, 0)
     if found is None:
