@@ -8,14 +8,9 @@ import pytest
 from qp_levels import eq_level, infeasible_first_level, random_hierarchy, violation
 from qp_levels import weighted_residual as residual
 
-from dcm_stepping.controllers.qp import (
-    CascadeSettings,
-    EqualityTask,
-    InequalityTask,
-    Level,
-    NullSpaceStart,
-    QPCascade,
-)
+from dcm_stepping.controllers.qp import CascadeSettings, QPCascade
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
+from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level
 from dcm_stepping.controllers.qp.strict_priority import (
     AboveLevel,
     solve_level,
