@@ -86,5 +86,5 @@ def test_the_examples_are_not_installed():
         setuptools = tomllib.load(f)["tool"]["setuptools"]
     assert "dcm_stepping" in setuptools["packages"]
     assert not [name for name in setuptools["packages"] if "examples" in name]
-    assert setuptools["package-dir"] == {"dcm_stepping": "."}  # no "find" that would pick it
+    assert setuptools["package-dir"] == {"": "."}  # an explicit list, no "find" to pick it
     assert not (ROOT / "examples" / "__init__.py").exists()
