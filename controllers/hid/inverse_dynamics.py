@@ -170,9 +170,7 @@ class HierarchicalInverseDynamics:
         self.eliminate_rank0_equations = True
 
     def set_qp_solver(self, name: str) -> None:
-        """Solve every level with the QP back end `name` ("osqp", or an installed optional
-        extra: "daqp", "proxsuite"), or by the readable cascade alone ("textbook"); a fresh
-        solver, so nothing is warm started."""
+        """A fresh cascade (nothing warm started) by `name`: see :func:`hierarchy_solver`."""
         self.cascade = hierarchy_solver(name, self.model.n_variables, self.cascade.settings)
 
     def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:

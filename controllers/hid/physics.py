@@ -153,11 +153,8 @@ def torque_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTas
 def contact_wrench_cones(
     model: WholeBodyModel, terms: WholeBodyTerms, gains: TaskGains
 ) -> InequalityTask:
-    """Unilateral contact, friction pyramid and CoP inside each sole, on the sole's wrench.
-
-    The rows act on the wrench rotated into the sole frame, so a yawed or tilted foot is
-    handled; a swinging foot's wrench is zero and meets them trivially.
-    """
+    """Unilateral contact, friction pyramid and CoP inside each sole, on the wrench rotated
+    into the sole frame (a yawed or tilted foot is handled; a swinging foot's is zero)."""
     rows = CONE_ROWS * len(SIDES)
     c = np.zeros((rows, model.n_variables))
     fill_cones(cone_view(c, model.nv), terms, cone_rows(model, gains))
