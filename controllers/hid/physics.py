@@ -4,7 +4,7 @@ Every constraint yields its affine map in x = [q'', lambda] with a fixed number 
 the contact state (rows of a swinging foot's contact become 0 = 0), so that each QP level keeps
 its shapes from tick to tick.
 
-Two ways in, one set of row functions (``_fill_dynamics``, ``_fill_stance``, ...): the task
+Two ways in, one set of row functions (``equation_9``, ``_fill_stance``, ...): the task
 builders (``floating_base_dynamics``, ``stance_contact``, ...) return checked task objects, one
 call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent buffers and has the
 same row functions rewrite their values every tick. A test checks that they agree.
@@ -39,25 +39,30 @@ def dynamics_rows(model: WholeBodyModel, terms: WholeBodyTerms, rows: np.ndarray
     """
     a = np.zeros((len(rows), model.n_variables))
     b = np.zeros(len(rows))
-    _fill_dynamics(a, b, model, terms, rows, _scaled_contact_jacobian_t(model, terms))
+    _fill_dynamics(a, b, rows, equation_9(model, terms))
     return a, b
 
 
-def _scaled_contact_jacobian_t(model: WholeBodyModel, terms: WholeBodyTerms) -> np.ndarray:
-    """Jc^T scaled by x's wrench units, (nv, 12): the wrench columns of Eq. 9."""
-    return terms.contact_jacobian.T * model.wrench_scale
-
-
-def _fill_dynamics(a, b, model, terms, rows, jc_t) -> None:
+def equation_9(model: WholeBodyModel, terms: WholeBodyTerms, out=None):
+    """Eq. 9 for every joint as (A, b), A x = M q'' - Jc^T lambda, b = -N; the wrench columns
+    in x's wrench units. `out`: the (A, b) to write into."""
     nv = model.nv
-    a[:, :nv] = terms.mass_matrix[rows]
-    np.negative(jc_t[rows], out=a[:, nv:])
-    np.negative(terms.nonlinear_effects[rows], out=b)
+    a, b = out if out is not None else (np.zeros((nv, model.n_variables)), np.zeros(nv))
+    a[:, :nv] = terms.mass_matrix
+    np.multiply(terms.contact_jacobian.T, -model.wrench_scale, out=a[:, nv:])
+    np.negative(terms.nonlinear_effects, out=b)
+    return a, b
 
 
-def _fill_passive(a, b, model, terms, jc_t) -> None:
+def _fill_dynamics(a, b, rows, eq9) -> None:
+    """Rows `rows` of Eq. 9 (`equation_9`'s (A, b)) into a and b."""
+    eq9[0].take(rows, axis=0, out=a, mode="clip")
+    eq9[1].take(rows, out=b, mode="clip")
+
+
+def _fill_passive(a, b, model, terms, eq9) -> None:
     rows = model.v_index_passive
-    _fill_dynamics(a, b, model, terms, rows, jc_t)
+    _fill_dynamics(a, b, rows, eq9)
     b -= model.passive_damping * terms.v[rows]
 
 
@@ -104,8 +109,8 @@ def _fill_unloaded(a, b, model, refs) -> None:
     b[:] = 0.0
 
 
-def _fill_torque_limits(c, lo, hi, model, terms, jc_t) -> None:
-    _fill_dynamics(c, lo, model, terms, model.v_index_actuated, jc_t)
+def _fill_torque_limits(c, lo, hi, model, eq9) -> None:
+    _fill_dynamics(c, lo, model.v_index_actuated, eq9)
     np.add(lo, model.torque_limits, out=hi)
     lo -= model.torque_limits
 
@@ -122,7 +127,7 @@ def passive_joint_torque(model: WholeBodyModel, terms: WholeBodyTerms) -> Equali
     if len(rows) == 0:
         return None
     a, b = np.zeros((len(rows), model.n_variables)), np.zeros(len(rows))
-    _fill_passive(a, b, model, terms, _scaled_contact_jacobian_t(model, terms))
+    _fill_passive(a, b, model, terms, equation_9(model, terms))
     return EqualityTask("passive_joint_torque", a, b)
 
 
@@ -146,7 +151,7 @@ def torque_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTas
     """Implements the actuated rows of Eq. 9 with |tau| <= tau_max."""
     rows = len(model.v_index_actuated)
     c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
-    _fill_torque_limits(c, lo, hi, model, terms, _scaled_contact_jacobian_t(model, terms))
+    _fill_torque_limits(c, lo, hi, model, equation_9(model, terms))
     return InequalityTask("torque_limits", c, lo, hi)
 
 
@@ -220,6 +225,7 @@ class PhysicsLevels:
         self._cones = cone_view(cones.C, nv)
         self._rotations_t = np.empty((len(SIDES), 1, 3, 3))
         self._base_rows = np.arange(6)
+        self._equation_9 = (np.zeros((nv, n)), np.zeros(nv))  # Eq. 9 for every joint
         self._stance: tuple[str, ...] | None = None
         first_stance = 6 + n_passive
         self._patterns = {
@@ -240,13 +246,13 @@ class PhysicsLevels:
     def update(self, terms: WholeBodyTerms, refs: TaskReferences) -> tuple[Level, Level]:
         """Rewrite both levels' rows for this tick with the row functions above."""
         model, gains = self.model, self.gains
-        jc_t = _scaled_contact_jacobian_t(model, terms)
+        eq9 = equation_9(model, terms, self._equation_9)
         eq = self.equations
         base = eq.equalities[0]
-        _fill_dynamics(base.A, base.b, model, terms, self._base_rows, jc_t)
+        _fill_dynamics(base.A, base.b, self._base_rows, eq9)
         if len(model.v_index_passive):
             passive = eq.equalities[1]
-            _fill_passive(passive.A, passive.b, model, terms, jc_t)
+            _fill_passive(passive.A, passive.b, model, terms, eq9)
         stance, unloaded = eq.equalities[-2], eq.equalities[-1]
         # only a contact switch changes the unloaded sole's rows and the zero contact rows of
         # a sole that is not in stance
@@ -256,7 +262,7 @@ class PhysicsLevels:
             _fill_unloaded(unloaded.A, unloaded.b, model, refs)
             self._stance = refs.stance_sides
         limits = self.inequalities.inequalities[0]
-        _fill_torque_limits(limits.C, limits.lower, limits.upper, model, terms, jc_t)
+        _fill_torque_limits(limits.C, limits.lower, limits.upper, model, eq9)
         if model.joint_limits:
             joints = self.inequalities.inequalities[2]
             fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
