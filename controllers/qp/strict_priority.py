@@ -54,7 +54,7 @@ class AboveLevel:
 
 @dataclass
 class LevelStep:
-    """One level solved: what it hands on, its own rows' slack, and the consumed rank."""
+    """One level solved: what it hands on, its solution w = [z, s], and the consumed rank."""
 
     below: AboveLevel
     w: np.ndarray  # [z, s]: the step in the null space and the own rows' slacks
