@@ -45,6 +45,7 @@ from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_contro
 from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
+from dcm_stepping.controllers.planning.step_timing import StepTimingQP, StepTimingWeights
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 # How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
@@ -141,6 +142,7 @@ class WalkingController:
             region=region,
             swing_landing_speed_m_s=spec.swing.landing_speed_m_s,
             swing_freeze_fraction=spec.swing.freeze_fraction,
+            timing_qp=StepTimingQP(StepTimingWeights(**spec.step_timing.given())),
             support_switch=support_switch,
         )
         self.hid = HierarchicalInverseDynamics(

@@ -186,6 +186,7 @@ def complete_spec(
         gait=source.gait,
         reach=source.reach,
         swing=source.swing,
+        step_timing=source.step_timing,
         contact=contact,
         cop_margin_m=source.cop_margin_m,
         double_support_com=source.double_support_com,

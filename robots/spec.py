@@ -13,7 +13,7 @@ the ankles can exert a moment); nothing here is keyed on a joint's name.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -90,6 +90,22 @@ class SwingDefaults:
 
 
 @dataclass(frozen=True)
+class StepTimingSpec:
+    """The step timing QP's weights for this robot (controllers.planning.step_timing: landing
+    point and DCM offset and its slack in 1/m^2, tau dimensionless); None: the QP's default."""
+
+    landing_per_m2: float | None = None
+    tau: float | None = None
+    dcm_offset_per_m2: float | None = None
+    dcm_offset_slack_per_m2: float | None = None
+
+    def given(self) -> dict[str, float]:
+        """The weights the spec gives, by name."""
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        return {name: value for name, value in values.items() if value is not None}
+
+
+@dataclass(frozen=True)
 class ContactSettings:
     """The simulated contact: MuJoCo's friction cone, impratio, and the friction coefficient
     (also the controller's)."""
@@ -140,6 +156,7 @@ class RobotSpec:
     gait: GaitDefaults = field(default_factory=GaitDefaults)
     reach: ReachRegion = field(default_factory=ReachRegion)
     swing: SwingDefaults = field(default_factory=SwingDefaults)
+    step_timing: StepTimingSpec = field(default_factory=StepTimingSpec)
     contact: ContactSettings = field(default_factory=ContactSettings)
     cop_margin_m: float = 0.01  # Eq. 13's CoP is projected onto the sole shrunk by this
     # a hierarchy without the CoM task gets it in double support (controllers.walking): in a

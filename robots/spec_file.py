@@ -20,6 +20,7 @@ from dcm_stepping.robots.spec import (
     ContactSettings,
     GaitDefaults,
     ReachRegion,
+    StepTimingSpec,
     SwingDefaults,
 )
 from dcm_stepping.robots.spec_table import SpecError, SpecTable
@@ -63,6 +64,7 @@ class SpecFile:
     gait: GaitDefaults
     reach: ReachRegion
     swing: SwingDefaults
+    step_timing: StepTimingSpec
     cop_margin_m: float
     double_support_com: str
     joint_limits_in_qp: bool
@@ -184,7 +186,14 @@ _TOP_FIELDS = (
     "gait",
     "reach",
     "swing",
+    "step_timing",
 )
+
+
+def _step_timing(top: SpecTable) -> StepTimingSpec:
+    names = tuple(f.name for f in fields(StepTimingSpec))
+    table = top.table("step_timing", names)
+    return StepTimingSpec(**{k: table.number(k, None, 1e-9, 1e9) for k in table.data})
 
 
 def read_spec_file(path: Path) -> SpecFile:
@@ -261,6 +270,7 @@ def read_spec_file(path: Path) -> SpecFile:
         swing=_dataclass_from(
             top.table("swing", tuple(_SWING_RANGES)), SwingDefaults, _SWING_RANGES
         ),
+        step_timing=_step_timing(top),
         cop_margin_m=top.number("cop_margin_m", 0.01, 0.0, 0.2, "m"),
         double_support_com=top.text("double_support_com", "own-rank", ("own-rank", "rank-1")),
         joint_limits_in_qp=top.flag("joint_limits_in_qp", True),

@@ -300,8 +300,8 @@ class GaitScheduler:
         swing_side = other_side(self._stance_side)
         parameters = self._step_adjustment_parameters()
         last = self._last_adjustment
-        if parameters.mode is StepAdjustmentMode.TIMING:
-            adjustment = self._adjust_step_and_timing(t_step, dcm_world)
+        if parameters.mode.uses_timing_qp:
+            adjustment = self._adjust_step_and_timing(t_step, dcm_world, parameters.mode)
         elif (
             last is not None
             and last.mode is parameters.mode
@@ -332,13 +332,16 @@ class GaitScheduler:
             region=self._region_world,
         )
 
-    def _adjust_step_and_timing(self, t_step: float, dcm_world) -> StepAdjustmentResult:
-        """The timing mode: landing point and T from the QP, the swing re-solved to both; in
-        the swing's freeze, the last decision stands (it is what the foot executes)."""
+    def _adjust_step_and_timing(
+        self, t_step: float, dcm_world, mode: StepAdjustmentMode
+    ) -> StepAdjustmentResult:
+        """The timing and location-qp modes: landing point (and T) from the QP, the swing
+        re-solved to both; in the swing's freeze, the last decision stands (it is what the foot
+        executes)."""
         swing = self._swing
         last = self._last_adjustment
         frozen = not swing.can_retarget(t_step)
-        if frozen and last is not None and last.mode is StepAdjustmentMode.TIMING:
+        if frozen and last is not None and last.mode is mode:
             return last
         region = self._region_world
         if region is None:
@@ -353,10 +356,11 @@ class GaitScheduler:
             region,
             next_step_duration_s=self.parameters.step_duration_s,
             current_step_duration_s=self._step_duration_s,
+            duration_frozen=mode is StepAdjustmentMode.LOCATION_QP,
         )
         big_t = adjustment.step_duration_s
         moved = math.dist(adjustment.landing_world, swing.target_world[:2])
-        if abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
+        if big_t > t_step and abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:
             self._swing = swing.retimed(t_step, adjustment.landing_world, big_t)
         elif moved > RETARGET_THRESHOLD_M:
             self._swing = swing.retargeted(t_step, adjustment.landing_world)

@@ -13,8 +13,10 @@ what is implemented. With the DCM on its plan, xi_{0,i+1,es} = xi_{0,i+1} and mo
 
 The landing point is then clipped to the region the swing leg can reach, relative to the stance
 foot in the robot's heading frame (:mod:`controllers.planning.reachable_region`). The modes:
-``off`` (the feet land on the plan), ``location`` (the paper: Eq. 6-8) and ``timing`` (the
-landing point and the step time, :mod:`controllers.planning.step_timing`, beyond the paper).
+``off`` (the feet land on the plan), ``location`` (the paper: Eq. 6-8), ``timing`` (the
+landing point and the step time, :mod:`controllers.planning.step_timing`, beyond the paper) and
+``location-qp`` (timing's QP with T frozen: the landing point at timing's landing cost, the
+baseline that measures what the freedom in T adds).
 """
 
 from __future__ import annotations
@@ -40,6 +42,12 @@ class StepAdjustmentMode(str, Enum):
     OFF = "off"
     LOCATION = "location"  # the paper, Eq. 6-8
     TIMING = "timing"  # landing point and step time (controllers.planning.step_timing)
+    LOCATION_QP = "location-qp"  # timing's QP with T frozen: the same landing cost, no timing
+
+    @property
+    def uses_timing_qp(self) -> bool:
+        """``timing`` and ``location-qp`` both decide the landing point with the timing QP."""
+        return self in (StepAdjustmentMode.TIMING, StepAdjustmentMode.LOCATION_QP)
 
     def __bool__(self) -> bool:
         """Any mode but ``off`` adjusts the step."""
@@ -62,8 +70,9 @@ class StepAdjustmentMode(str, Enum):
             for mode in cls:
                 if mode.value == name:
                     return mode
+        valid = ", ".join(m.value for m in cls if m is not cls.OFF)
         raise ValueError(
-            f"unknown step adjustment mode {value!r}; valid: off, on (= location), location, timing"
+            f"unknown step adjustment mode {value!r}; valid: off, on (= location), {valid}"
         )
 
 
@@ -186,11 +195,14 @@ def adjust_step_and_timing(
     region_world: WorldRegion,
     next_step_duration_s: float | None = None,
     current_step_duration_s: float | None = None,
+    duration_frozen: bool = False,
 ) -> tuple[StepAdjustmentResult, StepTimingResult]:
     """Landing point and step time from the measured DCM (the ``timing`` mode): the QP of
     :mod:`controllers.planning.step_timing` on this step's plan. ``next_step_duration_s`` (T_1): the
     next step's nominal time, the plan's T if None; ``current_step_duration_s``: the T decided
-    so far in this step (the plan's if None)."""
+    so far in this step (the plan's if None); ``duration_frozen``: T stays as decided (the
+    ``location-qp`` mode)."""
+    mode = StepAdjustmentMode.LOCATION_QP if duration_frozen else StepAdjustmentMode.TIMING
     if plan.n_steps < 1:
         raise ValueError("step adjustment needs a plan with at least one previewed step (n >= 1)")
     xi = np.asarray(dcm_measured_world, dtype=float)
@@ -205,19 +217,20 @@ def adjust_step_and_timing(
         next_duration_s=next_step_duration_s or plan.step_duration_s,
         region=region_world,
         current_duration_s=current_step_duration_s,
+        duration_frozen=duration_frozen,
     )
     timing = qp.solve(problem)
     if not timing.solved:  # OSQP failed: the paper's landing point, T as decided so far
         location = StepAdjustmentParameters(StepAdjustmentMode.LOCATION)
         fallback = adjust_step(plan, xi, time_in_step_s, location, None, region_world)
         big_t = current_step_duration_s or plan.step_duration_s
-        return replace(fallback, mode=StepAdjustmentMode.TIMING, step_duration_s=big_t), timing
+        return replace(fallback, mode=mode, step_duration_s=big_t), timing
     result = _result(
         plan,
         timing.predicted_end_dcm_world,
         timing.landing_world,
         timing.landing_world,
-        StepAdjustmentMode.TIMING,
+        mode,
         timing.step_duration_s,
     )
     return result, timing

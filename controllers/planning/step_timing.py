@@ -8,19 +8,28 @@ gives the DCM there, linear in tau:
 
     xi_T = (xi_mea - u_0) e^(-w0 t) tau + u_0
 
-Decision variables z = (u_T, tau, b): the landing point, tau, and the DCM offset b = xi_T - u_T
-at touch-down. The definition of b is the QP's one equality,
+Decision variables z = (u_T, tau, b, psi): the landing point, tau, the DCM offset b = xi_T - u_T
+at touch-down and its slack psi. The definition of b is the QP's one equality,
 
     u_T + b - (xi_mea - u_0) e^(-w0 t) tau = u_0
 
 and the cost is
 
     alpha_u ||u_T - u_nom||^2 + alpha_tau (tau - tau_nom)^2 + alpha_b ||b - b_nom(u_T)||^2
+        + alpha_psi ||psi||^2
 
-with hard bounds: u_T in the reachable region (:mod:`controllers.planning.reachable_region`), and
-e^(w0 T_min') <= tau <= e^(w0 T_max), where T_min' = max(T_min, min(t + min_remaining_s, T_now)),
-T_now the step time decided so far: the step never ends in the past, the swing foot keeps time
-to come down, and a step already closer to its end than that is not lengthened by the bound.
+with hard bounds: u_T in the reachable region (:mod:`controllers.planning.reachable_region`),
+e^(w0 T_min') <= tau <= e^(w0 T_max), and soft ones on b, T-RO's viable offsets
+(:mod:`controllers.planning.dcm_offset_bounds`): b_min <= R^T b + psi <= b_max in the stance
+foot's heading frame R, so that b leaves them only by paying alpha_psi ||psi||^2. The step time:
+T_min' = max(T_min, min(t + min_remaining_s, T_now)), T_now the step time decided so far: the
+swing foot keeps time to come down, and a step already closer to its end than that is not
+lengthened by the bound; where T_now <= t (a support switched on touch-down waits past its clock)
+T_min' = t + min_remaining_s: the step is never timed to end before now.
+
+The weights are the robot's (its spec's ``[step_timing]``); the defaults are those of the
+authors' code for Bolt (reactive_planners: 1, 5, 1000 and 1e5 for the slack), so that with T
+fixed the landing point is Eq. 7's to 0.1 % and what timing adds is the freedom in T.
 
 The nominal offset. T-RO 2020 takes b_nom from a periodic gait of nominal length and width.
 Here it is the offset the previewed plan needs for the next step, of nominal duration T_1, to
@@ -30,13 +39,14 @@ end on the plan's boundary value xi_{0,i+2} (Eq. 5 with the adapted landing poin
 
 With it the paper's step adjustment is this QP's solution whenever no bound is active and
 alpha_u = 0: tau = tau_nom, and u_T is Eq. 7's footprint (tested). The step time would then move
-only when the landing region binds. The default alpha_u > 0 (as in T-RO 2020) makes a large
-step cost something, so that a push is answered by a somewhat smaller step and a shorter (or
-longer) one together (the README's push map compares the modes). With one
+only when a bound binds. alpha_u > 0 (as in T-RO 2020) makes a large step cost something, so
+that a push is answered by a somewhat smaller step and a shorter (or longer) one together. With
+``duration_frozen`` T stays as decided (the ``location-qp`` mode): the same landing cost with no
+freedom in T, the baseline that tells what timing itself adds (docs/step-timing.md). With one
 previewed step left there is no xi_{0,i+2}: b_nom = 0, the foot lands on the predicted DCM, as
 in :func:`controllers.planning.step_adjustment.adjust_step`.
 
-The QP has 5 variables and is solved by OSQP every tick, warm started, polished; the result is
+The QP has 7 variables and is solved by OSQP every tick, warm started, polished; the result is
 put back exactly on its hard bounds (OSQP meets them to its tolerance only).
 """
 
@@ -48,26 +58,34 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from dcm_stepping.controllers.planning.dcm_offset_bounds import (
+    DcmOffsetBounds,
+    viable_dcm_offset_bounds,
+)
 from dcm_stepping.controllers.planning.reachable_region import WorldRegion
 
-N_Z = 5  # u_T (2), tau, b (2)
+N_Z = 7  # u_T (2), tau, b (2), psi (2)
 
 
 @dataclass(frozen=True)
 class StepTimingWeights:
-    """The cost's weights: landing point (1/m^2), tau (dimensionless), DCM offset (1/m^2)."""
+    """The cost's weights: landing point (1/m^2), tau (dimensionless), DCM offset and its slack
+    (1/m^2). Defaults: reactive_planners' Bolt demos (module notes)."""
 
-    landing_per_m2: float = 100.0
-    tau: float = 1.0
+    landing_per_m2: float = 1.0
+    tau: float = 5.0
     dcm_offset_per_m2: float = 1000.0
+    dcm_offset_slack_per_m2: float = 1e5
 
     def __post_init__(self) -> None:
-        for name in ("landing_per_m2", "tau", "dcm_offset_per_m2"):
+        for name in ("landing_per_m2", "tau", "dcm_offset_per_m2", "dcm_offset_slack_per_m2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-        if self.tau == 0.0 or self.dcm_offset_per_m2 == 0.0:
-            raise ValueError("the tau and DCM offset weights must be > 0 (the QP needs both)")
+        if self.tau == 0.0 or self.dcm_offset_per_m2 == 0.0 or self.dcm_offset_slack_per_m2 == 0:
+            raise ValueError(
+                "the tau, DCM offset and slack weights must be > 0 (the QP needs all three)"
+            )
 
 
 @dataclass(frozen=True)
@@ -95,12 +113,19 @@ class StepTimingLimits:
     ) -> tuple[float, float]:
         """[T_min', T_max] at ``time_in_step_s``, with ``current_s`` the step time decided so
         far (the nominal if None). The nominal T always lies inside the un-raised bounds (a
-        slider may ask for a T outside the defaults)."""
+        slider may ask for a T outside the defaults). The step never ends before now: past
+        ``current_s`` (a touch-down switch waiting) the least T is now + ``min_remaining_s``."""
         current_s = nominal_s if current_s is None else current_s
-        low = min(self.min_duration_s, nominal_s)
-        high = max(self.max_duration_s, nominal_s)
-        low = max(low, min(time_in_step_s + self.min_remaining_s, current_s))
+        low, high = self.nominal_bounds_s(nominal_s)
+        ends_by_s = min(time_in_step_s + self.min_remaining_s, current_s)
+        if ends_by_s <= time_in_step_s:
+            ends_by_s = time_in_step_s + self.min_remaining_s
+        low = max(low, ends_by_s)
         return low, max(low, high)
+
+    def nominal_bounds_s(self, nominal_s: float) -> tuple[float, float]:
+        """[T_min, T_max] widened to contain the nominal T: the step times of any step."""
+        return min(self.min_duration_s, nominal_s), max(self.max_duration_s, nominal_s)
 
 
 @dataclass(frozen=True)
@@ -117,6 +142,7 @@ class StepTimingProblem:
     next_duration_s: float  # T_1 of the next step
     region: WorldRegion
     current_duration_s: float | None = None  # T decided so far in this step (None: nominal)
+    duration_frozen: bool = False  # True: T stays as decided (the location-qp mode)
 
 
 @dataclass(frozen=True, eq=False)
@@ -131,6 +157,8 @@ class StepTimingResult:
     duration_bounds_s: tuple[float, float]
     solved: bool
     status: str
+    dcm_offset_bounds: DcmOffsetBounds  # b's soft bounds, heading frame
+    dcm_offset_slack_m: np.ndarray  # (forward, outward): how far b lies outside them
 
 
 def end_of_step_dcm(problem: StepTimingProblem, tau: float) -> np.ndarray:
@@ -149,41 +177,72 @@ def cost_residuals(
         np.zeros(2) if problem.next_boundary_dcm_world is None else problem.next_boundary_dcm_world
     )
     tau_nom = math.exp(w * problem.nominal_duration_s)
-    su, st, sb = (
+    su, st, sb, ss = (
         math.sqrt(weights.landing_per_m2),
         math.sqrt(weights.tau),
         math.sqrt(weights.dcm_offset_per_m2),
+        math.sqrt(weights.dcm_offset_slack_per_m2),
     )
-    E = np.zeros((5, N_Z))
+    E = np.zeros((7, N_Z))
     E[0:2, 0:2] = su * np.eye(2)  # alpha_u (u_T - u_nom)
     E[2, 2] = st  # alpha_tau (tau - tau_nom)
     E[3:5, 0:2] = sb * c * np.eye(2)  # alpha_b (b + c u_T - c xi_{0,i+2})
     E[3:5, 3:5] = sb * np.eye(2)
-    f = np.concatenate((su * problem.nominal_landing_world, [st * tau_nom], sb * c * xi_next))
+    E[5:7, 5:7] = ss * np.eye(2)  # alpha_psi psi
+    f = np.concatenate(
+        (su * problem.nominal_landing_world, [st * tau_nom], sb * c * xi_next, np.zeros(2))
+    )
     return E, f
+
+
+def duration_bounds_s(problem: StepTimingProblem, limits: StepTimingLimits) -> tuple[float, float]:
+    """[T_min', T_max] of this tick; with ``duration_frozen`` both T as decided (never past)."""
+    if problem.duration_frozen:
+        now_s = problem.current_duration_s or problem.nominal_duration_s
+        if now_s <= problem.time_in_step_s:
+            now_s = problem.time_in_step_s + limits.min_remaining_s
+        return now_s, now_s
+    return limits.duration_bounds_s(
+        problem.time_in_step_s, problem.nominal_duration_s, problem.current_duration_s
+    )
+
+
+def dcm_offset_bounds(problem: StepTimingProblem, limits: StepTimingLimits) -> DcmOffsetBounds:
+    """T-RO's viable offsets over the region and T's bounds, containing the plan's own b."""
+    w = problem.omega_per_s
+    t_min, t_max = limits.nominal_bounds_s(problem.nominal_duration_s)
+    b_nom = None
+    if problem.next_boundary_dcm_world is not None:
+        decay = math.exp(-w * problem.next_duration_s)
+        b_nom = (problem.next_boundary_dcm_world - problem.nominal_landing_world) * decay
+    return viable_dcm_offset_bounds(problem.region, math.exp(w * t_min), math.exp(w * t_max), b_nom)
 
 
 def constraints(
     problem: StepTimingProblem, limits: StepTimingLimits
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
-    """C, lower, upper of lower <= C z <= upper: the equality of b, tau's bounds, the region."""
+    """C, lower, upper of lower <= C z <= upper: the equality of b, tau's bounds, b's soft
+    bounds, the region."""
     w = problem.omega_per_s
     k = (problem.dcm_measured_world - problem.stance_world) * math.exp(-w * problem.time_in_step_s)
-    t_low, t_high = limits.duration_bounds_s(
-        problem.time_in_step_s, problem.nominal_duration_s, problem.current_duration_s
-    )
+    t_low, t_high = duration_bounds_s(problem, limits)
+    b_bounds = dcm_offset_bounds(problem, limits)
     region = problem.region
     n_region = len(region.offsets_world_m)
-    C = np.zeros((3 + n_region, N_Z))
+    C = np.zeros((5 + n_region, N_Z))
     C[:2, :2] = np.eye(2)  # u_T + b - k tau = u_0
     C[:2, 2] = -k
-    C[:2, 3:] = np.eye(2)
+    C[:2, 3:5] = np.eye(2)
     C[2, 2] = 1.0  # tau_min <= tau <= tau_max
-    C[3:, :2] = region.normals_world  # N u_T <= offsets
+    C[3:5, 3:5] = b_bounds.basis.T  # b_min <= R^T b + psi <= b_max
+    C[3:5, 5:7] = np.eye(2)
+    C[5:, :2] = region.normals_world  # N u_T <= offsets
     lower = np.concatenate(
-        (problem.stance_world, [math.exp(w * t_low)], np.full(n_region, -np.inf))
+        (problem.stance_world, [math.exp(w * t_low)], b_bounds.lower_m, np.full(n_region, -np.inf))
     )
-    upper = np.concatenate((problem.stance_world, [math.exp(w * t_high)], region.offsets_world_m))
+    upper = np.concatenate(
+        (problem.stance_world, [math.exp(w * t_high)], b_bounds.upper_m, region.offsets_world_m)
+    )
     return C, lower, upper, (t_low, t_high)
 
 
@@ -259,11 +318,13 @@ class StepTimingQP:
             self._cost_key = key
 
     def _on_bounds(self, problem, z, t_bounds, status) -> StepTimingResult:
-        """The QP's z put exactly on its hard bounds, b from the equality."""
+        """The QP's z put exactly on its hard bounds, b from the equality; its slack is how far
+        b then lies outside its soft bounds."""
         w = problem.omega_per_s
         tau = min(max(float(z[2]), math.exp(w * t_bounds[0])), math.exp(w * t_bounds[1]))
         landing = problem.region.nearest(z[:2])
         end_dcm = end_of_step_dcm(problem, tau)
+        b_bounds = dcm_offset_bounds(problem, self.limits)
         return StepTimingResult(
             landing_world=landing,
             step_duration_s=math.log(tau) / w,
@@ -273,12 +334,14 @@ class StepTimingQP:
             duration_bounds_s=t_bounds,
             solved=status == "solved",
             status=status,
+            dcm_offset_bounds=b_bounds,
+            dcm_offset_slack_m=b_bounds.violation_m(end_dcm - landing),
         )
 
     def _fallback(self, problem, t_bounds, status) -> StepTimingResult:
         """OSQP failed: the nominal T (inside its bounds) and the nominal landing point."""
         t = min(max(problem.nominal_duration_s, t_bounds[0]), t_bounds[1])
         z = np.concatenate(
-            (problem.nominal_landing_world, [math.exp(problem.omega_per_s * t)], [0, 0])
+            (problem.nominal_landing_world, [math.exp(problem.omega_per_s * t)], np.zeros(4))
         )
         return self._on_bounds(problem, z, t_bounds, status)

@@ -41,6 +41,7 @@ MODE_STYLES = {
     "off": ("C3", "s", "off: feet land on the plan"),
     "location": ("C0", "o", "location: landing point (paper, Eq. 6-8)"),
     "timing": ("C2", "^", "timing: landing point and step time"),
+    "location-qp": ("C1", "v", "location-qp: landing point at timing's cost, T frozen"),
 }
 
 

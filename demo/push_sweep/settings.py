@@ -13,7 +13,8 @@ if TYPE_CHECKING:
     from dcm_stepping.demo.push_sweep.cases import PushCase
 
 DEFAULT_PHASES = (0.2, 0.45, 0.7)
-DEFAULT_MODES = tuple(StepAdjustmentMode)  # off, location (the paper), timing
+# off, location (the paper), timing; location-qp (timing's QP, T frozen) on request (--modes)
+DEFAULT_MODES = tuple(StepAdjustmentMode)[:3]
 MODE_NAMES = ", ".join(m.value for m in StepAdjustmentMode) + " (on = location)"
 
 

@@ -113,8 +113,15 @@ def test_modes_parse_and_on_is_location():
     assert StepAdjustmentMode.parse(True) is StepAdjustmentMode.LOCATION
     assert StepAdjustmentMode.parse(False) is StepAdjustmentMode.OFF
     assert StepAdjustmentMode.parse(" Timing") is StepAdjustmentMode.TIMING
+    assert StepAdjustmentMode.parse("location-qp") is StepAdjustmentMode.LOCATION_QP
+    assert (
+        StepAdjustmentMode.LOCATION_QP.uses_timing_qp and StepAdjustmentMode.TIMING.uses_timing_qp
+    )
+    assert not StepAdjustmentMode.LOCATION.uses_timing_qp
     assert not StepAdjustmentMode.OFF and StepAdjustmentMode.TIMING
-    with pytest.raises(ValueError, match="valid: off, on"):
+    with pytest.raises(
+        ValueError, match="valid: off, on .= location., location, timing, location-qp"
+    ):
         StepAdjustmentMode.parse("sometimes")
 
 

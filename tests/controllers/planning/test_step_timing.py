@@ -1,4 +1,4 @@
-"""Step timing adaptation: the 5-variable QP (landing point, tau = e^(w T), DCM offset)."""
+"""Step timing adaptation: the QP over landing point, tau = e^(w T), DCM offset and its slack."""
 
 import math
 
@@ -97,15 +97,15 @@ def test_with_a_landing_weight_the_qp_is_the_closed_form_of_its_kkt_system():
         C, lower, upper, bounds = constraints(problem, qp.limits)
         A_eq, b_eq = C[:2], lower[:2]
         kkt = np.block([[2 * E.T @ E, A_eq.T], [A_eq, np.zeros((2, 2))]])
-        z = np.linalg.solve(kkt, np.concatenate((2 * E.T @ f, b_eq)))[:5]
-        inactive = np.all(C[2:] @ z < upper[2:] - 1e-6) and C[2] @ z > lower[2] + 1e-6
+        z = np.linalg.solve(kkt, np.concatenate((2 * E.T @ f, b_eq)))[:7]
+        inactive = np.all(C[2:] @ z < upper[2:] - 1e-6) and np.all(C[2:5] @ z > lower[2:5] + 1e-6)
         if not inactive:
             continue
         checked += 1
         result = qp.solve(problem)
         np.testing.assert_allclose(result.landing_world, z[:2], atol=1e-6)
         assert result.tau == pytest.approx(z[2], abs=1e-6)
-        np.testing.assert_allclose(result.dcm_offset_world, z[3:], atol=1e-6)
+        np.testing.assert_allclose(result.dcm_offset_world, z[3:5], atol=1e-6)
         assert result.step_duration_s == pytest.approx(math.log(z[2]) / OMEGA, abs=1e-6)
     assert checked >= 80
 
@@ -156,7 +156,7 @@ def test_a_push_beyond_the_legs_reach_shortens_the_step():
 
 
 def test_bad_weights_and_limits_are_reported():
-    with pytest.raises(ValueError, match="tau and DCM offset weights must be > 0"):
+    with pytest.raises(ValueError, match="tau, DCM offset and slack weights must be > 0"):
         StepTimingWeights(tau=0.0)
     with pytest.raises(ValueError, match="min_duration_s <= max_duration_s"):
         StepTimingLimits(min_duration_s=0.6, max_duration_s=0.5)

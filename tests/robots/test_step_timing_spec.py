@@ -1,0 +1,40 @@
+"""The step timing QP's weights from a robot's spec file ([step_timing]; defaults otherwise)."""
+
+import pytest
+
+from dcm_stepping.controllers.planning.step_timing import StepTimingWeights
+from dcm_stepping.controllers.walking import WalkingController
+from dcm_stepping.robots.model import load_robot, load_robot_spec
+from dcm_stepping.robots.registry import ROBOTS
+from dcm_stepping.robots.spec_file import SpecError
+
+ACTIVE = ROBOTS["active"]
+
+
+def _active_with(tmp_path, table: str):
+    text = ACTIVE.read_text()
+    text = text.replace('mjcf = "biped.xml"', f'mjcf = "{ACTIVE.parent / "biped.xml"}"')
+    text = text.replace('scene = "scene.xml"', f'scene = "{ACTIVE.parent / "scene.xml"}"')
+    path = tmp_path / "robot.toml"
+    path.write_text(text + "\n[step_timing]\n" + table)
+    return str(path)
+
+
+def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
+    assert load_robot_spec("active").step_timing.given() == {}
+    models = load_robot(_active_with(tmp_path, "landing_per_m2 = 100.0\ntau = 1.0\n"))
+    weights = WalkingController(models.pin_model, models.spec).gait.timing_qp.weights
+    assert weights == StepTimingWeights(landing_per_m2=100.0, tau=1.0)
+    assert weights.dcm_offset_per_m2 == StepTimingWeights().dcm_offset_per_m2
+
+
+@pytest.mark.parametrize(
+    ("table", "message"),
+    [
+        ("tau = -1.0\n", r"\[step_timing\]: tau must be"),
+        ("alpha_u = 1.0\n", r"\[step_timing\].*alpha_u.*landing_per_m2"),
+    ],
+)
+def test_a_bad_weight_names_the_table_and_the_field(tmp_path, table, message):
+    with pytest.raises(SpecError, match=message):
+        load_robot_spec(_active_with(tmp_path, table))
