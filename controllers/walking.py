@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from dcm_stepping.controllers.hid.failure_report import QpFailure, describe_failure
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
@@ -52,6 +53,9 @@ from dcm_stepping.robots.spec import SIDES, RobotSpec
 # without re-planning), its CoP margin, reachable landing region and gait defaults come from its
 # spec (`RobotSpec.swing`, `cop_margin_m`, `reach`, `gait`): the measurements behind the
 # home-made robots' numbers are in their spec files.
+
+
+MAX_FAILURE_REPORTS = 50  # failed ticks described in full; `qp_failures` counts them all
 
 
 def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
@@ -150,6 +154,9 @@ class WalkingController:
         )
         self.set_hierarchy(self.hid.hierarchy)
         self.posture = np.asarray(spec.nominal_joint_positions_rad, dtype=float)
+        # the failed ticks described (the first MAX_FAILURE_REPORTS), and the latest one
+        self.qp_failure_reports: list[QpFailure] = []
+        self.last_qp_failure: QpFailure | None = None
 
     @property
     def parameters(self) -> GaitParameters:
@@ -177,6 +184,13 @@ class WalkingController:
     @property
     def qp_failures(self) -> int:
         return self.hid.failures
+
+    def _report_failure(self, t_s: float, result: HidResult) -> None:
+        """Which level, rows and joints failed at ``t_s`` (controllers.hid.failure_report)."""
+        failure = describe_failure(t_s, result, self.spec.actuated_joints)
+        self.last_qp_failure = failure
+        if len(self.qp_failure_reports) < MAX_FAILURE_REPORTS:
+            self.qp_failure_reports.append(failure)
 
     def reset(self, q: np.ndarray, v: np.ndarray, t_s: float = 0.0) -> None:
         terms = self.model.compute(q, v)
@@ -221,6 +235,8 @@ class WalkingController:
         )
         t2 = time.perf_counter()
         result = self.hid.solve(terms, refs)
+        if not result.solved:
+            self._report_failure(t_s, result)
         t3 = time.perf_counter()
         timing = TickTiming(
             dynamics_s=t1 - t0,

@@ -9,6 +9,14 @@ friction constraints are then linear in it (Sec. IV-C) and only bind when the Co
 reaches the sole's edge. The wrench is scaled: x holds lambda / wrench_scale (half the robot's
 weight for forces, that times 0.1 m for moments), so that accelerations and wrenches have the
 same order of magnitude for OSQP.
+
+A point foot is a ball of radius r (the spec's ``contact_radius_m``; its sole frame at the
+ball's bottom in the nominal posture) that rolls on the ground: it touches it at
+p_c = center - r e_z, not at a point fixed on the ball. Its terms are those of the ball's point
+now at p_c, and the contact holds the rolling constraint d/dt (v_center - r w x e_z) = 0, whose
+drift is a_center(q'' = 0) - r (w'(q'' = 0) x e_z). Held at a point fixed on the ball instead,
+the contact force acts up to r times the ball's rotation away from it, and its lateral force
+times that fore-aft offset turns the robot in yaw (docs/bolt.md).
 """
 
 from __future__ import annotations
@@ -63,6 +71,10 @@ class WholeBodyModel:
         self.spec = spec
         # a point foot: its wrench's moment is held at zero (rank 0), its force in the cone
         self.point_contact = {f.side: f.contact == "point" for f in spec.feet}
+        # a point foot rolls on a ball of this radius (0: a sharp point)
+        self.ball_radius_m = {
+            f.side: f.contact_radius_m if f.contact == "point" else 0.0 for f in spec.feet
+        }
         self.nv = pin_model.nv
         self.n_forces = WRENCH_SIZE * len(SIDES)
         self.n_variables = self.nv + self.n_forces
@@ -144,9 +156,14 @@ class WholeBodyModel:
             jac = pin.getFrameJacobian(model, data, frame_id, frame)
             twist = pin.getFrameVelocity(model, data, frame_id, frame).vector
             drift = pin.getFrameClassicalAcceleration(model, data, frame_id, frame).vector
+            p_sole, rotation = placement.translation.copy(), placement.rotation.copy()
+            radius = self.ball_radius_m[side]
+            if radius > 0.0:  # the contact frame of a ball: at p_c, the ground's axes
+                p_sole = rolling_ball_contact(p_sole, rotation, radius, jac, twist, drift)
+                rotation = np.eye(3)
             feet[side] = FootTerms(
-                p_sole_world=placement.translation.copy(),
-                rotation_world_sole=placement.rotation.copy(),
+                p_sole_world=p_sole,
+                rotation_world_sole=rotation,
                 twist_sole_world=twist,
                 jacobian=jac,
                 drift=drift,
@@ -167,3 +184,22 @@ class WholeBodyModel:
             omega_base_local=v[3:6].copy(),
             contact_jacobian=np.concatenate(jacobians),
         )
+
+
+E_Z = np.array([0.0, 0.0, 1.0])
+
+
+def rolling_ball_contact(p_sole, rotation_world_sole, radius_m, jac, twist, drift) -> np.ndarray:
+    """A ball foot's contact point p_c = center - r e_z; ``jac``, ``twist`` and ``drift`` (of
+    the sole frame) are made, in place, those of the ball's point at p_c and of the rolling
+    constraint (module notes). Returns p_c."""
+    to_center = rotation_world_sole @ (radius_m * E_Z)
+    to_contact = to_center - radius_m * E_Z  # sole frame -> p_c
+    omega, alpha0 = twist[3:], drift[3:]
+    jac[:3] -= pin.skew(to_contact) @ jac[3:]
+    twist[:3] += np.cross(omega, to_contact)
+    center_drift = (
+        drift[:3] + np.cross(alpha0, to_center) + np.cross(omega, np.cross(omega, to_center))
+    )
+    drift[:3] = center_drift - radius_m * np.cross(alpha0, E_Z)
+    return p_sole + to_contact

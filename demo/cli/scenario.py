@@ -94,7 +94,10 @@ def run(args: argparse.Namespace) -> int:
         f"max modification {metrics['max_step_modification_m']:.3f} m, "
         f"step time {metrics['min_step_duration_s'] or 0:.3f}-"
         f"{metrics['max_step_duration_s'] or 0:.3f} s, "
+        f"walked {metrics['distance_walked_m']:.2f} m, "
         f"real-time factor {metrics['real_time_factor']:.2f}, QP failures {metrics['qp_failures']}"
     )
+    if metrics["first_qp_failure"]:
+        print(f"first QP failure: {metrics['first_qp_failure']}")
     print(f"wrote {args.out / 'metrics.json'} and {', '.join(str(f) for f in figures)}")
     return 0

@@ -7,6 +7,8 @@ import numpy as np
 from dcm_stepping.demo.experiments.scenarios import ScenarioResult
 
 SETTLING_STEPS = 2  # the DCM error bound of `walk` is checked after the first two steps
+PLAN_FORWARD_WORLD = np.array([1.0, 0.0])  # plans walk along world +x (planning.footsteps)
+FAILURES_IN_METRICS = 10  # failed ticks described in metrics.json
 
 
 def _after_push_window(result: ScenarioResult) -> dict:
@@ -83,7 +85,22 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         else None,
     }
     metrics.update(_after_push_window(result))
+    metrics.update(_walked(result))
+    reports = result.qp_failure_reports
+    metrics["first_qp_failure"] = reports[0].line() if reports else None
+    metrics["qp_failure_reports"] = [r.to_json() for r in reports[:FAILURES_IN_METRICS]]
     return metrics
+
+
+def _walked(result: ScenarioResult) -> dict:
+    """The base's displacement along the plan's forward axis, and its largest yaw."""
+    if result.base_start_world is None or result.base_end_world is None:
+        return {"distance_walked_m": None, "max_base_yaw_deg": None}
+    moved = (result.base_end_world - result.base_start_world)[:2]
+    return {
+        "distance_walked_m": float(moved @ PLAN_FORWARD_WORLD),
+        "max_base_yaw_deg": float(np.degrees(result.max_base_yaw_rad)),
+    }
 
 
 def _default_hierarchy(robot: str) -> str:

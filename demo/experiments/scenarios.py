@@ -14,6 +14,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
@@ -157,6 +158,10 @@ class ScenarioResult:
     qp_failures: int
     wall_time_s: float
     push: Push | None
+    qp_failure_reports: tuple = ()  # controllers.hid.failure_report.QpFailure, the first ones
+    base_start_world: np.ndarray | None = None  # (3,) the base's position at the start, m
+    base_end_world: np.ndarray | None = None  # and at the end (or the fall)
+    max_base_yaw_rad: float = 0.0  # the largest |yaw| of the base: how well it kept its heading
 
     @property
     def real_time_factor(self) -> float:
@@ -192,10 +197,12 @@ def run_scenario(
     recorder = Recorder(capacity=int(config.duration_s / sim.dt_s) + 16)
     n_ticks = int(round(config.duration_s / sim.dt_s))
     fell, reason, t_fall = False, "", None
+    base_start, max_yaw = sim.data.qpos[:3].copy(), 0.0
     wall_start = time.perf_counter()
     for k in range(n_ticks):
         report = sim.step()
         recorder.record(report)
+        max_yaw = max(max_yaw, abs(base_yaw_rad(sim.data.qpos[3:7])))
         if report.fall.fell:
             fell, reason, t_fall = True, report.fall.reason, sim.t_s
             break
@@ -212,4 +219,14 @@ def run_scenario(
         qp_failures=sim.controller.qp_failures,
         wall_time_s=wall,
         push=push,
+        qp_failure_reports=tuple(sim.controller.qp_failure_reports),
+        base_start_world=base_start,
+        base_end_world=sim.data.qpos[:3].copy(),
+        max_base_yaw_rad=max_yaw,
     )
+
+
+def base_yaw_rad(quaternion_wxyz) -> float:
+    """The yaw of a free joint's quaternion (MuJoCo's w, x, y, z order)."""
+    w, x, y, z = quaternion_wxyz
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))

@@ -225,6 +225,8 @@ class SimRunner:
     def restart(self) -> None:
         """A fresh simulation from the current setup (the robot's default preset if that fails)."""
         self._qp_failures_before += self.sim.controller.qp_failures
+        last = _failure_line(self.sim.controller) or self.counters.last_qp_failure
+        self.counters = replace(self.counters, last_qp_failure=last)
         try:
             self.sim = self.factory(self.setup)
         except Exception as error:
@@ -260,6 +262,7 @@ class SimRunner:
             self.counters,
             refused=self.counters.refused + refused_elsewhere,
             qp_failures=self._qp_failures_before + self.sim.controller.qp_failures,
+            last_qp_failure=_failure_line(self.sim.controller) or self.counters.last_qp_failure,
         )
         ticks = self._controller_ticks
         mean_s = self._controller_s / ticks if ticks else float("nan")
@@ -278,3 +281,9 @@ class SimRunner:
             counters=counters,
             events=tuple(self.events),
         )
+
+
+def _failure_line(controller) -> str:
+    """The controller's latest failed QP tick in one line ("" if none, or not reported)."""
+    failure = getattr(controller, "last_qp_failure", None)
+    return failure.line() if failure is not None else ""

@@ -93,6 +93,7 @@ class Counters:
     pushes: int = 0
     refused: int = 0  # commands refused
     qp_failures: int = 0  # over all runs
+    last_qp_failure: str = ""  # the latest failed tick: time, level, rows, joints
 
 
 @dataclass(frozen=True)

@@ -59,6 +59,9 @@ def status_html(s: Snapshot, who: str = "") -> str:
     controller = f"{s.controller_ms:.1f} ms/tick" if math.isfinite(s.controller_ms) else "-"
     unstable = f" ({c.unstable} unstable)" if c.unstable else ""
     fallback = "" if s.qp_solved else ' <b style="color: #d9480f">fallback acting</b>'
+    if c.last_qp_failure:  # when and where at a glance, the rows and joints on hover
+        when = html.escape(c.last_qp_failure.split(": ")[0])
+        fallback += f' <span title="{html.escape(c.last_qp_failure)}">(last: {when})</span>'
     who = f"<b>{html.escape(who)}</b> &middot; " if who else ""
     lines = (
         f"<b>t</b> {s.t_s:.1f} s &middot; <b>steps</b> {s.steps} &middot; <b>falls</b> {c.falls}"
