@@ -45,7 +45,7 @@ SLIDERS = {  # gait parameter -> (label, step, hint)
 STEP_ADJUSTMENT_MODES = tuple(mode.value for mode in StepAdjustmentMode)
 STEP_ADJUSTMENT_HINT = (
     "off: land on the plan; location: Eq. 6-8 move the landing point; timing: landing point "
-    "and step time T (a QP every tick). Takes effect at once"
+    "and step time T (a QP every tick); location-qp: that QP with T frozen. Takes effect at once"
 )
 VIEW_ONLY = "this page only watches the shared robot: its controls change nothing"
 CHECKBOXES = {

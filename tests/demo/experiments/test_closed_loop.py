@@ -10,6 +10,7 @@ import pytest
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
 from dcm_stepping.demo.push_sweep.cases import PushCase, simulate_case
+from dcm_stepping.robots.registry import ROBOTS
 
 
 @pytest.fixture(scope="module")
@@ -82,13 +83,22 @@ def test_the_papers_push_per_step_adjustment_mode(mode):
         assert m["min_step_duration_s"] == m["max_step_duration_s"] == 0.5
 
 
-def test_a_backward_push_that_only_timing_recovers():
-    """Backwards, where the landing point alone is weakest (README's push map): 0.1125 of body
-    weight at 20 % of step 2 fells the robot with location alone, not with timing."""
+def test_a_backward_push_saved_by_the_landing_weight_not_by_timing(tmp_path):
+    """0.1125 of body weight backwards at 20 % of step 2 fells the robot with location alone,
+    and with timing at T-RO's weights (T does not move: no bound binds). With the previous
+    weights (alpha_u 100, alpha_tau 1) it survives with T frozen (location-qp): what saved it
+    there was the landing weight, not the freedom in T (docs/step-timing.md)."""
     location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.1125))
     timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.1125))
-    assert not location.survived
-    assert timing.survived, timing.fall_reason
+    assert not location.survived and not timing.survived
+    spec = ROBOTS["active"]
+    text = spec.read_text().replace('name = "active"', 'name = "active-old-weights"')
+    for name in ("biped.xml", "scene.xml"):
+        text = text.replace(f'"{name}"', f'"{spec.parent / name}"')
+    old_weights = tmp_path / "robot.toml"
+    old_weights.write_text(text + "\n[step_timing]\nlanding_per_m2 = 100.0\ntau = 1.0\n")
+    frozen = simulate_case(PushCase(str(old_weights), 180.0, 0.2, "location-qp", 0.1125))
+    assert frozen.survived, frozen.fall_reason
 
 
 @pytest.mark.parametrize(("force_fraction", "push_phase"), [(0.09, 0.1), (0.1, 0.3)])
