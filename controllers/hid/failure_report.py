@@ -38,10 +38,13 @@ class QpFailure:
 
     def line(self) -> str:
         """One line for the command line and the page's status."""
-        where = "; ".join(self.rows + tuple(f"joint_limits: {h} held" for h in self.limits_held))
-        where = where or self.status
+        return f"t = {self.t_s:.3f} s, {self.where()}"
+
+    def where(self) -> str:
+        """The level, its worst rows and their joints."""
+        rows = "; ".join(self.rows + tuple(f"joint_limits: {h} held" for h in self.limits_held))
         joints = f" (joints {', '.join(self.joints)})" if self.joints else ""
-        return f"t = {self.t_s:.3f} s, {self.level}: {where}{joints}"
+        return f"{self.level}: {rows or self.status}{joints}"
 
     def to_json(self) -> dict:
         return {

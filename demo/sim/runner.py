@@ -123,7 +123,11 @@ class SimRunner:
         if self._qp_failed_ticks == 1 and t_s >= self._next_qp_event_s:
             self._next_qp_event_s = t_s + QP_EVENT_MIN_INTERVAL_S
             log.warning("QP failed at t = %.3f s: %s", t_s, hid.status)
-            self.event("qp", f"QP failed at t = {t_s:.2f} s ({hid.status}); fallback torques")
+            failure = getattr(self.sim.controller, "last_qp_failure", None)
+            where = f"; {failure.where()}" if failure is not None else ""
+            self.event(
+                "qp", f"QP failed at t = {t_s:.2f} s ({hid.status}); fallback torques{where}"
+            )
 
     def _on_step_error(self, t_s: float, error: Exception) -> None:
         """Log (a repeated error without its traceback), count, report, reset; after

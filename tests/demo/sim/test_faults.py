@@ -132,6 +132,7 @@ def test_a_failed_qp_uses_the_fallback_the_page_says_so_and_the_next_tick_recove
     assert during.counters.qp_failures == 1 and not during.qp_solved
     assert "fallback acting" in status_html(during)
     assert "QP failures</b> 1" in status_html(during)
+    assert "(last: t = 0.200 s, rank" in status_html(during)  # when and which level
     qp_events = [e for e in during.events if e.kind == "qp"]
     assert len(qp_events) == 1 and "QP failed at t = 0.20 s" in qp_events[0].message
     assert runner.tick()  # the next tick: the healthy cascade, with its warm starts
