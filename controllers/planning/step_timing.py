@@ -219,14 +219,17 @@ def dcm_offset_bounds(problem: StepTimingProblem, limits: StepTimingLimits) -> D
 
 
 def constraints(
-    problem: StepTimingProblem, limits: StepTimingLimits
+    problem: StepTimingProblem,
+    limits: StepTimingLimits,
+    b_bounds: DcmOffsetBounds | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
     """C, lower, upper of lower <= C z <= upper: the equality of b, tau's bounds, b's soft
-    bounds, the region."""
+    bounds (``b_bounds``, computed if None), the region."""
     w = problem.omega_per_s
     k = (problem.dcm_measured_world - problem.stance_world) * math.exp(-w * problem.time_in_step_s)
     t_low, t_high = duration_bounds_s(problem, limits)
-    b_bounds = dcm_offset_bounds(problem, limits)
+    if b_bounds is None:
+        b_bounds = dcm_offset_bounds(problem, limits)
     region = problem.region
     n_region = len(region.offsets_world_m)
     C = np.zeros((5 + n_region, N_Z))
@@ -276,7 +279,8 @@ class StepTimingQP:
         import osqp
 
         self._update_cost(problem)
-        C, lower, upper, t_bounds = constraints(problem, self.limits)
+        b_bounds = dcm_offset_bounds(problem, self.limits)
+        C, lower, upper, t_bounds = constraints(problem, self.limits, b_bounds)
         np.maximum(lower, -self.OSQP_INFINITY, out=lower)
         np.minimum(upper, self.OSQP_INFINITY, out=upper)
         c_data = C.ravel(order="F")
@@ -296,8 +300,9 @@ class StepTimingQP:
         if not solved:
             self.failures += 1
             self._solver = None  # never warm start from a failed iterate
-            return self._fallback(problem, t_bounds, str(result.info.status))
-        return self._on_bounds(problem, np.asarray(result.x, dtype=float), t_bounds, "solved")
+            return self._fallback(problem, t_bounds, b_bounds, str(result.info.status))
+        z = np.asarray(result.x, dtype=float)
+        return self._on_bounds(problem, z, t_bounds, b_bounds, "solved")
 
     def _update_cost(self, problem: StepTimingProblem) -> None:
         """P = 2 E^T E and q = -2 E^T f of ||E z - f||^2, computed again only when the step's
@@ -317,14 +322,13 @@ class StepTimingQP:
             self._q = -2.0 * E.T @ f
             self._cost_key = key
 
-    def _on_bounds(self, problem, z, t_bounds, status) -> StepTimingResult:
+    def _on_bounds(self, problem, z, t_bounds, b_bounds, status) -> StepTimingResult:
         """The QP's z put exactly on its hard bounds, b from the equality; its slack is how far
         b then lies outside its soft bounds."""
         w = problem.omega_per_s
         tau = min(max(float(z[2]), math.exp(w * t_bounds[0])), math.exp(w * t_bounds[1]))
         landing = problem.region.nearest(z[:2])
         end_dcm = end_of_step_dcm(problem, tau)
-        b_bounds = dcm_offset_bounds(problem, self.limits)
         return StepTimingResult(
             landing_world=landing,
             step_duration_s=math.log(tau) / w,
@@ -338,10 +342,10 @@ class StepTimingQP:
             dcm_offset_slack_m=b_bounds.violation_m(end_dcm - landing),
         )
 
-    def _fallback(self, problem, t_bounds, status) -> StepTimingResult:
+    def _fallback(self, problem, t_bounds, b_bounds, status) -> StepTimingResult:
         """OSQP failed: the nominal T (inside its bounds) and the nominal landing point."""
         t = min(max(problem.nominal_duration_s, t_bounds[0]), t_bounds[1])
         z = np.concatenate(
             (problem.nominal_landing_world, [math.exp(problem.omega_per_s * t)], np.zeros(4))
         )
-        return self._on_bounds(problem, z, t_bounds, status)
+        return self._on_bounds(problem, z, t_bounds, b_bounds, status)
