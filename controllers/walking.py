@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pinocchio as pin
@@ -46,7 +46,11 @@ from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_contro
 from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
-from dcm_stepping.controllers.planning.step_timing import StepTimingQP, StepTimingWeights
+from dcm_stepping.controllers.planning.step_timing import (
+    StepTimingLimits,
+    StepTimingQP,
+    StepTimingWeights,
+)
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 # How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
@@ -56,6 +60,15 @@ from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 
 MAX_FAILURE_REPORTS = 50  # failed ticks described in full; `qp_failures` counts them all
+
+
+def step_timing_qp(spec: RobotSpec) -> StepTimingQP:
+    """The step timing QP with the weights and step-time bounds of robot ``spec`` (its spec's
+    ``[step_timing]``; the QP's defaults for what it leaves out)."""
+    timing = spec.step_timing
+    weights = timing.given(*(f.name for f in fields(StepTimingWeights)))
+    limits = timing.given("min_duration_s", "max_duration_s")
+    return StepTimingQP(StepTimingWeights(**weights), StepTimingLimits(**limits))
 
 
 def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
@@ -146,7 +159,7 @@ class WalkingController:
             region=region,
             swing_landing_speed_m_s=spec.swing.landing_speed_m_s,
             swing_freeze_fraction=spec.swing.freeze_fraction,
-            timing_qp=StepTimingQP(StepTimingWeights(**spec.step_timing.given())),
+            timing_qp=step_timing_qp(spec),
             support_switch=support_switch,
         )
         self.hid = HierarchicalInverseDynamics(

@@ -13,7 +13,7 @@ the ankles can exert a moment); nothing here is keyed on a joint's name.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -92,16 +92,19 @@ class SwingDefaults:
 @dataclass(frozen=True)
 class StepTimingSpec:
     """The step timing QP's weights for this robot (controllers.planning.step_timing: landing
-    point and DCM offset and its slack in 1/m^2, tau dimensionless); None: the QP's default."""
+    point and DCM offset and its slack in 1/m^2, tau dimensionless) and the bounds of its step
+    time (s); None: the QP's default."""
 
     landing_per_m2: float | None = None
     tau: float | None = None
     dcm_offset_per_m2: float | None = None
     dcm_offset_slack_per_m2: float | None = None
+    min_duration_s: float | None = None
+    max_duration_s: float | None = None
 
-    def given(self) -> dict[str, float]:
-        """The weights the spec gives, by name."""
-        values = {f.name: getattr(self, f.name) for f in fields(self)}
+    def given(self, *names: str) -> dict[str, float]:
+        """The fields among ``names`` that the spec gives, by name."""
+        values = {name: getattr(self, name) for name in names}
         return {name: value for name, value in values.items() if value is not None}
 
 

@@ -193,7 +193,12 @@ _TOP_FIELDS = (
 def _step_timing(top: SpecTable) -> StepTimingSpec:
     names = tuple(f.name for f in fields(StepTimingSpec))
     table = top.table("step_timing", names)
-    return StepTimingSpec(**{k: table.number(k, None, 1e-9, 1e9) for k in table.data})
+    values = {k: table.number(k, None, 1e-9, 1e9) for k in table.data if "duration" not in k}
+    values.update({k: table.number(k, None, 0.05, 5.0, "s") for k in table.data if "duration" in k})
+    low, high = values.get("min_duration_s"), values.get("max_duration_s")
+    if low is not None and high is not None and low > high:
+        raise SpecError(f"{table.where}: min_duration_s = {low} is above max_duration_s = {high}")
+    return StepTimingSpec(**values)
 
 
 def read_spec_file(path: Path) -> SpecFile:

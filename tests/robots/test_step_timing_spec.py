@@ -2,10 +2,11 @@
 
 import pytest
 
-from dcm_stepping.controllers.planning.step_timing import StepTimingWeights
+from dcm_stepping.controllers.planning.step_timing import StepTimingLimits, StepTimingWeights
 from dcm_stepping.controllers.walking import WalkingController
 from dcm_stepping.robots.model import load_robot, load_robot_spec
 from dcm_stepping.robots.registry import ROBOTS
+from dcm_stepping.robots.spec import StepTimingSpec
 from dcm_stepping.robots.spec_file import SpecError
 
 ACTIVE = ROBOTS["active"]
@@ -21,11 +22,13 @@ def _active_with(tmp_path, table: str):
 
 
 def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
-    assert load_robot_spec("active").step_timing.given() == {}
-    models = load_robot(_active_with(tmp_path, "landing_per_m2 = 100.0\ntau = 1.0\n"))
-    weights = WalkingController(models.pin_model, models.spec).gait.timing_qp.weights
-    assert weights == StepTimingWeights(landing_per_m2=100.0, tau=1.0)
-    assert weights.dcm_offset_per_m2 == StepTimingWeights().dcm_offset_per_m2
+    assert load_robot_spec("active").step_timing == StepTimingSpec()  # nothing given
+    table = "landing_per_m2 = 100.0\ntau = 1.0\nmin_duration_s = 0.1\nmax_duration_s = 0.3\n"
+    models = load_robot(_active_with(tmp_path, table))
+    qp = WalkingController(models.pin_model, models.spec).gait.timing_qp
+    assert qp.weights == StepTimingWeights(landing_per_m2=100.0, tau=1.0)
+    assert qp.weights.dcm_offset_per_m2 == StepTimingWeights().dcm_offset_per_m2
+    assert qp.limits == StepTimingLimits(min_duration_s=0.1, max_duration_s=0.3)
 
 
 @pytest.mark.parametrize(
@@ -33,6 +36,7 @@ def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
     [
         ("tau = -1.0\n", r"\[step_timing\]: tau must be"),
         ("alpha_u = 1.0\n", r"\[step_timing\].*alpha_u.*landing_per_m2"),
+        ("min_duration_s = 0.5\nmax_duration_s = 0.3\n", r"min_duration_s = 0.5 is above"),
     ],
 )
 def test_a_bad_weight_names_the_table_and_the_field(tmp_path, table, message):
