@@ -31,12 +31,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pinocchio as pin
 
 from dcm_stepping.controllers.hid.contact_wrench_cone import cop_half_sizes_m
+from dcm_stepping.controllers.hid.failure_report import QpFailure, describe_failure
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy, get_preset
 from dcm_stepping.controllers.hid.inverse_dynamics import HidResult, HierarchicalInverseDynamics
 from dcm_stepping.controllers.hid.references import TaskGains, TaskReferences
@@ -46,12 +47,29 @@ from dcm_stepping.controllers.planning.dcm_control import CopCommand, dcm_contro
 from dcm_stepping.controllers.planning.gait import GaitReference, GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
+from dcm_stepping.controllers.planning.step_timing import (
+    StepTimingLimits,
+    StepTimingQP,
+    StepTimingWeights,
+)
 from dcm_stepping.robots.spec import SIDES, RobotSpec
 
 # How a robot's swing foot lands (its downward speed at touch-down, the last fraction of the step
 # without re-planning), its CoP margin, reachable landing region and gait defaults come from its
 # spec (`RobotSpec.swing`, `cop_margin_m`, `reach`, `gait`): the measurements behind the
 # home-made robots' numbers are in their spec files.
+
+
+MAX_FAILURE_REPORTS = 50  # failed ticks described in full; `qp_failures` counts them all
+
+
+def step_timing_qp(spec: RobotSpec) -> StepTimingQP:
+    """The step timing QP with the weights and step-time bounds of robot ``spec`` (its spec's
+    ``[step_timing]``; the QP's defaults for what it leaves out)."""
+    timing = spec.step_timing
+    weights = timing.given(*(f.name for f in fields(StepTimingWeights)))
+    limits = timing.given("min_duration_s", "max_duration_s")
+    return StepTimingQP(StepTimingWeights(**weights), StepTimingLimits(**limits))
 
 
 def reachable_region(spec: RobotSpec, hip_height_m: float) -> ReachableRegion:
@@ -140,6 +158,7 @@ class WalkingController:
             region=region,
             swing_landing_speed_m_s=spec.swing.landing_speed_m_s,
             swing_freeze_fraction=spec.swing.freeze_fraction,
+            timing_qp=step_timing_qp(spec),
             support_switch=support_switch,
         )
         self.hid = HierarchicalInverseDynamics(
@@ -147,6 +166,9 @@ class WalkingController:
         )
         self.set_hierarchy(self.hid.hierarchy)
         self.posture = np.asarray(spec.nominal_joint_positions_rad, dtype=float)
+        # the failed ticks described (the first MAX_FAILURE_REPORTS), and the latest one
+        self.qp_failure_reports: list[QpFailure] = []
+        self.last_qp_failure: QpFailure | None = None
 
     @property
     def parameters(self) -> GaitParameters:
@@ -174,6 +196,13 @@ class WalkingController:
     @property
     def qp_failures(self) -> int:
         return self.hid.failures
+
+    def _report_failure(self, t_s: float, result: HidResult) -> None:
+        """Which level, rows and joints failed at ``t_s`` (controllers.hid.failure_report)."""
+        failure = describe_failure(t_s, result, self.spec.actuated_joints)
+        self.last_qp_failure = failure
+        if len(self.qp_failure_reports) < MAX_FAILURE_REPORTS:
+            self.qp_failure_reports.append(failure)
 
     def reset(self, q: np.ndarray, v: np.ndarray, t_s: float = 0.0) -> None:
         terms = self.model.compute(q, v)
@@ -218,6 +247,8 @@ class WalkingController:
         )
         t2 = time.perf_counter()
         result = self.hid.solve(terms, refs)
+        if not result.solved:
+            self._report_failure(t_s, result)
         t3 = time.perf_counter()
         timing = TickTiming(
             dynamics_s=t1 - t0,

@@ -94,6 +94,25 @@ class SwingDefaults:
 
 
 @dataclass(frozen=True)
+class StepTimingSpec:
+    """The step timing QP's weights for this robot (controllers.planning.step_timing: landing
+    point and DCM offset and its slack in 1/m^2, tau dimensionless) and the bounds of its step
+    time (s); None: the QP's default."""
+
+    landing_per_m2: float | None = None
+    tau: float | None = None
+    dcm_offset_per_m2: float | None = None
+    dcm_offset_slack_per_m2: float | None = None
+    min_duration_s: float | None = None
+    max_duration_s: float | None = None
+
+    def given(self, *names: str) -> dict[str, float]:
+        """The fields among ``names`` that the spec gives, by name."""
+        values = {name: getattr(self, name) for name in names}
+        return {name: value for name, value in values.items() if value is not None}
+
+
+@dataclass(frozen=True)
 class ContactSettings:
     """The simulated contact: MuJoCo's friction cone, impratio, and the friction coefficient
     (also the controller's)."""
@@ -144,6 +163,7 @@ class RobotSpec:
     gait: GaitDefaults = field(default_factory=GaitDefaults)
     reach: ReachRegion = field(default_factory=ReachRegion)
     swing: SwingDefaults = field(default_factory=SwingDefaults)
+    step_timing: StepTimingSpec = field(default_factory=StepTimingSpec)
     contact: ContactSettings = field(default_factory=ContactSettings)
     cop_margin_m: float = 0.0  # the CoP stays this far inside the sole (wrench cone, Eq. 13)
     # a hierarchy without the CoM task gets it in double support (controllers.walking): in a

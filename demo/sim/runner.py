@@ -123,7 +123,11 @@ class SimRunner:
         if self._qp_failed_ticks == 1 and t_s >= self._next_qp_event_s:
             self._next_qp_event_s = t_s + QP_EVENT_MIN_INTERVAL_S
             log.warning("QP failed at t = %.3f s: %s", t_s, hid.status)
-            self.event("qp", f"QP failed at t = {t_s:.2f} s ({hid.status}); fallback torques")
+            failure = getattr(self.sim.controller, "last_qp_failure", None)
+            where = f"; {failure.where()}" if failure is not None else ""
+            self.event(
+                "qp", f"QP failed at t = {t_s:.2f} s ({hid.status}); fallback torques{where}"
+            )
 
     def _on_step_error(self, t_s: float, error: Exception) -> None:
         """Log (a repeated error without its traceback), count, report, reset; after
@@ -225,6 +229,8 @@ class SimRunner:
     def restart(self) -> None:
         """A fresh simulation from the current setup (the robot's default preset if that fails)."""
         self._qp_failures_before += self.sim.controller.qp_failures
+        last = _failure_line(self.sim.controller) or self.counters.last_qp_failure
+        self.counters = replace(self.counters, last_qp_failure=last)
         try:
             self.sim = self.factory(self.setup)
         except Exception as error:
@@ -260,6 +266,7 @@ class SimRunner:
             self.counters,
             refused=self.counters.refused + refused_elsewhere,
             qp_failures=self._qp_failures_before + self.sim.controller.qp_failures,
+            last_qp_failure=_failure_line(self.sim.controller) or self.counters.last_qp_failure,
         )
         ticks = self._controller_ticks
         mean_s = self._controller_s / ticks if ticks else float("nan")
@@ -278,3 +285,9 @@ class SimRunner:
             counters=counters,
             events=tuple(self.events),
         )
+
+
+def _failure_line(controller) -> str:
+    """The controller's latest failed QP tick in one line ("" if none, or not reported)."""
+    failure = getattr(controller, "last_qp_failure", None)
+    return failure.line() if failure is not None else ""
