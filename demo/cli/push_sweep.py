@@ -12,6 +12,7 @@ from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.push_sweep.settings import (
     DEFAULT_MODES,
     DEFAULT_PHASES,
+    DEFAULT_PUSH_STEPS,
     MODE_NAMES,
     SweepSettings,
     parse_modes,
@@ -36,6 +37,21 @@ def _phases(value: str) -> tuple[float, ...]:
                 f"each phase must be a fraction of the step in [0, 1), got {phase:g}"
             )
     return phases
+
+
+def _push_steps(value: str) -> tuple[int, ...]:
+    """--push-steps 2,3: the steps pushed, comma-separated (even: left stance foot)."""
+    try:
+        steps = tuple(int(v) for v in value.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated step numbers in [0, 100], got {value!r}"
+        ) from None
+    if not steps or len(set(steps)) != len(steps) or not all(0 <= k <= 100 for k in steps):
+        raise argparse.ArgumentTypeError(
+            f"expected distinct step numbers in [0, 100], comma-separated; got {value!r}"
+        )
+    return steps
 
 
 def _modes(value: str) -> tuple:
@@ -71,9 +87,11 @@ def add_parser(sub) -> None:
         help="largest survivable push per direction and moment, and a seeded random protocol; "
         "writes push_sweep.json and polar plots",
         description=(
-            "The walking robot is pushed on the pelvis from evenly spaced directions at given "
-            "moments of a step; for each (step adjustment mode, moment, direction) the largest "
-            "push it survives is found by bisection on the force. Then a seeded set of random "
+            "The walking robot is pushed on the pelvis from evenly spaced directions at every 5 %% "
+            "of two consecutive steps (one on each stance foot); for each (step adjustment mode, "
+            "step, moment, direction) the largest push it survives is found by bisection on the "
+            "force (or, with --force-fraction, whether it survives that one push), and the worst "
+            "moment of each direction is reported. Then a seeded set of random "
             "pushes runs in every mode. The modes: off (the feet land on the plan), location "
             "(the paper, Eq. 6-8) and timing (landing point and step time). Survived = no fall "
             "within 3 s after the push. Runs on all local cores, or on a Dask cluster with "
@@ -115,9 +133,9 @@ def add_parser(sub) -> None:
         type=_phases,
         default=DEFAULT_PHASES,
         metavar="P[,P...]",
-        help="moments of the step, fractions in [0, 1) (default "
-        + ",".join(f"{x:g}" for x in DEFAULT_PHASES)
-        + ")",
+        help="moments of the step, fractions in [0, 1) (default: every 5 %%, "
+        + ",".join(f"{x:g}" for x in DEFAULT_PHASES[:3])
+        + ",...)",
     )
     p.add_argument(
         "--modes",
@@ -156,11 +174,22 @@ def add_parser(sub) -> None:
         help="final bracket width, fraction of body weight (%(default)s)",
     )
     p.add_argument(
+        "--push-steps",
         "--push-step",
-        type=_bounded(int, 0, 100, "--push-step"),
-        default=d.push_step,
-        metavar="I",
-        help="the step (from the first lift-off) the push starts in (%(default)s)",
+        dest="push_steps",
+        type=_push_steps,
+        default=DEFAULT_PUSH_STEPS,
+        metavar="I[,I...]",
+        help="the steps (from the first lift-off) the pushes start in; even steps stand on the "
+        "left foot (default " + ",".join(str(k) for k in DEFAULT_PUSH_STEPS) + ")",
+    )
+    p.add_argument(
+        "--force-fraction",
+        type=_bounded(float, 0.001, 5.0, "--force-fraction"),
+        default=None,
+        metavar="F",
+        help="instead of bisecting, push every cell once with F of body weight and map "
+        "survived / fell (0.1: the paper's push)",
     )
     p.add_argument(
         "--post-push-s",
@@ -173,24 +202,42 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-_CELL = 18  # "0.300 (0.88 m/s)" and room
+_CELL = 32  # "0.300 (0.88 m/s) step 12 45 %" and room
+
+
+def _moment(cell: dict) -> str:
+    return f"step {cell['push_step']} {100 * cell['phase']:g} %"
 
 
 def _format_summary(summary: dict) -> str:
-    """The largest push per direction (worst moment), one column per mode, then the random
-    protocol's survival rate per mode."""
+    """Per direction and mode: the largest push at the worst moment and that moment, or (a
+    survive/fall map) how many moments fell and which; then the random protocol per mode."""
     modes = summary["modes"]
     fractions, velocities = summary["max_push_fraction"], summary["max_push_velocity_mps"]
-    lines = [
-        "largest survived push per direction, fraction of body weight (velocity change), "
-        "worst moment of the step",
-        f"{'direction':<13}" + "".join(f"{m:<{_CELL}}" for m in modes).rstrip(),
-    ]
-    for d in fractions[modes[0]]:
-        cells = "".join(
-            f"{f'{fractions[m][d]:.3f} ({velocities[m][d]:.2f} m/s)':<{_CELL}}" for m in modes
+    worst, falls = summary["worst_moment"], summary["falls"]
+    force = summary["force_fraction"]
+    if force is None:
+        title = (
+            "largest survived push per direction, fraction of body weight (velocity change), "
+            "at the worst moment of the pushed steps"
         )
-        lines.append(f"{d:>7} deg  {cells}".rstrip())
+    else:
+        title = f"push of {force:g} of body weight: moments that fell, per direction"
+    lines = [title, f"{'direction':<13}" + "".join(f"{m:<{_CELL}}" for m in modes).rstrip()]
+    for d in fractions[modes[0]]:
+        if force is None:
+            texts = [
+                f"{fractions[m][d]:.3f} ({velocities[m][d]:.2f} m/s) {_moment(worst[m][d])}"
+                for m in modes
+            ]
+        else:
+            texts = [f"{len(falls[m][d])} fell" for m in modes]
+        lines.append(f"{d:>7} deg  " + "".join(f"{t:<{_CELL}}" for t in texts).rstrip())
+    if force is not None:
+        for m in modes:
+            for d, cells in falls[m].items():
+                if cells:
+                    lines.append(f"  {m}, {d} deg: " + ", ".join(_moment(c) for c in cells))
     rates = summary["random_survival_rate"]
     if summary["random_pushes"]:
         lines.append(
@@ -212,7 +259,8 @@ def settings_from_args(args: argparse.Namespace) -> SweepSettings:
         random_max_fraction=args.random_max_fraction,
         max_fraction=args.max_fraction,
         bisection_tolerance=args.bisection_tolerance,
-        push_step=args.push_step,
+        push_steps=tuple(args.push_steps),
+        force_fraction=args.force_fraction,
         post_push_s=args.post_push_s,
     )
 
@@ -227,11 +275,17 @@ def run(args: argparse.Namespace) -> int:
     writable_dir(args.out)
     runner = make_runner(args.workers, args.scheduler)
     modes = "/".join(m.value for m in settings.modes)
+    per_cell = (
+        f"{settings.bisection_steps} bisection steps each"
+        if settings.force_fraction is None
+        else f"one push of {settings.force_fraction:g} each"
+    )
     with runner:
         print(
             f"push-sweep: robot {settings.robot}, {settings.directions} directions x "
-            f"{len(settings.phases)} moments x {modes}, "
-            f"{settings.bisection_steps} bisection steps each, {settings.random_pushes} random "
+            f"{len(settings.phases)} moments x steps "
+            f"{','.join(str(k) for k in settings.push_steps)} x {modes}, {per_cell}, "
+            f"{settings.random_pushes} random "
             f"pushes x {modes} (seed {settings.seed}): "
             f"{settings.simulations} simulations on {runner.name}",
             flush=True,

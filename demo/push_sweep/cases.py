@@ -139,7 +139,7 @@ def simulate_case(case: PushCase) -> CaseResult:
 @dataclass(frozen=True)
 class Bracket:
     """The bisection of the largest survivable push for one (direction, phase, step adjustment
-    mode).
+    mode, pushed step), or the one push of a survive/fall map.
 
     `survived_fraction` is the largest force fraction seen survived (0: no push, assumed),
     `fell_fraction` the smallest seen to fall (the bracket's top, assumed until a fall is seen).
@@ -152,6 +152,7 @@ class Bracket:
     survived_fraction: float
     fell_fraction: float
     trials: tuple[CaseResult, ...] = ()
+    push_step: int = 2
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))

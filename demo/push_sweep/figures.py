@@ -1,7 +1,8 @@
 """The push sweep's figures, drawn from `push_sweep.json`'s contents (so a saved sweep can be
 re-plotted): a polar map of the largest survivable push per direction, one curve per step
 adjustment mode (off, location, timing: those the sweep ran), at the worst moment of the step
-and at each moment; and the random protocol's pushes, survived or fallen, one panel per mode.
+(and at each moment when there are few); the cycle map, moment of the pushed steps x direction,
+one heat map per mode; and the random protocol's pushes, survived or fallen, one panel per mode.
 
 Polar axes seen from above with the robot facing up: 0 deg (+x, forward) at the top, 90 deg
 (+y, the robot's left) to the left.
@@ -48,6 +49,9 @@ def _mode_style(mode: str, k: int) -> tuple[str, str, str]:
     return MODE_STYLES.get(mode, (f"C{4 + k}", "D", mode))
 
 
+MAX_PHASE_PANELS = 4  # more moments are drawn in the cycle map only
+
+
 def _grid(n: int, max_cols: int = 4) -> tuple[int, int]:
     cols = min(n, max_cols)
     return -(-n // cols), cols
@@ -61,7 +65,7 @@ def plot_polar_map(sweep: dict, path: Path) -> Path:
     by_phase = summary["max_push_fraction_by_phase"]
     phases = list(by_phase[modes[0]])
     panels = [("every moment of the step (smallest)", summary["max_push_fraction"])]
-    if len(phases) > 1:
+    if 1 < len(phases) <= MAX_PHASE_PANELS:
         panels += [
             (f"push at {100 * float(ph):g} % of the step", {m: by_phase[m][ph] for m in modes})
             for ph in phases
@@ -129,9 +133,62 @@ def plot_random_pushes(sweep: dict, path: Path) -> Path:
     return path
 
 
+def plot_cycle_map(sweep: dict, path: Path) -> Path:
+    """Moment of the pushed steps (rows, step + phase) x direction (columns), one heat map per
+    mode: the largest push survived, or (a survive/fall map) survived / fell."""
+    summary, settings = sweep["summary"], sweep["settings"]
+    modes, force = summary["modes"], summary["force_fraction"]
+    by_moment = summary["max_push_fraction_by_moment"]
+    steps = list(by_moment[modes[0]])
+    phases = list(by_moment[modes[0]][steps[0]])
+    directions = list(by_moment[modes[0]][steps[0]][phases[0]])
+    rows = [(k, ph) for k in steps for ph in phases]
+    top = force if force is not None else settings["max_fraction"]
+    width_in = 2.7 + 0.45 * len(directions) * len(modes)
+    fig, axes = plt.subplots(
+        1, len(modes), figsize=(max(width_in, 6.0), 1.5 + 0.16 * len(rows)), squeeze=False
+    )
+    for ax, mode in zip(axes[0], modes, strict=True):
+        grid = np.array([[by_moment[mode][k][ph][d] for d in directions] for k, ph in rows])
+        image = ax.imshow(
+            grid,
+            aspect="auto",
+            origin="upper",
+            cmap="RdYlGn",
+            vmin=0.0,
+            vmax=top,
+            interpolation="nearest",
+        )
+        ax.set_title(_mode_style(mode, 0)[2], fontsize=8)
+        ax.set_xticks(range(len(directions)), [f"{d}" for d in directions], fontsize=7)
+        ax.set_xlabel("push direction (deg; 90 = left)", fontsize=8)
+        ticks = [j for j, (_, ph) in enumerate(rows) if float(ph) in (0.0, 0.5)]
+        ax.set_yticks(ticks, [f"step {rows[j][0]}, {100 * float(rows[j][1]):g} %" for j in ticks])
+        ax.tick_params(axis="y", labelsize=7)
+        for j in range(1, len(steps)):
+            ax.axhline(j * len(phases) - 0.5, color="k", lw=0.8)
+    label = (
+        "largest push survived (fraction of body weight)"
+        if force is None
+        else f"survived (green) / fell (red) at {force:g} of body weight"
+    )
+    fig.colorbar(image, ax=axes[0].tolist(), shrink=0.8, label=label)
+    stance = settings["stance_foot_during_push"]
+    fig.suptitle(
+        f"Push map over the step cycle, robot {settings['robot']}, "
+        f"{settings['push_duration_s']:g} s pushes; stance foot: "
+        + ", ".join(f"step {k} {side}" for k, side in stance.items()),
+        fontsize=9,
+    )
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
 def write_sweep_figures(sweep: dict, out: Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths = [plot_polar_map(sweep, out / "push_sweep_polar.png")]
+    paths.append(plot_cycle_map(sweep, out / "push_sweep_cycle.png"))
     if sweep["random"]:
         paths.append(plot_random_pushes(sweep, out / "push_sweep_random.png"))
     return paths

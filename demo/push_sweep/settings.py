@@ -12,7 +12,8 @@ from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 if TYPE_CHECKING:
     from dcm_stepping.demo.push_sweep.cases import PushCase
 
-DEFAULT_PHASES = (0.2, 0.45, 0.7)
+DEFAULT_PHASES = tuple(k / 20 for k in range(20))  # every 5 % of the step
+DEFAULT_PUSH_STEPS = (2, 3)  # two consecutive steps: on the left foot, then on the right
 DEFAULT_MODES = tuple(StepAdjustmentMode)  # off, location (the paper), timing
 MODE_NAMES = ", ".join(m.value for m in StepAdjustmentMode) + " (on = location)"
 
@@ -60,12 +61,14 @@ class SweepSettings:
     seed: int = 0
     directions: int = 12  # evenly spaced from 0 deg (+x forward); 90 deg is the robot's left
     phases: tuple[float, ...] = DEFAULT_PHASES  # moments of the step, fractions in [0, 1)
+    push_steps: tuple[int, ...] = DEFAULT_PUSH_STEPS  # the steps pushed (even: left stance)
     modes: tuple[StepAdjustmentMode, ...] = DEFAULT_MODES  # each push is run in every mode
     random_pushes: int = 100
     random_max_fraction: float = 0.3
     max_fraction: float = 0.6  # top of the bisection bracket
     bisection_tolerance: float = 0.01
-    push_step: int = 2  # the push starts in this step (counted from the first lift-off)
+    # None: bisect the largest push; a number: the map of survived / fell at this one push
+    force_fraction: float | None = None
     push_duration_s: float = 0.3
     post_push_s: float = 3.0
 
@@ -83,6 +86,15 @@ class SweepSettings:
                 raise ValueError(f"phase must be a fraction of the step in [0, 1), got {phase}")
         if len(set(self.phases)) != len(self.phases):
             raise ValueError(f"phases must be distinct, got {self.phases}")
+        steps = tuple(self.push_steps)
+        if not steps or len(set(steps)) != len(steps) or not all(0 <= k <= 100 for k in steps):
+            raise ValueError(
+                f"push steps must be one or more distinct steps in [0, 100], got {steps}"
+            )
+        object.__setattr__(self, "push_steps", steps)
+        force = self.force_fraction
+        if force is not None and not (math.isfinite(force) and 0 < force <= 5):
+            raise ValueError(f"force fraction must be in (0, 5] or None, got {force}")
         if not 0 <= self.random_pushes <= 100_000:
             raise ValueError(f"random pushes must be in [0, 100000], got {self.random_pushes}")
         if not (math.isfinite(self.max_fraction) and 0 < self.max_fraction <= 5):
@@ -110,8 +122,13 @@ class SweepSettings:
 
     @property
     def simulations(self) -> int:
-        n_brackets = self.directions * len(self.phases) * len(self.modes)
-        return n_brackets * self.bisection_steps + len(self.modes) * self.random_pushes
+        n_cells = self.directions * len(self.phases) * len(self.push_steps) * len(self.modes)
+        per_cell = 1 if self.force_fraction is not None else self.bisection_steps
+        return n_cells * per_cell + len(self.modes) * self.random_pushes
+
+    def random_push_step(self, index: int) -> int:
+        """The step random push `index` lands in: the push steps in turn (both feet)."""
+        return self.push_steps[index % len(self.push_steps)]
 
     def case(
         self,
@@ -119,8 +136,10 @@ class SweepSettings:
         phase: float,
         step_adjustment: StepAdjustmentMode | str | bool,
         force: float,
+        push_step: int | None = None,
     ) -> PushCase:
-        """The simulation of one push of this sweep."""
+        """The simulation of one push of this sweep, in `push_step` (the first push step if
+        None)."""
         from dcm_stepping.demo.push_sweep.cases import PushCase
 
         return PushCase(
@@ -129,7 +148,7 @@ class SweepSettings:
             phase=phase,
             step_adjustment=step_adjustment,
             force_fraction=force,
-            push_step=self.push_step,
+            push_step=self.push_steps[0] if push_step is None else push_step,
             push_duration_s=self.push_duration_s,
             post_push_s=self.post_push_s,
         )

@@ -1,13 +1,16 @@
 """The push-recovery map and the random push protocol (`dcm-stepping push-sweep`).
 
 1. The map: the walking robot is pushed on the pelvis for 0.3 s (the paper's duration) from
-   evenly spaced horizontal directions at given moments of a step. For each (step adjustment
-   mode, moment, direction) the largest push it survives is found by bisection on the force as
-   a fraction of body weight, from the bracket [0, max_fraction] down to `bisection_tolerance`.
-   Survived = no fall until `post_push_s` (3 s) after the push ends.
+   evenly spaced horizontal directions at every 5 % of two consecutive steps (one on each
+   stance foot; `phases` and `push_steps`). For each (step adjustment mode, step, moment,
+   direction) the largest push it survives is found by bisection on the force as a fraction of
+   body weight, from the bracket [0, max_fraction] down to `bisection_tolerance`; with
+   `force_fraction` set, each cell is instead one push of that force, survived or not (the
+   paper's push over the whole cycle). The worst moment of a direction is the smallest over
+   every step and phase. Survived = no fall until `post_push_s` (3 s) after the push ends.
 2. The random protocol: `random_pushes` seeded pushes (uniform direction, force uniform in
-   [0, random_max_fraction] of body weight, uniform moment in the step), each run in every
-   mode; the survival rate of each mode.
+   [0, random_max_fraction] of body weight, uniform moment in the step, the push steps in
+   turn), each run in every mode; the survival rate of each mode.
 
 The modes are `SweepSettings.modes` (default all three: ``off``, ``location``, the paper's
 Eq. 6-8, and ``timing``, landing point and step time); the summary and the JSON are keyed by
@@ -21,7 +24,6 @@ executor and any completion order.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Hashable, Mapping
 from dataclasses import asdict, dataclass
@@ -39,7 +41,7 @@ from dcm_stepping.demo.push_sweep.cases import (
 from dcm_stepping.demo.push_sweep.executors import Runner
 from dcm_stepping.demo.push_sweep.settings import SweepSettings
 
-SCHEMA_VERSION = 2  # 2: keyed by step adjustment mode ("off", "location", "timing")
+SCHEMA_VERSION = 3  # 3: both stance feet (push_steps), worst moments, survive/fall maps
 
 
 def _key(value: float) -> str:
@@ -62,18 +64,38 @@ class RandomOutcome:
 @dataclass(frozen=True)
 class SweepResult:
     settings: SweepSettings
-    brackets: tuple[Bracket, ...]  # in mode x phase x direction order (settings' orders)
+    brackets: tuple[Bracket, ...]  # in mode x step x phase x direction order (settings')
     random: tuple[RandomOutcome, ...]
     executor: str
     wall_time_s: float
 
     def max_push_fraction(self, mode: StepAdjustmentMode | str | bool) -> dict[float, float]:
         """Per direction, the largest push survived at every moment (the smallest over them)."""
+        return {d: b.survived_fraction for d, b in self.worst_moments(mode).items()}
+
+    def worst_moments(self, mode: StepAdjustmentMode | str | bool) -> dict[float, Bracket]:
+        """Per direction, the cell of the smallest largest push (the first in step, phase
+        order when several tie)."""
         mode = StepAdjustmentMode.parse(mode)
-        out: dict[float, float] = {}
+        out: dict[float, Bracket] = {}
         for b in self.brackets:
-            if b.step_adjustment is mode:
-                out[b.direction_deg] = min(out.get(b.direction_deg, math.inf), b.survived_fraction)
+            worst = out.get(b.direction_deg)
+            if b.step_adjustment is mode and (
+                worst is None or b.survived_fraction < worst.survived_fraction
+            ):
+                out[b.direction_deg] = b
+        return out
+
+    def falls(self, mode: StepAdjustmentMode | str | bool) -> dict[float, list[Bracket]]:
+        """Per direction, the cells that fell at the survive/fall map's push (step, phase
+        order); empty lists when the sweep bisected."""
+        mode = StepAdjustmentMode.parse(mode)
+        out: dict[float, list[Bracket]] = {d: [] for d in self.settings.direction_degs}
+        if self.settings.force_fraction is None:
+            return out
+        for b in self.brackets:
+            if b.step_adjustment is mode and b.fall_seen:
+                out[b.direction_deg].append(b)
         return out
 
     def random_survival_rate(self, mode: StepAdjustmentMode | str | bool) -> float | None:
@@ -95,6 +117,26 @@ class SweepResult:
             }
             for m in s.modes
         }
+        by_moment = {
+            m.value: {
+                str(k): {
+                    _key(p): {
+                        _key(b.direction_deg): b.survived_fraction
+                        for b in self.brackets
+                        if b.step_adjustment is m and b.phase == p and b.push_step == k
+                    }
+                    for p in s.phases
+                }
+                for k in s.push_steps
+            }
+            for m in s.modes
+        }
+        for m in s.modes:  # the smallest over the pushed steps
+            for p in s.phases:
+                for d in s.direction_degs:
+                    by_phase[m.value][_key(p)][_key(d)] = min(
+                        by_moment[m.value][str(k)][_key(p)][_key(d)] for k in s.push_steps
+                    )
         fractions = {m: self.max_push_fraction(m) for m in s.modes}
         return {
             "robot": s.robot,
@@ -110,11 +152,28 @@ class SweepResult:
                 }
                 for m in s.modes
             },
-            "max_push_fraction_by_phase": by_phase,
+            "max_push_fraction_by_phase": by_phase,  # the smallest over the pushed steps
+            "max_push_fraction_by_moment": by_moment,  # step -> phase -> direction
+            "worst_moment": {
+                m.value: {
+                    _key(d): {"push_step": b.push_step, "phase": b.phase}
+                    for d, b in self.worst_moments(m).items()
+                }
+                for m in s.modes
+            },
+            "force_fraction": s.force_fraction,
+            # the survive/fall map (force_fraction set): the moments that fell, per direction
+            "falls": {
+                m.value: {
+                    _key(d): [{"push_step": b.push_step, "phase": b.phase} for b in cells]
+                    for d, cells in self.falls(m).items()
+                }
+                for m in s.modes
+            },
             # brackets that never saw a fall: the robot survives at least max_push_fraction
             "at_bracket_top": {
                 m.value: [
-                    {"direction_deg": b.direction_deg, "phase": b.phase}
+                    {"direction_deg": b.direction_deg, "push_step": b.push_step, "phase": b.phase}
                     for b in self.brackets
                     if b.step_adjustment is m and not b.fall_seen
                 ]
@@ -140,10 +199,13 @@ class SweepResult:
             "settings": {
                 **asdict(s),
                 "phases": list(s.phases),
+                "push_steps": list(s.push_steps),
                 "modes": [m.value for m in s.modes],
                 "direction_degs": list(s.direction_degs),
                 "bisection_steps": s.bisection_steps,
-                "stance_foot_during_push": "left" if s.push_step % 2 == 0 else "right",
+                "stance_foot_during_push": {
+                    str(k): "left" if k % 2 == 0 else "right" for k in s.push_steps
+                },
                 "body_weight_n": body_weight_n(s.robot),
                 "body_mass_kg": body_weight_n(s.robot) / GRAVITY_MPS2,
                 "survived": f"no fall until {s.post_push_s:g} s after the push ends",
@@ -152,6 +214,7 @@ class SweepResult:
             "map": [
                 {
                     "direction_deg": b.direction_deg,
+                    "push_step": b.push_step,
                     "phase": b.phase,
                     "step_adjustment": b.step_adjustment.value,
                     "max_push_fraction": b.survived_fraction,
@@ -166,6 +229,7 @@ class SweepResult:
             "random": [
                 {
                     "index": k,
+                    "push_step": s.random_push_step(k),
                     "direction_deg": r.push.direction_deg,
                     "phase": r.push.phase,
                     "force_fraction": r.push.force_fraction,
@@ -195,18 +259,19 @@ def run_sweep(
     """Run the map and the random protocol on `runner` (entered already); `progress()` is
     called once per finished simulation."""
     start = time.perf_counter()
-    tol = settings.bisection_tolerance
     brackets: dict[Hashable, Bracket] = {}
     for mode in settings.modes:
-        for phase in settings.phases:
-            for direction in settings.direction_degs:
-                brackets[("map", mode.value, phase, direction)] = Bracket(
-                    direction,
-                    phase,
-                    mode,
-                    survived_fraction=0.0,
-                    fell_fraction=settings.max_fraction,
-                )
+        for step in settings.push_steps:
+            for phase in settings.phases:
+                for direction in settings.direction_degs:
+                    brackets[("map", mode.value, step, phase, direction)] = Bracket(
+                        direction,
+                        phase,
+                        mode,
+                        survived_fraction=0.0,
+                        fell_fraction=settings.max_fraction,
+                        push_step=step,
+                    )
     pushes = random_pushes(settings.seed, settings.random_pushes, settings.random_max_fraction)
     in_flight: dict[Hashable, PushCase] = {}
 
@@ -214,15 +279,24 @@ def run_sweep(
         in_flight[tag] = case
         runner.submit(tag, case)
 
+    def submit_next(tag: Hashable, b: Bracket) -> None:
+        force = _next_force(settings, b)
+        if force is not None:
+            case = settings.case(b.direction_deg, b.phase, b.step_adjustment, force, b.push_step)
+            submit(tag, case)
+
     for tag, b in brackets.items():
-        if not b.done(tol):
-            submit(tag, settings.case(b.direction_deg, b.phase, b.step_adjustment, b.next_fraction))
+        submit_next(tag, b)
     for k, push in enumerate(pushes):
         for mode in settings.modes:
-            submit(
-                ("random", k, mode.value),
-                settings.case(push.direction_deg, push.phase, mode, push.force_fraction),
+            case = settings.case(
+                push.direction_deg,
+                push.phase,
+                mode,
+                push.force_fraction,
+                settings.random_push_step(k),
             )
+            submit(("random", k, mode.value), case)
 
     random_results: dict[tuple[int, str], CaseResult] = {}
     while in_flight:
@@ -238,11 +312,8 @@ def run_sweep(
         if progress is not None:
             progress()
         if tag[0] == "map":
-            b = brackets[tag] = brackets[tag].update(result)
-            if not b.done(tol):
-                submit(
-                    tag, settings.case(b.direction_deg, b.phase, b.step_adjustment, b.next_fraction)
-                )
+            brackets[tag] = brackets[tag].update(result)
+            submit_next(tag, brackets[tag])
         else:
             random_results[(tag[1], tag[2])] = result
     outcomes = tuple(
@@ -256,3 +327,13 @@ def run_sweep(
         executor=runner.name,
         wall_time_s=time.perf_counter() - start,
     )
+
+
+def _next_force(settings: SweepSettings, bracket: Bracket) -> float | None:
+    """The force of a cell's next simulation, None when the cell is done: the survive/fall
+    map's one push, or the bisection's next midpoint."""
+    if settings.force_fraction is not None:
+        return None if bracket.trials else settings.force_fraction
+    if bracket.done(settings.bisection_tolerance):
+        return None
+    return bracket.next_fraction

@@ -41,9 +41,10 @@ BONUS = {OFF: 0.0, LOCATION: 0.05, TIMING: 0.08}
 
 
 def _threshold(case: PushCase) -> float:
-    """The stand-in robot: strongest forward, weakest backward; moving the landing point adds
-    0.05, moving it and the step time 0.08."""
+    """The stand-in robot: strongest forward, weakest backward, 0.03 weaker on the right foot
+    (odd steps); moving the landing point adds 0.05, moving it and the step time 0.08."""
     base = 0.2 + 0.1 * math.cos(math.radians(case.direction_deg)) - 0.02 * case.phase
+    base -= 0.03 * (case.push_step % 2)
     return base + BONUS[case.step_adjustment]
 
 
@@ -81,10 +82,12 @@ def test_bisection_brackets_the_threshold_to_the_tolerance():
     with SerialRunner(_fake_simulate) as runner:
         result = run_sweep(SETTINGS, runner)
     assert SETTINGS.modes == (OFF, LOCATION, TIMING)  # the default: all three
-    assert len(result.brackets) == 4 * 2 * 3
-    assert [b.step_adjustment for b in result.brackets[::8]] == [OFF, LOCATION, TIMING]
+    assert SETTINGS.push_steps == (2, 3)  # the default: one step on each foot
+    assert len(result.brackets) == 4 * 2 * 2 * 3
+    assert [b.step_adjustment for b in result.brackets[::16]] == [OFF, LOCATION, TIMING]
+    assert [b.push_step for b in result.brackets[:16:8]] == [2, 3]
     for b in result.brackets:
-        case = SETTINGS.case(b.direction_deg, b.phase, b.step_adjustment, 0.0)
+        case = SETTINGS.case(b.direction_deg, b.phase, b.step_adjustment, 0.0, b.push_step)
         assert b.survived_fraction <= _threshold(case) < b.fell_fraction
         assert b.fell_fraction - b.survived_fraction <= SETTINGS.bisection_tolerance
         assert len(b.trials) == SETTINGS.bisection_steps == 6  # 0.6 / 2^6 < 0.01
@@ -93,10 +96,18 @@ def test_bisection_brackets_the_threshold_to_the_tolerance():
     assert summary["modes"] == ["off", "location", "timing"]
     fractions = summary["max_push_fraction"]
     assert set(fractions) == {"off", "location", "timing"}
-    # the smallest over the moments: phase 0.7 is the weaker one here
-    assert fractions["location"]["0"] == pytest.approx(0.3 + 0.05 - 0.014, abs=0.01)
-    assert fractions["timing"]["0"] == pytest.approx(0.3 + 0.08 - 0.014, abs=0.01)
-    assert fractions["off"]["180"] == pytest.approx(0.1 - 0.014, abs=0.01)
+    # the smallest over the moments: phase 0.7 of step 3 (right foot) is the weakest here
+    assert fractions["location"]["0"] == pytest.approx(0.3 + 0.05 - 0.014 - 0.03, abs=0.01)
+    assert fractions["timing"]["0"] == pytest.approx(0.3 + 0.08 - 0.014 - 0.03, abs=0.01)
+    assert fractions["off"]["180"] == pytest.approx(0.1 - 0.014 - 0.03, abs=0.01)
+    for mode in ("off", "location", "timing"):
+        for d in ("0", "90", "180", "270"):
+            assert summary["worst_moment"][mode][d] == {"push_step": 3, "phase": 0.7}
+        by_moment = summary["max_push_fraction_by_moment"][mode]
+        assert set(by_moment) == {"2", "3"}
+        assert by_moment["3"]["0.7"]["90"] == fractions[mode]["90"] < by_moment["2"]["0.7"]["90"]
+        assert summary["max_push_fraction_by_phase"][mode]["0.2"] == by_moment["3"]["0.2"]
+        assert summary["falls"][mode] == {"0": [], "90": [], "180": [], "270": []}  # bisected
     assert fractions["off"]["90"] < fractions["location"]["90"] < fractions["timing"]["90"]
     assert result.max_push_fraction(LOCATION)[90.0] == fractions["location"]["90"]
     assert result.max_push_fraction(True) == result.max_push_fraction("on")  # on = location
@@ -105,7 +116,33 @@ def test_bisection_brackets_the_threshold_to_the_tolerance():
         assert set(summary["max_push_fraction_by_phase"][mode]) == {"0.2", "0.7"}
     rates = summary["random_survival_rate"]
     assert 0 <= rates["off"] <= rates["location"] <= rates["timing"] <= 1
-    assert result.to_json()["run"]["simulations"] == SETTINGS.simulations == 4 * 2 * 3 * 6 + 3 * 20
+    n_sims = 4 * 2 * 2 * 3 * 6 + 3 * 20
+    assert result.to_json()["run"]["simulations"] == SETTINGS.simulations == n_sims
+    assert {r["push_step"] for r in result.to_json()["random"]} == {2, 3}  # both feet
+
+
+def test_a_survive_or_fall_map_pushes_each_moment_once_and_lists_the_falls():
+    # the stand-in's threshold to the left (90 deg) with location: 0.25 - 0.02 phase
+    # - 0.03 on the right foot; a push of 0.23 falls only on the right foot late in the step
+    settings = SweepSettings(
+        directions=4, phases=(0.0, 0.5, 0.9), modes=("location",), random_pushes=0,
+        force_fraction=0.23,
+    )  # fmt: skip
+    assert settings.simulations == 4 * 3 * 2
+    with _ShuffledRunner(seed=1) as runner:
+        result = run_sweep(settings, runner)
+    assert all(len(b.trials) == 1 for b in result.brackets)
+    assert {t.case.force_fraction for b in result.brackets for t in b.trials} == {0.23}
+    summary = result.to_json()["summary"]
+    assert summary["force_fraction"] == 0.23
+    falls = summary["falls"]["location"]
+    # 90 deg: 0.25 - 0.03 - 0.02 p < 0.23 for every phase on step 3; 180 deg falls everywhere
+    assert falls["90"] == [{"push_step": 3, "phase": p} for p in (0.0, 0.5, 0.9)]
+    assert falls["0"] == [] and len(falls["180"]) == 6
+    assert summary["max_push_fraction"]["location"]["0"] == 0.23
+    assert summary["max_push_fraction"]["location"]["90"] == 0.0
+    text = _format_summary(summary)
+    assert "location, 90 deg: step 3 0 %, step 3 50 %, step 3 90 %" in text, text
 
 
 def test_numbers_do_not_depend_on_the_completion_order():
@@ -124,12 +161,16 @@ def test_numbers_do_not_depend_on_the_completion_order():
 
 
 def test_a_bracket_that_never_falls_is_reported():
-    settings = SweepSettings(directions=1, phases=(0.45,), random_pushes=0, max_fraction=0.05)
+    settings = SweepSettings(
+        directions=1, phases=(0.45,), push_steps=(2,), random_pushes=0, max_fraction=0.05
+    )
     with SerialRunner(_fake_simulate) as runner:
         sweep = run_sweep(settings, runner).to_json()
     # 0 deg holds 0.3 and more in every mode: no bracket sees a fall
     for mode in ("off", "location", "timing"):
-        assert sweep["summary"]["at_bracket_top"][mode] == [{"direction_deg": 0.0, "phase": 0.45}]
+        assert sweep["summary"]["at_bracket_top"][mode] == [
+            {"direction_deg": 0.0, "push_step": 2, "phase": 0.45}
+        ]
     assert [b["min_fall_fraction"] for b in sweep["map"]] == [None, None, None]
     assert sweep["summary"]["random_survival_rate"] == {
         "off": None,
@@ -146,11 +187,11 @@ def test_a_sweep_of_chosen_modes_reports_each_of_them(tmp_path):
         directions=2, phases=(0.2, 0.7), random_pushes=30, modes=("off", "timing")
     )
     assert settings.modes == (OFF, TIMING)
-    assert settings.simulations == 2 * 2 * 2 * 6 + 2 * 30
+    assert settings.simulations == 2 * 2 * 2 * 2 * 6 + 2 * 30
     with _ShuffledRunner(seed=1) as runner:
         result = run_sweep(settings, runner)
     sweep = result.to_json()
-    assert sweep["schema_version"] == SCHEMA_VERSION == 2
+    assert sweep["schema_version"] == SCHEMA_VERSION == 3
     assert sweep["modes"] == sweep["settings"]["modes"] == ["off", "timing"]
     summary = sweep["summary"]
     for key in ("max_push_fraction", "max_push_velocity_mps", "max_push_fraction_by_phase"):
@@ -177,10 +218,13 @@ def test_a_sweep_of_chosen_modes_reports_each_of_them(tmp_path):
     # the terminal table: one column per mode
     table = _format_summary(summary).splitlines()
     assert table[1].split() == ["direction", "off", "timing"]
-    assert table[2].split()[:2] == ["0", "deg"] and len(table[2].split()) == 2 + 2 * 3
+    # per mode: fraction, (velocity m/s), and the worst moment "step 3 70 %"
+    assert table[2].split()[:2] == ["0", "deg"] and len(table[2].split()) == 2 + 2 * 7
+    assert table[2].split()[5:9] == ["step", "3", "70", "%"]
     assert f"off {100 * rates['off']:.0f} %, timing {100 * rates['timing']:.0f} %" in table[-1]
     paths = write_sweep_figures(json.loads(json.dumps(sweep)), tmp_path)
-    assert [p.name for p in paths] == ["push_sweep_polar.png", "push_sweep_random.png"]
+    names = ["push_sweep_polar.png", "push_sweep_cycle.png", "push_sweep_random.png"]
+    assert [p.name for p in paths] == names
     assert all(p.stat().st_size > 10_000 for p in paths)
 
 
@@ -292,7 +336,7 @@ def test_tiny_sweep_writes_the_json_schema_and_figures(pool_sweep):
     for mode in ("location", "timing"):
         assert min(summary["max_push_fraction"][mode].values()) >= 0.1, mode
     assert sweep["run"]["simulations"] == 6 * 2 + 3
-    for name in ("push_sweep_polar.png", "push_sweep_random.png"):
+    for name in ("push_sweep_polar.png", "push_sweep_cycle.png", "push_sweep_random.png"):
         assert (pool_sweep / name).stat().st_size > 10_000
 
 
