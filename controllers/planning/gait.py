@@ -118,6 +118,11 @@ class GaitScheduler:
             landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
         )
 
+    @property
+    def plan(self) -> DcmPlan | None:
+        """The DCM plan of the current step (None in double support)."""
+        return self._plan if self.phase == "single_support" else None
+
     # -- phases ---------------------------------------------------------------------------
     def reset(self, t_s: float, p_feet_world: dict[str, np.ndarray]) -> None:
         """Standing on both feet at `t_s`, DCM at rest between them."""
