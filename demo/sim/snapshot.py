@@ -156,6 +156,14 @@ class Snapshot:
     series: PlotSeries
     counters: Counters
     events: tuple[SimEvent, ...]  # the most recent events, oldest first
+    # where the swing foot could land and still return the DCM (controllers.capture), and its
+    # distance to the reachable region (0: they meet; > 0: a fall is expected)
+    capture_region_world: np.ndarray | None = None
+    capture_gap_m: float = 0.0
+
+    @property
+    def fall_expected(self) -> bool:
+        return self.capture_gap_m > 0.0
 
 
 def plot_row(output, t_s: float) -> tuple[float, ...]:

@@ -7,6 +7,7 @@ import time
 import mujoco
 import numpy as np
 
+from dcm_stepping.controllers.capture.capture_check import check_capture
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,
@@ -70,7 +71,7 @@ def build_snapshot(
         dcm = dcm_desired = cop = cop_desired = frozen(com[:2])
         feet = _feet_from_data(sim)
         phase, swing_side, footprints, adjustment = "stand", None, np.zeros((0, 2)), None
-        region = None
+        region, capture = None, None
         dcm_error_m, qp_solved = 0.0, True
         problem = controller.hierarchy.describe()
     else:
@@ -81,6 +82,7 @@ def build_snapshot(
         feet = {side: frozen(p) for side, p in output.p_feet_world.items()}
         phase, swing_side, adjustment = gait.phase, gait.swing_side, gait.adjustment
         region = gait.region
+        capture = check_capture(controller.gait, gait, output.dcm_world)
         footprints = (
             gait.footprints_world if gait.footprints_world is not None else np.zeros((0, 2))
         )
@@ -131,4 +133,6 @@ def build_snapshot(
         series=series,
         counters=counters,
         events=events,
+        capture_region_world=None if capture is None else frozen(capture.region.vertices_world),
+        capture_gap_m=0.0 if capture is None else capture.gap_m,
     )

@@ -33,7 +33,10 @@ COLORS = {
     "push": (230, 40, 40),
     "drag": (250, 200, 30),
     "reachable": (245, 140, 20),
+    "capture": (30, 170, 60),  # where landing returns the DCM, meeting the reachable region
+    "capture_lost": (220, 30, 30),  # ... not meeting it: a fall is expected
 }
+POINT_REGION_HALF_M = 0.015  # a point foot's capture region (a point, a segment) drawn this wide
 REGION_HEIGHT_M = 0.003
 
 
@@ -42,6 +45,15 @@ def region_segments(vertices_world: np.ndarray) -> np.ndarray:
     k = len(vertices_world)
     points = np.column_stack((vertices_world, np.full(k, REGION_HEIGHT_M)))
     return np.stack((points, np.roll(points, -1, axis=0)), axis=1).astype(np.float32)
+
+
+def capture_outline(vertices_world: np.ndarray) -> np.ndarray:
+    """The capture region's outline; a point or a segment (a point foot) as a small box."""
+    if len(vertices_world) >= 3:
+        return region_segments(vertices_world)
+    lo = vertices_world.min(axis=0) - POINT_REGION_HALF_M
+    hi = vertices_world.max(axis=0) + POINT_REGION_HALF_M
+    return region_segments(np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]]))
 
 
 def mujoco_mesh(model: mujoco.MjModel, mesh_id: int) -> trimesh.Trimesh:
@@ -170,6 +182,14 @@ class SceneView:
             thickness=0.008,
             visible=False,
         )
+        self.capture = scene.add_line_segments(  # where landing returns the DCM (Eq. 6-7)
+            "/footprints/capture",
+            np.zeros((1, 2, 3), dtype=np.float32),
+            COLORS["capture"],
+            thickness=0.008,
+            visible=False,
+        )
+        self.capture_lost = False
         self.com = scene.add_icosphere("/markers/com", 0.045, COLORS["com"])
         self.dcm = scene.add_icosphere("/markers/dcm", 0.035, COLORS["dcm"])
         self.dcm_desired = scene.add_icosphere("/markers/dcm_desired", 0.035, COLORS["dcm_desired"])
@@ -248,6 +268,14 @@ class SceneView:
         if region is not None:
             self.region.points = region_segments(region)
         self.region.visible = region is not None
+        capture = snapshot.capture_region_world
+        if capture is not None:
+            self.capture.points = capture_outline(capture)
+            if snapshot.fall_expected != self.capture_lost:
+                self.capture_lost = snapshot.fall_expected
+                color = COLORS["capture_lost" if self.capture_lost else "capture"]
+                self.capture.colors = np.array(color, dtype=np.uint8)
+        self.capture.visible = capture is not None
         self.com.position = snapshot.com_world
         self.dcm.position = (*snapshot.dcm_world, MARKER_HEIGHT_M)
         self.dcm_desired.position = (*snapshot.dcm_desired_world, MARKER_HEIGHT_M)

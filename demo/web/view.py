@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -68,6 +69,8 @@ def status_html(s: Snapshot, who: str = "") -> str:
         f"{who}{html.escape(s.robot_title)} &middot; preset <i>{html.escape(s.scenario)}</i>",
         f"{phase} &middot; DCM error {100 * s.dcm_error_m:.1f} cm &middot; controller {controller}",
     )
+    if s.fall_expected:  # the capture region and the reachable region do not meet
+        lines = (*lines[:3], f'{phase} &middot; <b style="color: #d9480f">{FALL_EXPECTED}</b>')
     rows = "".join(f'<div style="{_LINE_STYLE}">{line}</div>' for line in lines)
     return f'<div style="{_BOX_STYLE}">{rows}</div>'
 

@@ -1,0 +1,76 @@
+"""The capture region on the page: a push the controller cannot recover shows "a fall is
+expected" on the status line before the robot falls; the paper's push, which it recovers, never
+does (headless Chromium; skipped without it)."""
+
+from __future__ import annotations
+
+import pytest
+from browser_page import UI_TIMEOUT_MS, Page, chromium
+
+from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
+from dcm_stepping.demo.sim import commands as cmd
+
+PUSH_DIRECTION_DEG = 90.0  # to the robot's left
+PUSH_S = 0.3
+
+
+@pytest.fixture(scope="module")
+def app():
+    from dcm_stepping.demo.web.app import DemoApp
+
+    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
+    demo.start()
+    yield demo
+    demo.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app):
+    for browser in chromium():
+        p = Page(browser, app.url)
+        yield p
+        p.page.close()
+
+
+def wait(app, predicate, timeout_s: float = 60.0):
+    snapshot = app.sim.wait_for(predicate, timeout_s)
+    assert snapshot is not None, "the expected state was not published in time"
+    return snapshot
+
+
+def push_as_a_step_begins(app, swing_side: str, force_fraction: float):
+    """A fresh walk, pushed to the left as a step with `swing_side` swinging begins (after four
+    steps of walking); the snapshot of that step's start."""
+    resets = app.sim.latest().counters.resets
+    assert app.sim.submit(cmd.LoadScenario("walk")).accepted
+    wait(app, lambda s: s.counters.resets > resets and s.scenario == "walk")
+    before = wait(app, lambda s: s.steps >= 4 and s.swing_side not in (None, swing_side))
+    start = wait(app, lambda s: s.steps > before.steps and s.swing_side == swing_side)
+    push = cmd.ApplyPush(force_fraction * start.body_weight_n, PUSH_DIRECTION_DEG, PUSH_S)
+    assert app.sim.submit(push).accepted
+    return start
+
+
+def test_a_push_that_cannot_be_recovered_shows_fall_expected_before_the_fall(app, page):
+    # on the left foot, pushed to the left: the right foot would have to cross the left one
+    start = push_as_a_step_begins(app, "right", 0.15)
+    page.page.get_by_text(FALL_EXPECTED).first.wait_for(timeout=UI_TIMEOUT_MS)
+    shown = app.sim.latest()
+    assert shown.counters.falls == start.counters.falls, "the fall came before the warning"
+    fell = wait(app, lambda s: s.counters.falls > start.counters.falls, timeout_s=60)
+    assert fell.t_s > shown.t_s
+
+
+def test_the_papers_push_recovered_never_shows_fall_expected(app, page):
+    # on the right foot, pushed to the left, early in the step: the paper's experiment A
+    start = push_as_a_step_begins(app, "left", 0.1)
+    expected = []
+
+    def recovered(s) -> bool:
+        expected.append(s.fall_expected)
+        return s.t_s > start.t_s + 3.0
+
+    end = wait(app, recovered, timeout_s=90)
+    assert end.counters.falls == start.counters.falls
+    assert not any(expected), f"{sum(expected)} of {len(expected)} snapshots expected a fall"
+    assert page.page.get_by_text(FALL_EXPECTED).count() == 0
