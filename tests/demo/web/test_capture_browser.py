@@ -58,7 +58,8 @@ def test_a_push_that_cannot_be_recovered_shows_fall_expected_before_the_fall(app
     shown = app.sim.latest()
     assert shown.counters.falls == start.counters.falls, "the fall came before the warning"
     fell = wait(app, lambda s: s.counters.falls > start.counters.falls, timeout_s=60)
-    assert fell.t_s > shown.t_s
+    fall = [e for e in fell.events if e.kind == "fall"][-1]  # the robot is reset after it
+    assert fall.t_s > shown.t_s > start.t_s
 
 
 def test_the_papers_push_recovered_never_shows_fall_expected(app, page):
@@ -66,11 +67,11 @@ def test_the_papers_push_recovered_never_shows_fall_expected(app, page):
     start = push_as_a_step_begins(app, "left", 0.1)
     expected = []
 
-    def recovered(s) -> bool:
+    def recovered_or_fell(s) -> bool:
         expected.append(s.fall_expected)
-        return s.t_s > start.t_s + 3.0
+        return s.t_s > start.t_s + 3.0 or s.counters.falls > start.counters.falls
 
-    end = wait(app, recovered, timeout_s=90)
-    assert end.counters.falls == start.counters.falls
+    end = wait(app, recovered_or_fell, timeout_s=240)  # a busy machine runs it slowly
+    assert end.counters.falls == start.counters.falls, [e.message for e in end.events]
     assert not any(expected), f"{sum(expected)} of {len(expected)} snapshots expected a fall"
     assert page.page.get_by_text(FALL_EXPECTED).count() == 0
