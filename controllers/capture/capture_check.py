@@ -35,8 +35,8 @@ def check_capture(
     gait: GaitScheduler, reference: GaitReference, dcm_measured_world
 ) -> CaptureCheck | None:
     """The capture check of a single-support tick (None in double support). The region is
-    for the step time now, or over the step times the timing mode allows at this instant;
-    without a reachable bound the two always meet."""
+    for the step time now, or over the step times the timing mode allows at this instant.
+    Without a reachable bound, or with step adjustment off, no fall is expected from it."""
     plan = gait.plan
     if plan is None or reference.phase != "single_support" or plan.n_steps < 1:
         return None
@@ -60,6 +60,6 @@ def check_capture(
         gait.parameters.step_duration_s,
     )
     reachable = reference.region
-    if reachable is None:
-        return CaptureCheck(region, 0.0)
+    if reachable is None or adjustment is None or not adjustment.mode:
+        return CaptureCheck(region, 0.0)  # off: the foot lands on the plan, nothing to expect
     return CaptureCheck(region, polygon_gap_m(region.vertices_world, reachable.vertices_world))

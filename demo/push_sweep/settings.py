@@ -14,7 +14,8 @@ if TYPE_CHECKING:
 
 DEFAULT_PHASES = tuple(k / 20 for k in range(20))  # every 5 % of the step
 DEFAULT_PUSH_STEPS = (2, 3)  # two consecutive steps: on the left foot, then on the right
-DEFAULT_MODES = tuple(StepAdjustmentMode)  # off, location (the paper), timing
+# off, location (the paper), timing; location-qp (timing's QP, T frozen) on request (--modes)
+DEFAULT_MODES = tuple(StepAdjustmentMode)[:3]
 MODE_NAMES = ", ".join(m.value for m in StepAdjustmentMode) + " (on = location)"
 
 
