@@ -149,7 +149,7 @@ def plot_cycle_map(sweep: dict, path: Path) -> Path:
     fig, axes = plt.subplots(
         1, len(modes), figsize=(max(width_in, 6.0), 1.5 + 0.16 * len(rows)), squeeze=False
     )
-    for ax, mode in zip(axes[0], modes, strict=True):
+    for k, (ax, mode) in enumerate(zip(axes[0], modes, strict=True)):
         grid = np.array([[by_moment[mode][k][ph][d] for d in directions] for k, ph in rows])
         image = ax.imshow(
             grid,
@@ -164,7 +164,8 @@ def plot_cycle_map(sweep: dict, path: Path) -> Path:
         ax.set_xticks(range(len(directions)), [f"{d}" for d in directions], fontsize=7)
         ax.set_xlabel("push direction (deg; 90 = left)", fontsize=8)
         ticks = [j for j, (_, ph) in enumerate(rows) if float(ph) in (0.0, 0.5)]
-        ax.set_yticks(ticks, [f"step {rows[j][0]}, {100 * float(rows[j][1]):g} %" for j in ticks])
+        labels = [f"step {rows[j][0]}, {100 * float(rows[j][1]):g} %" for j in ticks]
+        ax.set_yticks(ticks, labels if k == 0 else [])  # the moments, on the first panel
         ax.tick_params(axis="y", labelsize=7)
         for j in range(1, len(steps)):
             ax.axhline(j * len(phases) - 0.5, color="k", lw=0.8)
@@ -180,6 +181,7 @@ def plot_cycle_map(sweep: dict, path: Path) -> Path:
         f"{settings['push_duration_s']:g} s pushes; stance foot: "
         + ", ".join(f"step {k} {side}" for k, side in stance.items()),
         fontsize=9,
+        y=1.04,  # above the panels' titles (saved with a tight box)
     )
     fig.savefig(path, dpi=120, bbox_inches="tight")
     plt.close(fig)
