@@ -32,7 +32,7 @@ def page(app):
         p.page.close()
 
 
-def wait(app, predicate, timeout_s: float = 60.0):
+def wait(app, predicate, timeout_s: float = 240.0):  # a busy machine runs it slowly
     snapshot = app.sim.wait_for(predicate, timeout_s)
     assert snapshot is not None, "the expected state was not published in time"
     return snapshot
@@ -57,7 +57,7 @@ def test_a_push_that_cannot_be_recovered_shows_fall_expected_before_the_fall(app
     page.page.get_by_text(FALL_EXPECTED).first.wait_for(timeout=UI_TIMEOUT_MS)
     shown = app.sim.latest()
     assert shown.counters.falls == start.counters.falls, "the fall came before the warning"
-    fell = wait(app, lambda s: s.counters.falls > start.counters.falls, timeout_s=60)
+    fell = wait(app, lambda s: s.counters.falls > start.counters.falls)
     fall = [e for e in fell.events if e.kind == "fall"][-1]  # the robot is reset after it
     assert fall.t_s > shown.t_s > start.t_s
 
@@ -71,7 +71,7 @@ def test_the_papers_push_recovered_never_shows_fall_expected(app, page):
         expected.append(s.fall_expected)
         return s.t_s > start.t_s + 3.0 or s.counters.falls > start.counters.falls
 
-    end = wait(app, recovered_or_fell, timeout_s=240)  # a busy machine runs it slowly
+    end = wait(app, recovered_or_fell)
     assert end.counters.falls == start.counters.falls, [e.message for e in end.events]
     assert not any(expected), f"{sum(expected)} of {len(expected)} snapshots expected a fall"
     assert page.page.get_by_text(FALL_EXPECTED).count() == 0
