@@ -9,6 +9,7 @@ from browser_page import UI_TIMEOUT_MS, Page, chromium
 
 from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
 from dcm_stepping.demo.sim import commands as cmd
+from dcm_stepping.demo.web.view import status_html
 
 PUSH_DIRECTION_DEG = 90.0  # to the robot's left
 PUSH_S = 0.3
@@ -52,14 +53,22 @@ def push_as_a_step_begins(app, swing_side: str, force_fraction: float):
 
 
 def test_a_push_that_cannot_be_recovered_shows_fall_expected_before_the_fall(app, page):
-    # on the left foot, pushed to the left: the right foot would have to cross the left one
-    start = push_as_a_step_begins(app, "right", 0.15)
-    page.page.get_by_text(FALL_EXPECTED).first.wait_for(timeout=UI_TIMEOUT_MS)
-    shown = app.sim.latest()
-    assert shown.counters.falls == start.counters.falls, "the fall came before the warning"
-    fell = wait(app, lambda s: s.counters.falls > start.counters.falls)
-    fall = [e for e in fell.events if e.kind == "fall"][-1]  # the robot is reset after it
-    assert fall.t_s > shown.t_s > start.t_s
+    # on the left foot, pushed to the left: the right foot would have to cross the left one;
+    # at a quarter of real time, so that a busy page shows the warning before the fall
+    assert app.sim.submit(cmd.SetSpeed(0.25)).accepted
+    try:
+        start = push_as_a_step_begins(app, "right", 0.15)
+        warned = wait(app, lambda s: s.fall_expected or s.counters.falls > start.counters.falls)
+        assert warned.fall_expected, "the robot fell without a warning"
+        assert FALL_EXPECTED in status_html(warned)
+        page.page.get_by_text(FALL_EXPECTED).first.wait_for(timeout=UI_TIMEOUT_MS)
+        shown = app.sim.latest()
+        assert shown.counters.falls == start.counters.falls, "the page warned after the fall"
+        fell = wait(app, lambda s: s.counters.falls > start.counters.falls)
+        fall = [e for e in fell.events if e.kind == "fall"][-1]  # the robot is reset after it
+        assert fall.t_s > shown.t_s > warned.t_s > start.t_s
+    finally:
+        assert app.sim.submit(cmd.SetSpeed(1.0)).accepted
 
 
 def test_the_papers_push_recovered_never_shows_fall_expected(app, page):
