@@ -1,7 +1,7 @@
 """The command line: `dcm-stepping` (also `python -m dcm_stepping.demo`).
 
-The contract (DESIGN.md): `serve` (the default), `robots`, `scenario`, `bench`, `push-sweep`,
-`soak`. Each subcommand is registered by the module that implements it.
+The contract (DESIGN.md): `serve` (the default), `robots`, `scenario`, `compare`, `bench`,
+`push-sweep`, `soak`. Each subcommand is registered by the module that implements it.
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ def build_parser() -> argparse.ArgumentParser:
     from dcm_stepping.demo.cli import serve as serve_cli
 
     scenario_cli.add_parser(sub)
+    from dcm_stepping.demo.cli import compare as compare_cli
+
+    compare_cli.add_parser(sub)
     from dcm_stepping.demo.cli import bench as bench_cli
 
     bench_cli.add_parser(sub)
