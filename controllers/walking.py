@@ -92,6 +92,7 @@ class ControlOutput:
     p_feet_world: dict[str, np.ndarray]
     hid: HidResult
     timing: TickTiming
+    v_com_world: np.ndarray | None = None  # (3,): x' of Eq. 2
 
     @property
     def dcm_error_m(self) -> float:
@@ -237,4 +238,5 @@ class WalkingController:
             p_feet_world=p_feet,
             hid=result,
             timing=timing,
+            v_com_world=v_com,
         )
