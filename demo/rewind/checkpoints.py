@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from dcm_stepping.controllers.walking import WalkingController
 from dcm_stepping.demo.sim.simulation import Push, Simulation
 
 CHECKPOINT_PERIOD_S = 0.1  # simulated time between two checkpoints
@@ -146,8 +147,8 @@ class CheckpointRing:
         """A checkpoint when `period_s` has passed since the last one of this run."""
         if run != self._run:
             self._run, self._next_s = run, -np.inf
-        if sim.t_s < self._next_s:
-            return False
+        if sim.t_s < self._next_s or not isinstance(sim.controller, WalkingController):
+            return False  # a controller of a test or an experiment: nothing to restore it from
         self._ring.append(take_checkpoint(sim, run))
         self._next_s = sim.t_s + self.period_s - 1e-9
         return True

@@ -44,6 +44,7 @@ class ApplyPush:
     force_n: float
     direction_deg: float
     duration_s: float
+    start_s: float | None = None  # simulated time it starts (now if None or past): the twin view
 
 
 @dataclass(frozen=True)
@@ -93,6 +94,15 @@ class SetPaused:
 
 
 @dataclass(frozen=True)
+class TryAgainFrom:
+    """Go back to instant `t_s` of run `run` (the snapshot's `counters.resets`) and run on from
+    it with the settings as they are now (`demo.rewind.checkpoints`)."""
+
+    run: int
+    t_s: float
+
+
+@dataclass(frozen=True)
 class SingleStep:
     """Pause (if running) and advance `ticks` control ticks."""
 
@@ -110,6 +120,7 @@ Command = (
     | SetSpeed
     | SetPaused
     | SingleStep
+    | TryAgainFrom
 )
 COMMAND_TYPES = (
     SetParameter,
@@ -122,6 +133,7 @@ COMMAND_TYPES = (
     SetSpeed,
     SetPaused,
     SingleStep,
+    TryAgainFrom,
 )
 
 
@@ -196,7 +208,8 @@ def validate(
         )
         duration = _number("push duration", command.duration_s, *PUSH_DURATION_RANGE_S, "s")
         direction = _number("push direction", command.direction_deg, -1e6, 1e6, "deg")
-        return ApplyPush(force, (direction + 180.0) % 360.0 - 180.0, duration)
+        start = None if command.start_s is None else _number("push start", command.start_s, 0, 1e9)
+        return ApplyPush(force, (direction + 180.0) % 360.0 - 180.0, duration, start)
     if isinstance(command, SwitchRobot):
         return SwitchRobot(_name("robot", command.robot, tuple(sorted(ROBOTS))))
     if isinstance(command, LoadScenario):
@@ -216,4 +229,8 @@ def validate(
         if not 1 <= command.ticks <= SINGLE_STEP_MAX_TICKS:
             raise CommandRefused(f"single step must be 1 to {SINGLE_STEP_MAX_TICKS} ticks")
         return command
+    if isinstance(command, TryAgainFrom):
+        if isinstance(command.run, bool) or not isinstance(command.run, int) or command.run < 0:
+            raise CommandRefused(f"try again: run must be a count >= 0, got {command.run!r}")
+        return TryAgainFrom(command.run, _number("try again: time", command.t_s, 0, 1e9, "s"))
     return command  # Reset

@@ -17,6 +17,7 @@ from collections import deque
 from dataclasses import replace
 
 from dcm_stepping.controllers.hid.hierarchy import get_preset
+from dcm_stepping.demo.rewind.checkpoints import CheckpointRing, RewindRefused, rewind_to
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.faults import FaultInjector, InjectFault
 from dcm_stepping.demo.sim.simulation import FallCheck, Push, check_state
@@ -55,6 +56,7 @@ class SimRunner:
         self.restarts = 0  # bumps whenever the simulation is rebuilt (the clock jumps back)
         self.faults = FaultInjector()
         self._qp_failed_ticks, self._next_qp_event_s = 0, 0.0
+        self.checkpoints = CheckpointRing()  # "try again from here" (demo.rewind)
         self.sim = factory(setup)
         self._start_run()
 
@@ -93,6 +95,7 @@ class SimRunner:
         self._controller_ticks += 1
         self._run_ticks += 1
         self._count(ticks=1)
+        self.checkpoints.maybe_take(self.sim, self.counters.resets)
         self._check_qp(report.t_s, report.output)
         if report.fall.fell:
             self._on_fall(report.t_s, report.fall)
@@ -180,10 +183,11 @@ class SimRunner:
             controller.set_parameters(**{command.name: command.value})
             self.setup = replace(self.setup, parameters=controller.parameters)
         elif isinstance(command, cmd.ApplyPush):
-            self.sim.push(
-                Push(command.force_n, command.direction_deg, self.sim.t_s, command.duration_s)
-            )
+            start = max(self.sim.t_s, command.start_s or 0.0)
+            self.sim.push(Push(command.force_n, command.direction_deg, start, command.duration_s))
             self._count(pushes=1)
+        elif isinstance(command, cmd.TryAgainFrom):
+            self.try_again_from(command.run, command.t_s)
         elif isinstance(command, cmd.Reset):
             self.restart()
         elif isinstance(command, cmd.SwitchRobot):
@@ -192,10 +196,12 @@ class SimRunner:
                 self.setup = RunSetup(command.robot, self.setup.parameters, hierarchy, "custom")
             else:  # another robot: its own gait defaults and start (its spec)
                 self.setup = robot_setup(command.robot)
+            self.checkpoints.clear()  # another robot: its instants cannot be restored
             self.restart()
             self.event("info", f"robot: {self.sim.models.spec.title}")
         elif isinstance(command, cmd.LoadScenario):
             self.setup = preset_setup(command.name)
+            self.checkpoints.clear()
             self.restart()
             self.event("info", f"preset: {WEB_PRESETS[command.name].title}")
         elif isinstance(command, (cmd.SetHierarchyPreset, cmd.SetTaskRank)):
@@ -209,6 +215,26 @@ class SimRunner:
         elif isinstance(command, cmd.SingleStep):
             self.paused = True
             self.pending_ticks = min(self.pending_ticks + command.ticks, cmd.SINGLE_STEP_MAX_TICKS)
+
+    def try_again_from(self, run: int, t_s: float) -> None:
+        """Back to `t_s` of `run` (MuJoCo's and the controller's state), with the settings as
+        they are now, as a new run; an instant not kept is refused with the kept window."""
+        try:
+            checkpoint = self.checkpoints.at_or_before(run, t_s)
+        except RewindRefused as error:
+            raise cmd.CommandRefused(f"try again from here: {error}") from None
+        try:
+            rewind_to(self.sim, checkpoint, t_s)
+        except RewindRefused as error:
+            raise cmd.CommandRefused(f"try again from here: {error}") from None
+        controller = self.sim.controller
+        controller.gait.parameters = self.setup.parameters
+        controller.set_hierarchy(self.setup.hierarchy)
+        self._count(resets=1)
+        self._run_ticks = 0
+        self._plot.clear()
+        self._last_output, self._last_push_force = None, None
+        self.event("info", f"trying again from t = {self.sim.t_s:.2f} s with the settings of now")
 
     def recover(self, error: Exception) -> None:
         """An error outside the step (the thread's own code): count, report, reset."""

@@ -156,6 +156,7 @@ class Snapshot:
     series: PlotSeries
     counters: Counters
     events: tuple[SimEvent, ...]  # the most recent events, oldest first
+    equations: object = None  # demo.lessons.equations.LiveEquations of the last tick, or None
 
 
 def plot_row(output, t_s: float) -> tuple[float, ...]:

@@ -7,6 +7,7 @@ import time
 import mujoco
 import numpy as np
 
+from dcm_stepping.demo.lessons.equations import live_equations
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,
@@ -131,4 +132,7 @@ def build_snapshot(
         series=series,
         counters=counters,
         events=events,
+        equations=None
+        if output is None or output.v_com_world is None
+        else live_equations(output, controller.omega, controller.parameters.dcm_gain_per_s),
     )
