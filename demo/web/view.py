@@ -18,6 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.demo.lessons.panel import EquationPanel
+from dcm_stepping.demo.rewind.history import SnapshotHistory
+from dcm_stepping.demo.rewind.panel import RewindPanel
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -136,6 +139,10 @@ class ClientView:
             self.plots = DcmPlots(gui)
         with tabs.add_tab("Learn"):
             topic = self._add_teaching(gui)
+        self.history = SnapshotHistory()  # the last 25 s shown, to rewind (demo.rewind)
+        with tabs.add_tab("Rewind"):
+            self.rewind = RewindPanel(gui, sim, self.history, read_only)
+            self.equations = EquationPanel(gui)
         # what a viewer may still change: its own page's topic and camera (viser's uuids)
         self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
         self.scene = SceneView(client)
@@ -156,8 +163,12 @@ class ClientView:
         return topic
 
     def frame(self) -> bool:
-        """Move the scene to the latest snapshot (a robot switch redraws it); True if sent."""
-        snapshot = self.sim.latest()
+        """Move the scene to the latest snapshot, or the rewound one (a robot switch redraws
+        it); True if sent."""
+        latest = self.sim.latest()
+        self.history.add(latest)
+        self.rewind.advance()
+        snapshot = self.rewind.shown() or latest
         if snapshot.robot != self.scene.robot_name:
             models = self._models(snapshot.robot)
             foot = models.spec.feet[0]
@@ -179,7 +190,10 @@ class ClientView:
 
     def slow_update(self) -> None:
         snapshot = self.sim.latest()
-        self.plots.update(snapshot.series)
+        shown = self.rewind.shown()
+        self.plots.update((shown or snapshot).series)  # rewound: the window up to that instant
+        label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
+        self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
         self.status.content = status_html(snapshot, self.who)
         for event in snapshot.events:

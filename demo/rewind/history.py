@@ -1,0 +1,101 @@
+"""The page's memory of what it was shown: the last `KEEP_S` of snapshots, to scrub and replay.
+
+A snapshot holds the robot's body poses, markers, the plot window and the tick's equations, so
+one kept snapshot redraws that instant entirely (3D scene, plots up to it, equation panel).
+Snapshots are kept in the order they arrived, over runs (a fall and its reset stay in it).
+"""
+
+from __future__ import annotations
+
+import pickle
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from dcm_stepping.demo.sim.snapshot import Snapshot
+
+KEEP_S = 25.0  # at least the last 20 s (the issue), in simulated time at 30 snapshots a second
+PUBLISH_HZ = 30.0
+
+
+@dataclass(frozen=True)
+class KeptInstant:
+    """Where a kept snapshot sits: its index, run (`counters.resets`) and simulated time."""
+
+    index: int
+    run: int
+    t_s: float
+
+
+class SnapshotHistory:
+    def __init__(self, keep_s: float = KEEP_S, publish_hz: float = PUBLISH_HZ) -> None:
+        self._kept: deque[Snapshot] = deque(maxlen=int(keep_s * publish_hz) + 1)
+        self._last_seq = None
+
+    def __len__(self) -> int:
+        return len(self._kept)
+
+    def add(self, snapshot: Snapshot) -> bool:
+        """Keep `snapshot` unless it is the last one again (a paused robot republishes)."""
+        last = self._kept[-1] if self._kept else None
+        same = last is not None and last.t_s == snapshot.t_s and _run(last) == _run(snapshot)
+        if snapshot.seq == self._last_seq or same:
+            self._last_seq = snapshot.seq
+            return False
+        self._last_seq = snapshot.seq
+        self._kept.append(snapshot)
+        return True
+
+    def at(self, index: int) -> Snapshot:
+        """The kept snapshot `index` (0: the oldest); an index outside says what is kept."""
+        if not 0 <= index < len(self._kept):
+            raise IndexError(
+                f"instant {index} is past the kept window: {len(self._kept)} instants are kept "
+                f"({self.span_s():.1f} s)"
+            )
+        return self._kept[index]
+
+    def instant(self, index: int) -> KeptInstant:
+        s = self.at(index)
+        return KeptInstant(index, _run(s), s.t_s)
+
+    def span_s(self) -> float:
+        """Simulated seconds between the oldest and the newest kept snapshot of the same run,
+        summed over runs."""
+        total, previous = 0.0, None
+        for s in self._kept:
+            if previous is not None and _run(previous) == _run(s):
+                total += s.t_s - previous.t_s
+            previous = s
+        return total
+
+    def last_push_start(self) -> int | None:
+        """The index of the first snapshot of the last push kept (None: no push kept)."""
+        pushed = [np.linalg.norm(s.push_force_world) > 1e-6 for s in self._kept]
+        last = None
+        for k in range(len(pushed) - 1, -1, -1):
+            if pushed[k]:
+                last = k
+            elif last is not None:
+                break
+        return last
+
+    def index_before(self, seconds_back: float) -> int:
+        """The index `seconds_back` of simulated time before the newest (clamped to the oldest)."""
+        if not self._kept:
+            raise IndexError("nothing kept yet")
+        newest = self._kept[-1]
+        for k in range(len(self._kept) - 1, -1, -1):
+            s = self._kept[k]
+            if _run(s) != _run(newest) or newest.t_s - s.t_s >= seconds_back:
+                return k
+        return 0
+
+    def bytes_per_snapshot(self) -> int:
+        """The pickled size of the newest kept snapshot (what a kept instant costs the page)."""
+        return len(pickle.dumps(self._kept[-1])) if self._kept else 0
+
+
+def _run(snapshot: Snapshot) -> int:
+    return snapshot.counters.resets

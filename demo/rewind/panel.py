@@ -1,0 +1,145 @@
+"""The page's rewind controls: scrub the kept instants, jump to the push, replay, try again.
+
+The slider counts seconds back from the newest kept instant (0: live). Moving it pauses the
+robot and shows that instant (3D scene, plots up to it, equation panel); "Replay" plays the
+last N seconds at a chosen speed; "Try again from here" restores the instant shown in the
+simulation (`demo.sim.commands.TryAgainFrom`) with the settings as they are now, and runs on.
+"""
+
+from __future__ import annotations
+
+import time
+
+import viser
+
+from dcm_stepping.demo.rewind.history import KEEP_S, PUBLISH_HZ, SnapshotHistory
+from dcm_stepping.demo.sim import commands as cmd
+from dcm_stepping.demo.sim.snapshot import Snapshot
+
+
+class RewindPanel:
+    def __init__(self, gui: viser.GuiApi, sim, history: SnapshotHistory, read_only: bool) -> None:
+        self.sim, self.history, self.read_only = sim, history, read_only
+        self.index: float | None = None  # the instant shown (None: live)
+        self._replay: tuple[float, float, int] | None = None  # (wall start, speed, first index)
+        self.status = gui.add_markdown("Showing: **live**")
+        self.back = gui.add_slider(
+            "Seconds back",
+            min=0.0,
+            max=KEEP_S,
+            step=1.0 / PUBLISH_HZ,
+            initial_value=0.0,
+            hint="scrub the kept instants (pauses the robot); 0: live",
+        )
+        self.to_push = gui.add_button("To the push", hint="the start of the last push kept")
+        self.live = gui.add_button("Live", hint="back to the live robot (still paused)")
+        self.replay_s = gui.add_slider(
+            "Replay last (s)", min=1.0, max=20.0, step=0.5, initial_value=3.0
+        )
+        self.replay_speed = gui.add_slider(
+            "Replay speed", min=0.1, max=1.0, step=0.05, initial_value=0.25
+        )
+        self.replay = gui.add_button("Replay")
+        self.try_again = gui.add_button(
+            "Try again from here", hint="restore this instant and run on with today's settings"
+        )
+        self.back.on_update(self._scrubbed)
+        self.to_push.on_click(self._to_push)
+        self.live.on_click(lambda _e: self.go_live())
+        self.replay.on_click(self._start_replay)
+        self.try_again.on_click(self._try_again)
+
+    # -- what the view shows --------------------------------------------------------------
+    def shown(self) -> Snapshot | None:
+        """The kept snapshot to show, or None for live."""
+        if self.index is None or not len(self.history):
+            return None
+        return self.history.at(min(int(self.index), len(self.history) - 1))
+
+    def advance(self) -> None:
+        """Move a replay on (called at every frame)."""
+        if self._replay is None:
+            return
+        start, speed, first = self._replay
+        index = first + (time.monotonic() - start) * speed * PUBLISH_HZ
+        if index >= len(self.history) - 1:
+            self._replay = None
+            index = len(self.history) - 1
+        self.index = index
+        self._label()
+
+    def go_live(self) -> None:
+        self.index, self._replay = None, None
+        self.status.content = "Showing: **live**"
+
+    # -- controls -------------------------------------------------------------------------
+    def _pause(self) -> None:
+        if not self.sim.latest().paused:
+            self.sim.submit(cmd.SetPaused(True))
+
+    def _show(self, index: int) -> None:
+        self.index, self._replay = float(index), None
+        self._label()
+
+    def _label(self) -> None:
+        s = self.shown()
+        if s is not None:
+            kept = self.history.span_s()
+            self.status.content = (
+                f"Showing **t = {s.t_s:.3f} s** (run {s.counters.resets}), kept {kept:.1f} s"
+            )
+
+    def _scrubbed(self, event: viser.GuiEvent) -> None:
+        n = len(self.history)
+        seconds = float(self.back.value)
+        if seconds <= 0.0 or n == 0:
+            self.go_live()
+            return
+        index = n - 1 - int(round(seconds * PUBLISH_HZ))
+        if index < 0:
+            self._tell(
+                event,
+                f"{seconds:.1f} s back is past the kept window ({n} instants, "
+                f"{self.history.span_s():.1f} s): showing the oldest",
+            )
+            index = 0
+        self._pause()
+        self._show(index)
+
+    def _to_push(self, event: viser.GuiEvent) -> None:
+        index = self.history.last_push_start()
+        if index is None:
+            self._tell(event, "no push in the kept window")
+            return
+        self._pause()
+        self._show(index)
+
+    def _start_replay(self, event: viser.GuiEvent) -> None:
+        if not len(self.history):
+            self._tell(event, "nothing kept yet")
+            return
+        self._pause()
+        first = self.history.index_before(float(self.replay_s.value))
+        self._replay = (time.monotonic(), float(self.replay_speed.value), first)
+        self.index = float(first)
+
+    def _try_again(self, event: viser.GuiEvent) -> None:
+        if self.read_only:
+            self._tell(event, "view only: the controls are the presenter's")
+            return
+        s = self.shown()
+        if s is None:
+            self._tell(event, "scrub to an instant first (the slider, or To the push)")
+            return
+        receipt = self.sim.submit(cmd.TryAgainFrom(s.counters.resets, s.t_s))
+        if not receipt.accepted:
+            self._tell(event, receipt.message)
+            return
+        self.sim.submit(cmd.SetPaused(False))
+        self.go_live()
+        self.back.value = 0.0
+
+    @staticmethod
+    def _tell(event: viser.GuiEvent, message: str) -> None:
+        if event.client is not None:
+            event.client.add_notification("Rewind", message, color="yellow", auto_close_seconds=6.0)

@@ -1,0 +1,99 @@
+"""Rewind and the equation panel in headless Chromium: scrubbing moves the robot and changes
+the equation numbers; a push that fells the robot without step adjustment is survived after
+"Try again from here" with step adjustment on; past the kept window is said, the robot goes on."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
+from viser_ws import page_view
+
+from dcm_stepping.demo.sim import commands as cmd
+
+
+@pytest.fixture(scope="module")
+def app():
+    from dcm_stepping.demo.web.app import DemoApp
+
+    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
+    demo.start()
+    yield demo
+    demo.stop()
+
+
+@pytest.fixture(scope="module")
+def page(app):
+    for browser in chromium():
+        p = Page(browser, app.url)
+        p.page.get_by_role("tab", name="Rewind").click(force=True, timeout=LOAD_TIMEOUT_MS)
+        yield p
+        p.page.close()
+
+
+def _eq2_text(p) -> str:
+    locator = p.page.get_by_text("-> xi = (").first
+    locator.wait_for(timeout=UI_TIMEOUT_MS)
+    return locator.inner_text()
+
+
+def _slider_index(p) -> int:
+    sliders = p.page.get_by_role("slider")
+    for k in range(sliders.count()):
+        if abs(float(sliders.nth(k).get_attribute("aria-valuemax")) - 25.0) < 1e-9:
+            return k
+    raise AssertionError("no 'Seconds back' slider (0 to 25 s) on the Rewind tab")
+
+
+def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
+    app.sim.wait_for(lambda s: s.t_s > 3.0, 60)
+    view = page_view(app)
+    live_text = _eq2_text(page)
+    assert "t = " in live_text and "w0 = " in live_text
+    thumb = page.page.get_by_role("slider").nth(_slider_index(page))
+    thumb.focus()
+    for _ in range(45):
+        thumb.press("ArrowRight")  # 1.5 s back, one kept instant (1/30 s) at a time
+    page.page.get_by_text("Showing t = ").first.wait_for(timeout=UI_TIMEOUT_MS)
+    shown = view.rewind.shown()
+    assert shown is not None and app.sim.latest().paused
+    latest = app.sim.latest()
+    assert shown.t_s < latest.t_s - 0.05
+    pelvis = 1
+    assert not np.allclose(
+        shown.bodies.positions_world[pelvis], latest.bodies.positions_world[pelvis]
+    )
+    page.page.get_by_text(f"t = {shown.equations.t_s:.3f} s:").first.wait_for(timeout=UI_TIMEOUT_MS)
+    assert _eq2_text(page) != live_text
+    thumb.press("End")  # 25 s back: more than is kept
+    page.page.get_by_text("past the kept window").first.wait_for(timeout=UI_TIMEOUT_MS)
+    assert app.sim.alive
+    thumb.press("Home")  # back to live
+    page.page.get_by_text("Showing: live").first.wait_for(timeout=UI_TIMEOUT_MS)
+
+
+def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
+    sim = app.sim
+    assert sim.submit(cmd.SetParameter("step_adjustment", "off")).accepted
+    assert sim.submit(cmd.SetPaused(False)).accepted
+    start = sim.wait_for(lambda s: not s.paused and s.parameters.step_adjustment == "off", 20)
+    run = start.counters.resets
+    weight = start.body_weight_n
+    # a lateral push of 0.15 body weights in single support: without step adjustment it falls
+    pushed_at = sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 30)
+    assert sim.submit(cmd.ApplyPush(0.15 * weight, 90.0, 0.3)).accepted
+    fell = sim.wait_for(lambda s: s.counters.resets > run, 30)
+    assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
+    view = page_view(app)
+    click(page.page.get_by_role("button", name="To the push", exact=True))
+    page.page.get_by_text("Showing t = ").first.wait_for(timeout=UI_TIMEOUT_MS)
+    shown = view.rewind.shown()
+    assert shown.counters.resets == run and shown.t_s >= pushed_at.t_s - 0.05
+    assert sim.submit(cmd.SetParameter("step_adjustment", "location")).accepted
+    sim.wait_for(lambda s: s.parameters.step_adjustment == "location", 10)
+    falls = sim.latest().counters.falls
+    click(page.page.get_by_role("button", name="Try again from here", exact=True))
+    tried = sim.wait_for(lambda s: not s.paused and abs(s.t_s - shown.t_s) < 0.2, 20)
+    assert tried is not None, "try again did not restore the instant"
+    after = sim.wait_for(lambda s: s.t_s > shown.t_s + 2.5, 60)
+    assert after is not None and after.counters.falls == falls, "it fell again"
