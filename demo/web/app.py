@@ -307,6 +307,7 @@ class DemoApp:
                 self.guard.view_only_uuids.difference_update(view.view_only_uuids)
             if view.dragging:  # viser normally ends the drag first
                 view.end_drag()
+            view.close()
         if session is not None:  # stopped in a thread of its own: the loop never waits
             threading.Thread(
                 target=session.stop, args=(CLOSE_TIMEOUT_S,), name="dcm-close", daemon=True

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.demo.compare.twin import TwinView
 from dcm_stepping.demo.lessons.panel import EquationPanel
 from dcm_stepping.demo.rewind.history import SnapshotHistory
 from dcm_stepping.demo.rewind.panel import RewindPanel
@@ -143,6 +144,8 @@ class ClientView:
         with tabs.add_tab("Rewind"):
             self.rewind = RewindPanel(gui, sim, self.history, read_only)
             self.equations = EquationPanel(gui)
+        with tabs.add_tab("Compare"):
+            self.twin = TwinView(gui, client, sim, models, self.controls)
         # what a viewer may still change: its own page's topic and camera (viser's uuids)
         self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
         self.scene = SceneView(client)
@@ -185,6 +188,7 @@ class ClientView:
             return False
         with self.client.atomic():
             self.scene.update(snapshot)
+            self.twin.frame()
         self.last_seq = snapshot.seq
         return True
 
@@ -195,6 +199,7 @@ class ClientView:
         label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
         self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
+        self.twin.slow_update()
         self.status.content = status_html(snapshot, self.who)
         for event in snapshot.events:
             if event.seq <= self._last_event_seq:
@@ -252,8 +257,14 @@ class ClientView:
         if self.client.client_id not in self.server.get_clients():
             log.info("client %s left during a drag: no push", self.client.client_id)
             return
-        if push.force_n >= 1.0:
+        if push.force_n >= 1.0 and self.twin.active:  # the twin view: the same push on B
+            self.twin.push_both(event.client, push.force_n, push.direction_deg)
+        elif push.force_n >= 1.0:
             self.controls.submit_push(event.client, push.force_n, push.direction_deg)
+
+    def close(self) -> None:
+        """The page left: stop what it started (the twin view's robot B)."""
+        self.twin.close()
 
     def end_drag(self) -> None:
         self.dragging = False

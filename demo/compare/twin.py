@@ -1,0 +1,293 @@
+"""The twin view: robot B beside the page's robot A, the same push on both at one instant.
+
+B runs in a process of its own (`demo.sim.process.SimProcess`) and differs from A in one
+setting. Starting a comparison pauses both, loads both presets and sets B's difference; then a
+driver thread steps both by the same `CHUNK_TICKS` (`SingleStep`), waits until both have done
+them and holds real time: one simulated clock for both. A push is sent to both with one start
+time in simulated seconds (`ApplyPush.start_s`) just after the clock, so it reaches both at the
+same tick. Each robot resets alone when it falls (its clock then starts again at 0); "Reset
+both" starts both again together.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+
+import numpy as np
+import viser
+import viser.uplot
+
+from dcm_stepping.demo.compare.twin_setups import (
+    SETTINGS,
+    TWIN_PRESETS,
+    setting_command,
+    setting_value,
+)
+from dcm_stepping.demo.sim import commands as cmd
+from dcm_stepping.demo.sim.process import SimProcess
+from dcm_stepping.demo.web.scene import SceneView
+
+log = logging.getLogger(__name__)
+PUSH_LEAD_S = 0.05  # a push starts this far after the later clock of the two
+CHUNK_TICKS = 33  # both robots advance by this many 1 ms ticks, then wait for each other
+ROBOT_WIDTHS_APART = 1.5  # the gap between A and B
+
+
+class TwinView:
+    def __init__(self, gui: viser.GuiApi, client, sim_a, models, controls) -> None:
+        self.client, self.sim_a, self._models, self.controls = client, sim_a, models, controls
+        self.sim_b: SimProcess | None = None
+        self.scene_b: SceneView | None = None
+        self.setting = "step adjustment"
+        self._starting = False
+        self._driving = threading.Event()
+        self._driver: threading.Thread | None = None
+        self.real_time_factor = float("nan")
+        gui.add_markdown("Robot **B** beside robot **A**, one setting apart, one push for both.")
+        self.preset = gui.add_dropdown("Comparison", [p.title for p in TWIN_PRESETS])
+        self.start = gui.add_button("Compare", hint="start B beside A with this comparison")
+        self.differs = gui.add_dropdown("B differs in", SETTINGS)
+        self.value = gui.add_text("B's value", "off", hint="e.g. off, posture-first, 0.75, 6")
+        self.apply = gui.add_button("Apply to B")
+        self.push = gui.add_button("Push both", hint="the Push folder's force and direction")
+        self.reset = gui.add_button("Reset both")
+        self.stop_b = gui.add_button("Stop comparing")
+        self.status = gui.add_markdown("B: off")
+        self.plot = gui.add_uplot(
+            data=(np.array([0.0, 0.02]), *[np.zeros(2)] * 4),
+            series=(
+                viser.uplot.Series(label="t (s)"),
+                viser.uplot.Series(label="A: DCM y", stroke="#dc1e1e", width=2.0),
+                viser.uplot.Series(label="B: DCM y", stroke="#dc1e1e", width=2.0, dash=[6, 4]),
+                viser.uplot.Series(label="A: DCM x", stroke="#1f6fdc", width=2.0),
+                viser.uplot.Series(label="B: DCM x", stroke="#1f6fdc", width=2.0, dash=[6, 4]),
+            ),
+            title="A (solid) and B (dashed): measured DCM (m)",
+            scales={"x": viser.uplot.Scale(time=False, auto=True)},
+            legend=viser.uplot.Legend(show=True),
+            aspect=1.6,
+        )
+        self.label_a = client.scene.add_label("/twin/label_a", "A", position=(0, 0.35, 0.02))
+        self.label_a.visible = False
+        self.start.on_click(lambda e: self._start(e, TWIN_PRESETS[self._preset_index()]))
+        self.apply.on_click(self._apply)
+        self.push.on_click(lambda e: self.push_both(e.client, *self._push_folder()))
+        self.reset.on_click(lambda e: self._reset_both())
+        self.stop_b.on_click(lambda e: self.close())
+
+    @property
+    def active(self) -> bool:
+        return self.sim_b is not None
+
+    # -- starting and stopping B -----------------------------------------------------------
+    def _preset_index(self) -> int:
+        titles = [p.title for p in TWIN_PRESETS]
+        return titles.index(self.preset.value) if self.preset.value in titles else 0
+
+    def _start(self, event, preset) -> None:
+        if self._starting:
+            return
+        self._starting = True
+        self.status.content = "B: starting ..."
+        threading.Thread(target=self._start_b, args=(event.client, preset), daemon=True).start()
+
+    def _start_b(self, client, preset) -> None:
+        try:
+            if self.sim_b is None:
+                a = self.sim_a.latest()
+                sim_b = SimProcess(a.robot, preset.preset_b)
+                sim_b.start()
+                self._draw_b()
+                self.sim_b = sim_b
+            self.setting = preset.setting
+            self._restart_both(preset)
+        except Exception as error:
+            log.exception("twin view: robot B did not start")
+            self._tell(client, f"robot B did not start ({error})")
+            self.close()
+        finally:
+            self._starting = False
+        self._driving = threading.Event()
+        self._driver: threading.Thread | None = None
+        self.real_time_factor = float("nan")
+
+    def _draw_b(self) -> None:
+        a = self.sim_a.latest()
+        models = self._models(a.robot)
+        spec = models.spec
+        width = spec.gait.step_width_m + 2 * spec.feet[0].half_width_m
+        offset = -(1.0 + ROBOT_WIDTHS_APART) * width
+        self.client.scene.add_frame("/twin_b", position=(0.0, offset, 0.0), show_axes=False)
+        self.scene_b = SceneView(self.client, root="/twin_b")
+        foot = spec.feet[0]
+        robot = self.scene_b.set_robot(
+            a.robot, models.mj_model, (2 * foot.half_length_m, 2 * foot.half_width_m)
+        )
+        for mesh in robot.meshes:
+            mesh.on_drag("left")(self._on_drag_b)
+        self.label_b = self.client.scene.add_label("/twin_b/label", "B", position=(0, -0.35, 0.02))
+        self.label_a.visible = True
+
+    def _restart_both(self, preset) -> None:
+        self._stop_driver()
+        sims = (self.sim_a, self.sim_b)
+        for sim in sims:
+            sim.submit(cmd.SetPaused(True))
+        self.sim_a.submit(cmd.LoadScenario(preset.preset_a))
+        self.sim_b.submit(cmd.LoadScenario(preset.preset_b))
+        if preset.b_value is not None:
+            self.sim_b.submit(setting_command(preset.setting, preset.b_value))
+        self._unpause_together(preset.push)
+
+    def _unpause_together(self, push=None) -> None:
+        for sim in (self.sim_a, self.sim_b):
+            sim.wait_for(lambda s: s.paused and s.t_s < 0.05, 10.0)
+        if push is not None:
+            fraction, direction, start_s = push
+            weight = self.sim_a.latest().body_weight_n
+            for sim in (self.sim_a, self.sim_b):
+                sim.submit(cmd.ApplyPush(fraction * weight, direction, 0.3, start_s))
+        self._driving.set()
+        self._driver = threading.Thread(target=self._drive, name="dcm-twin", daemon=True)
+        self._driver.start()
+
+    def _drive(self) -> None:
+        """Both robots on one clock: `CHUNK_TICKS` each, wait for both, hold real time."""
+        wall_start, simulated_s = time.perf_counter(), 0.0
+        while self._driving.is_set():
+            sims = (self.sim_a, self.sim_b)
+            if sims[1] is None:
+                return
+            before = [sim.latest() for sim in sims]
+            for sim in sims:
+                sim.submit(cmd.SingleStep(CHUNK_TICKS))
+            for sim, b in zip(sims, before, strict=True):
+                sim.wait_for(lambda s, b=b: _advanced(s, b), 5.0)
+            simulated_s += CHUNK_TICKS * 1e-3
+            elapsed = time.perf_counter() - wall_start
+            if simulated_s > elapsed:
+                time.sleep(simulated_s - elapsed)
+            self.real_time_factor = simulated_s / max(time.perf_counter() - wall_start, 1e-9)
+            if simulated_s >= 2.0:  # the factor over the last ~2 s
+                wall_start, simulated_s = time.perf_counter(), 0.0
+
+    def _stop_driver(self) -> None:
+        self._driving.clear()
+        driver, self._driver = self._driver, None
+        if driver is not None and driver is not threading.current_thread():
+            driver.join(6.0)
+
+    def _reset_both(self) -> None:
+        if self.sim_b is None:
+            self.sim_a.submit(cmd.Reset())
+            return
+        self._stop_driver()
+        for sim in (self.sim_a, self.sim_b):
+            sim.submit(cmd.SetPaused(True))
+            sim.submit(cmd.Reset())
+        threading.Thread(target=self._unpause_together, daemon=True).start()
+
+    def close(self) -> None:
+        """Stop B (the page left, or "Stop comparing"); A runs on by itself."""
+        self._stop_driver()
+        sim_b, self.sim_b = self.sim_b, None
+        if self.scene_b is not None and self.scene_b.robot is not None:
+            self.scene_b.robot.remove()
+            self.client.scene.remove_by_name("/twin_b")
+        self.scene_b = None
+        self.label_a.visible = False
+        self.status.content = "B: off"
+        if sim_b is not None:
+            threading.Thread(target=sim_b.stop, daemon=True).start()
+            self.sim_a.submit(cmd.SetPaused(False))
+
+    # -- pushes and settings --------------------------------------------------------------
+    def _push_folder(self) -> tuple[float, float]:
+        weight = self.sim_a.latest().body_weight_n
+        return float(self.controls.push_fraction.value) * weight, float(
+            self.controls.push_direction.value
+        )
+
+    def push_both(self, client, force_n: float, direction_deg: float) -> None:
+        """One push on A and B, starting at one simulated instant just after both clocks."""
+        duration = float(self.controls.push_duration.value)
+        sims = [self.sim_a] + ([self.sim_b] if self.sim_b is not None else [])
+        start_s = max(s.latest().t_s for s in sims) + PUSH_LEAD_S
+        for sim in sims:
+            receipt = sim.submit(cmd.ApplyPush(force_n, direction_deg, duration, start_s))
+            if not receipt.accepted:
+                self._tell(client, receipt.message)
+                return
+        self._tell(
+            client,
+            f"{force_n:.0f} N towards {direction_deg:.0f} deg at t = {start_s:.3f} s",
+            "Push both",
+        )
+
+    async def _on_drag_b(self, event) -> None:
+        from dcm_stepping.demo.web.view import drag_point, drag_to_push
+
+        start, end = drag_point(event.start_position), drag_point(event.end_position)
+        if event.phase != "end" or start is None or end is None:
+            return
+        push = drag_to_push(start, end, self.sim_a.latest().body_weight_n)
+        if push.force_n >= 1.0:
+            self.push_both(event.client, push.force_n, push.direction_deg)
+
+    def _apply(self, event) -> None:
+        if self.sim_b is None:
+            self._tell(event.client, "start a comparison first (Compare)")
+            return
+        try:
+            command = setting_command(str(self.differs.value), str(self.value.value))
+        except ValueError as error:
+            self._tell(event.client, str(error))
+            return
+        receipt = self.sim_b.submit(command)
+        if not receipt.accepted:
+            self._tell(event.client, receipt.message)
+            return
+        self.setting = str(self.differs.value)
+
+    def _tell(self, client, message: str, title: str = "Compare") -> None:
+        if client is not None:
+            client.add_notification(title, message, auto_close_seconds=6.0)
+
+    # -- drawing ---------------------------------------------------------------------------
+    def frame(self) -> None:
+        if self.scene_b is not None and self.sim_b is not None:
+            self.scene_b.update(self.sim_b.latest())
+
+    def slow_update(self) -> None:
+        if self.sim_b is None:
+            return
+        a, b = self.sim_a.latest(), self.sim_b.latest()
+        text_a = f"A: {setting_value(a, self.setting)}"
+        text_b = f"B: {setting_value(b, self.setting)}"
+        self.label_a.text, self.label_b.text = text_a, text_b
+        self.label_a.position = (float(a.com_world[0]), 0.35, 0.02)
+        self.label_b.position = (float(b.com_world[0]), -0.35, 0.02)
+        self.status.content = (
+            f"**{text_a}**: falls {a.counters.falls}, DCM error {a.dcm_error_m:.3f} m, "
+            f"t = {a.t_s:.2f} s  \n**{text_b}**: falls {b.counters.falls}, DCM error "
+            f"{b.dcm_error_m:.3f} m, t = {b.t_s:.2f} s; one clock, real-time factor "
+            f"{self.real_time_factor:.2f}"
+        )
+        sa, sb = a.series, b.series
+        if len(sa) >= 2 and len(sb) >= 2:
+            t = np.asarray(sa["t_s"])
+            tb = np.asarray(sb["t_s"])
+
+            def on_a(column):
+                return np.interp(t, tb, np.asarray(sb[column]), left=np.nan, right=np.nan)
+
+            self.plot.data = (t, sa["dcm_y"], on_a("dcm_y"), sa["dcm_x"], on_a("dcm_x"))
+
+
+def _advanced(snapshot, before) -> bool:
+    """Whether `snapshot` is `CHUNK_TICKS` past `before`, or its run ended (a fall's reset)."""
+    if snapshot.counters.resets != before.counters.resets:
+        return True
+    return snapshot.t_s >= before.t_s + (CHUNK_TICKS - 0.5) * 1e-3
