@@ -54,7 +54,7 @@ class TwinView:
         self.push = gui.add_button("Push both", hint="the Push folder's force and direction")
         self.reset = gui.add_button("Reset both")
         self.stop_b = gui.add_button("Stop comparing")
-        self.status = gui.add_markdown("B: off")
+        self.status = gui.add_markdown("B: not started")
         self.plot = gui.add_uplot(
             data=(np.array([0.0, 0.02]), *[np.zeros(2)] * 4),
             series=(
@@ -198,7 +198,7 @@ class TwinView:
             self.client.scene.remove_by_name("/twin_b")
         self.scene_b = None
         self.label_a.visible = False
-        self.status.content = "B: off"
+        self.status.content = "B: not started"
         if sim_b is not None:
             threading.Thread(target=sim_b.stop, daemon=True).start()
             self.sim_a.submit(cmd.SetPaused(False))

@@ -13,6 +13,7 @@ TOPICS: dict[str, str] = {
     "Which equation each control changes": "controls",
     "The hierarchy": "hierarchy",
     "The robots: what differs": "robots",
+    "Compare, rewind, live equations": "compare_and_rewind",
 }
 GENERATED = {"robots"}  # topics whose file is followed by a table made from the robots' specs
 

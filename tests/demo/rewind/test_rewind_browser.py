@@ -51,9 +51,8 @@ def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
     live_text = _eq2_text(page)
     assert "t = " in live_text and "w0 = " in live_text
     thumb = page.page.get_by_role("slider").nth(_slider_index(page))
-    thumb.focus()
-    for _ in range(45):
-        thumb.press("ArrowRight")  # 1.5 s back, one kept instant (1/30 s) at a time
+    for _ in range(45):  # 1.5 s back, one kept instant (1/30 s) at a time
+        thumb.press("ArrowRight", timeout=LOAD_TIMEOUT_MS)
     page.page.get_by_text("Showing t = ").first.wait_for(timeout=UI_TIMEOUT_MS)
     shown = view.rewind.shown()
     assert shown is not None and app.sim.latest().paused
@@ -65,10 +64,10 @@ def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
     )
     page.page.get_by_text(f"t = {shown.equations.t_s:.3f} s:").first.wait_for(timeout=UI_TIMEOUT_MS)
     assert _eq2_text(page) != live_text
-    thumb.press("End")  # 25 s back: more than is kept
+    thumb.press("End", timeout=LOAD_TIMEOUT_MS)  # 25 s back: more than is kept
     page.page.get_by_text("past the kept window").first.wait_for(timeout=UI_TIMEOUT_MS)
     assert app.sim.alive
-    thumb.press("Home")  # back to live
+    thumb.press("Home", timeout=LOAD_TIMEOUT_MS)  # back to live
     page.page.get_by_text("Showing: live").first.wait_for(timeout=UI_TIMEOUT_MS)
 
 
