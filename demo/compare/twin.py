@@ -42,7 +42,9 @@ class TwinView:
         self.scene_b: SceneView | None = None
         self.setting = "step adjustment"
         self._starting = False
-        self._driving = threading.Event()
+        self._driving = threading.Event()  # the driver steps both robots while set
+        self._idle = threading.Event()  # the driver is between chunks, not stepping
+        self._idle.set()
         self._driver: threading.Thread | None = None
         self.real_time_factor = float("nan")
         gui.add_markdown("Robot **B** beside robot **A**, one setting apart, one push for both.")
@@ -109,9 +111,6 @@ class TwinView:
             self.close()
         finally:
             self._starting = False
-        self._driving = threading.Event()
-        self._driver: threading.Thread | None = None
-        self.real_time_factor = float("nan")
 
     def _draw_b(self) -> None:
         a = self.sim_a.latest()
@@ -149,17 +148,32 @@ class TwinView:
             weight = self.sim_a.latest().body_weight_n
             for sim in (self.sim_a, self.sim_b):
                 sim.submit(cmd.ApplyPush(fraction * weight, direction, 0.3, start_s))
+        if self._driver is None or not self._driver.is_alive():
+            self._driver = threading.Thread(target=self._drive, name="dcm-twin", daemon=True)
+            self._driver.start()
         self._driving.set()
-        self._driver = threading.Thread(target=self._drive, name="dcm-twin", daemon=True)
-        self._driver.start()
 
     def _drive(self) -> None:
-        """Both robots on one clock: `CHUNK_TICKS` each, wait for both, hold real time."""
+        """Both robots on one clock while `_driving`: `CHUNK_TICKS` each, wait for both, hold
+        real time; ends with B."""
+        try:
+            self._drive_chunks()
+        except Exception:  # the page's other robot goes on; say why this one stopped
+            log.exception("twin view: the driver stopped")
+            self._driving.clear()
+            self._idle.set()
+
+    def _drive_chunks(self) -> None:
         wall_start, simulated_s = time.perf_counter(), 0.0
-        while self._driving.is_set():
+        while self.sim_b is not None:
+            if not self._driving.wait(0.1):
+                self._idle.set()
+                wall_start, simulated_s = time.perf_counter(), 0.0
+                continue
+            self._idle.clear()
             sims = (self.sim_a, self.sim_b)
             if sims[1] is None:
-                return
+                break
             before = [sim.latest() for sim in sims]
             for sim in sims:
                 sim.submit(cmd.SingleStep(CHUNK_TICKS))
@@ -172,12 +186,13 @@ class TwinView:
             self.real_time_factor = simulated_s / max(time.perf_counter() - wall_start, 1e-9)
             if simulated_s >= 2.0:  # the factor over the last ~2 s
                 wall_start, simulated_s = time.perf_counter(), 0.0
+        self._idle.set()
 
     def _stop_driver(self) -> None:
+        """Stop stepping (both robots stay paused) and wait for the chunk under way."""
         self._driving.clear()
-        driver, self._driver = self._driver, None
-        if driver is not None and driver is not threading.current_thread():
-            driver.join(6.0)
+        if self._driver is not None and self._driver is not threading.current_thread():
+            self._idle.wait(12.0)
 
     def _reset_both(self) -> None:
         if self.sim_b is None:
