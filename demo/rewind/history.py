@@ -1,7 +1,8 @@
 """The page's memory of what it was shown: the last `KEEP_S` of snapshots, to scrub and replay.
 
-A snapshot holds the robot's body poses, markers, the plot window and the tick's equations, so
-one kept snapshot redraws that instant entirely (3D scene, plots up to it, equation panel).
+A kept snapshot holds the robot's body poses, markers and the tick's equations, so it redraws
+that instant (3D scene, equation panel); its plot window is not kept with it (each snapshot's
+window repeats the last 10 s) but rebuilt from the plot rows kept once (`series_at`).
 Snapshots are kept in the order they arrived, over runs (a fall and its reset stay in it).
 """
 
@@ -9,11 +10,11 @@ from __future__ import annotations
 
 import pickle
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dcm_stepping.demo.sim.snapshot import Snapshot
+from dcm_stepping.demo.sim.snapshot import PLOT_COLUMNS, PLOT_WINDOW_S, PlotSeries, Snapshot, frozen
 
 KEEP_S = 25.0  # at least the last 20 s (the issue), in simulated time at 30 snapshots a second
 PUBLISH_HZ = 30.0
@@ -32,6 +33,8 @@ class SnapshotHistory:
     def __init__(self, keep_s: float = KEEP_S, publish_hz: float = PUBLISH_HZ) -> None:
         self._kept: deque[Snapshot] = deque(maxlen=int(keep_s * publish_hz) + 1)
         self._last_seq = None
+        self._keep_s = keep_s
+        self._rows: dict[int, np.ndarray] = {}  # run -> plot rows (t ascending)
 
     def __len__(self) -> int:
         return len(self._kept)
@@ -44,8 +47,30 @@ class SnapshotHistory:
             self._last_seq = snapshot.seq
             return False
         self._last_seq = snapshot.seq
-        self._kept.append(snapshot)
+        self._keep_rows(snapshot)
+        self._kept.append(replace(snapshot, series=EMPTY_SERIES))
         return True
+
+    def _keep_rows(self, snapshot: Snapshot) -> None:
+        run, series = _run(snapshot), snapshot.series
+        if not len(series):
+            return
+        new = np.column_stack([series[c] for c in PLOT_COLUMNS])
+        kept = self._rows.get(run)
+        if kept is not None and len(kept):
+            new = new[new[:, 0] > kept[-1, 0]]
+            new = np.concatenate([kept, new])
+        self._rows[run] = new[new[:, 0] >= new[-1, 0] - self._keep_s - PLOT_WINDOW_S]
+        runs = {_run(s) for s in self._kept} | {run}
+        for old in set(self._rows) - runs:  # a run no kept snapshot belongs to
+            del self._rows[old]
+
+    def series_at(self, snapshot: Snapshot) -> PlotSeries:
+        """The plot window of a kept `snapshot`: its run's rows of the 10 s up to it."""
+        rows = self._rows.get(_run(snapshot), np.zeros((0, len(PLOT_COLUMNS))))
+        t = rows[:, 0]
+        window = rows[(t <= snapshot.t_s + 1e-9) & (t > snapshot.t_s - PLOT_WINDOW_S)]
+        return PlotSeries({c: frozen(window[:, k]) for k, c in enumerate(PLOT_COLUMNS)})
 
     def at(self, index: int) -> Snapshot:
         """The kept snapshot `index` (0: the oldest); an index outside says what is kept."""
@@ -95,6 +120,13 @@ class SnapshotHistory:
     def bytes_per_snapshot(self) -> int:
         """The pickled size of the newest kept snapshot (what a kept instant costs the page)."""
         return len(pickle.dumps(self._kept[-1])) if self._kept else 0
+
+    def plot_bytes(self) -> int:
+        """The memory of the kept plot rows (all runs)."""
+        return sum(rows.nbytes for rows in self._rows.values())
+
+
+EMPTY_SERIES = PlotSeries({c: frozen(np.zeros(0)) for c in PLOT_COLUMNS})
 
 
 def _run(snapshot: Snapshot) -> int:

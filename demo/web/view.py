@@ -195,7 +195,8 @@ class ClientView:
     def slow_update(self) -> None:
         snapshot = self.sim.latest()
         shown = self.rewind.shown()
-        self.plots.update((shown or snapshot).series)  # rewound: the window up to that instant
+        # rewound: the plot window up to that instant
+        self.plots.update(snapshot.series if shown is None else self.history.series_at(shown))
         label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
         self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)

@@ -44,3 +44,4 @@ def test_history_keeps_in_order_finds_the_push_and_refuses_past_the_window(first
     with pytest.raises(IndexError, match="past the kept window: 11 instants are kept"):
         history.at(11)
     assert history.bytes_per_snapshot() > 1000
+    assert len(history.at(0).series) == 0  # the plot window is kept once, not per snapshot
