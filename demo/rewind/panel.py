@@ -73,8 +73,13 @@ class RewindPanel:
         self.status.content = "Showing: **live**"
 
     # -- controls -------------------------------------------------------------------------
+    @property
+    def view_only_handles(self) -> tuple:
+        """What a viewer may use too: it rewinds its own page, never the shared robot."""
+        return (self.back, self.to_push, self.live, self.replay_s, self.replay_speed, self.replay)
+
     def _pause(self) -> None:
-        if not self.sim.latest().paused:
+        if not self.read_only and not self.sim.latest().paused:
             self.sim.submit(cmd.SetPaused(True))
 
     def _show(self, index: int) -> None:

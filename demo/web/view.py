@@ -148,6 +148,7 @@ class ClientView:
             self.twin = TwinView(gui, client, sim, models, self.controls)
         # what a viewer may still change: its own page's topic and camera (viser's uuids)
         self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
+        self.view_only_uuids |= {h._impl.uuid for h in self.rewind.view_only_handles}
         self.scene = SceneView(client)
 
     def _add_teaching(self, gui: viser.GuiApi):
