@@ -36,7 +36,9 @@ ROBOT_WIDTHS_APART = 1.5  # the gap between A and B
 
 
 class TwinView:
-    def __init__(self, gui: viser.GuiApi, client, sim_a, models, controls) -> None:
+    def __init__(
+        self, gui: viser.GuiApi, client, sim_a, models, controls, read_only: bool = False
+    ) -> None:
         self.client, self.sim_a, self._models, self.controls = client, sim_a, models, controls
         self.sim_b: SimProcess | None = None
         self.scene_b: SceneView | None = None
@@ -78,6 +80,10 @@ class TwinView:
         self.push.on_click(lambda e: self.push_both(e.client, *self._push_folder()))
         self.reset.on_click(lambda e: self._reset_both())
         self.stop_b.on_click(lambda e: self.close())
+        if read_only:  # a viewer's page: every control disabled, as the Controls tab's
+            inputs = (self.preset, self.start, self.differs, self.value, self.apply, self.push)
+            for handle in (*inputs, self.reset, self.stop_b):
+                handle.disabled = True
 
     @property
     def active(self) -> bool:

@@ -48,6 +48,17 @@ class RewindPanel:
         self.live.on_click(lambda _e: self.go_live())
         self.replay.on_click(self._start_replay)
         self.try_again.on_click(self._try_again)
+        if read_only:  # a viewer's page: every control disabled, as the Controls tab's
+            for handle in (
+                self.back,
+                self.to_push,
+                self.live,
+                self.replay_s,
+                self.replay_speed,
+                self.replay,
+                self.try_again,
+            ):
+                handle.disabled = True
 
     # -- what the view shows --------------------------------------------------------------
     def shown(self) -> Snapshot | None:
@@ -73,11 +84,6 @@ class RewindPanel:
         self.status.content = "Showing: **live**"
 
     # -- controls -------------------------------------------------------------------------
-    @property
-    def view_only_handles(self) -> tuple:
-        """What a viewer may use too: it rewinds its own page, never the shared robot."""
-        return (self.back, self.to_push, self.live, self.replay_s, self.replay_speed, self.replay)
-
     def _pause(self) -> None:
         if not self.read_only and not self.sim.latest().paused:
             self.sim.submit(cmd.SetPaused(True))

@@ -145,10 +145,9 @@ class ClientView:
             self.rewind = RewindPanel(gui, sim, self.history, read_only)
             self.equations = EquationPanel(gui)
         with tabs.add_tab("Compare"):
-            self.twin = TwinView(gui, client, sim, models, self.controls)
+            self.twin = TwinView(gui, client, sim, models, self.controls, read_only)
         # what a viewer may still change: its own page's topic and camera (viser's uuids)
         self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
-        self.view_only_uuids |= {h._impl.uuid for h in self.rewind.view_only_handles}
         self.scene = SceneView(client)
 
     def _add_teaching(self, gui: viser.GuiApi):
