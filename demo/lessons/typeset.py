@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import io
 import re
+import threading
 
 import matplotlib
 from matplotlib import mathtext
@@ -35,9 +36,17 @@ EQUATIONS: dict[str, tuple[str, str]] = {
 }
 
 
-@functools.cache
+_RENDERING = threading.Lock()  # matplotlib is not thread-safe; pages are built in threads
+
+
 def equation_svg(key: str, fontsize_pt: float = 15.0) -> str:
-    """The SVG text of `EQUATIONS[key]` (a KeyError names no equation)."""
+    """The SVG text of `EQUATIONS[key]` (a KeyError names no equation), rendered once."""
+    with _RENDERING:
+        return _render(key, fontsize_pt)
+
+
+@functools.cache
+def _render(key: str, fontsize_pt: float) -> str:
     _, latex = EQUATIONS[key]
     buffer = io.BytesIO()
     with matplotlib.rc_context({"svg.fonttype": "path", "svg.hashsalt": key}):
