@@ -4,6 +4,7 @@ pushes both at the same simulated instant (one clock, one `ApplyPush.start_s`)."
 from __future__ import annotations
 
 import re
+import threading
 import time
 
 import numpy as np
@@ -44,18 +45,29 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
         sim_b.wait_for(lambda s: s.t_s > 1.0, 120)
         p.get_by_text("B: off").first.wait_for(timeout=UI_TIMEOUT_MS)  # the floor/status label
         pushes_a, pushes_b = sim_a.latest().counters.pushes, sim_b.latest().counters.pushes
+        seen = {"a": [], "b": []}
+        sampling = threading.Event()
+        sampling.set()
+
+        def sample() -> None:  # both robots' published states, from before the click on
+            while sampling.is_set():
+                for side, sim in (("a", sim_a), ("b", sim_b)):
+                    s = sim.latest()
+                    seen[side].append((s.t_s, _pushed(s), s.counters.resets))
+                time.sleep(0.005)
+
+        sampler = threading.Thread(target=sample, daemon=True)
+        sampler.start()
         click(p.get_by_role("button", name="Push both", exact=True))
         note = p.get_by_text(re.compile(r"deg at t = \d+\.\d{3} s")).first
         note.wait_for(timeout=UI_TIMEOUT_MS)
         start_s = float(re.search(r"at t = (\d+\.\d{3}) s", note.inner_text()).group(1))
-        seen = {"a": [], "b": []}
         deadline = time.monotonic() + 120
         while min(sim_a.latest().t_s, sim_b.latest().t_s) < start_s + 0.4:
             assert time.monotonic() < deadline, "the robots did not reach the push's end"
-            for side, sim in (("a", sim_a), ("b", sim_b)):
-                s = sim.latest()
-                seen[side].append((s.t_s, _pushed(s), s.counters.resets))
-            time.sleep(0.01)
+            time.sleep(0.05)
+        sampling.clear()
+        sampler.join()
         assert sim_a.latest().counters.pushes == pushes_a + 1
         assert sim_b.latest().counters.pushes == pushes_b + 1
         for side in "ab":  # the push acts from start_s on, on both, not before

@@ -79,7 +79,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     run = start.counters.resets
     weight = start.body_weight_n
     # a lateral push of 0.15 body weights in single support: without step adjustment it falls
-    pushed_at = sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 30)
+    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 30)
     assert sim.submit(cmd.ApplyPush(0.15 * weight, 90.0, 0.3)).accepted
     fell = sim.wait_for(lambda s: s.counters.resets > run, 30)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
@@ -87,7 +87,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     click(page.page.get_by_role("button", name="To the push", exact=True))
     page.page.get_by_text("Showing t = ").first.wait_for(timeout=UI_TIMEOUT_MS)
     shown = view.rewind.shown()
-    assert shown.counters.resets == run and shown.t_s >= pushed_at.t_s - 0.05
+    assert np.linalg.norm(shown.push_force_world) > 0  # the first instant of the push
     assert sim.submit(cmd.SetParameter("step_adjustment", "location")).accepted
     sim.wait_for(lambda s: s.parameters.step_adjustment == "location", 10)
     falls = sim.latest().counters.falls
