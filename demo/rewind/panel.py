@@ -109,8 +109,11 @@ class RewindPanel:
         index = n - 1 - int(round(seconds * PUBLISH_HZ))
         kept_s = self.history.span_s()
         if index < 0 or seconds > kept_s + 1.0 / PUBLISH_HZ:
-            self._tell(event, f"{seconds:.1f} s back is past the kept window ({n} instants, "
-                              f"{kept_s:.1f} s of simulated time): showing the oldest")
+            self._tell(
+                event,
+                f"{seconds:.1f} s back is past the kept window ({n} instants, "
+                f"{kept_s:.1f} s of simulated time): showing the oldest",
+            )
             index = max(index, 0)
         self._pause()
         self._show(index)

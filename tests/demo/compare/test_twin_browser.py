@@ -49,9 +49,10 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
         sampling = threading.Event()
         sampling.set()
 
-        def sample() -> None:  # both robots' published states, from before the click on
+        def sample(sims=(("a", sim_a), ("b", sim_b)), seen=seen, sampling=sampling) -> None:
+            """Both robots' published states, from before the click on."""
             while sampling.is_set():
-                for side, sim in (("a", sim_a), ("b", sim_b)):
+                for side, sim in sims:
                     s = sim.latest()
                     seen[side].append((s.t_s, _pushed(s), s.counters.resets))
                 time.sleep(0.005)
