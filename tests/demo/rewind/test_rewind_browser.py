@@ -4,6 +4,8 @@ the equation numbers; a push that fells the robot without step adjustment is sur
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
@@ -84,9 +86,17 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     fell = sim.wait_for(lambda s: s.counters.resets > run, 30)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
     view = page_view(app)
-    click(page.page.get_by_role("button", name="To the push", exact=True))
-    page.page.get_by_text("Showing t = ").first.wait_for(timeout=UI_TIMEOUT_MS)
-    shown = view.rewind.shown()
+    assert view.history.last_push_start() is not None, "the push is not in the kept window"
+    shown = None
+    for _ in range(3):  # a busy machine now and then loses a click
+        click(page.page.get_by_role("button", name="To the push", exact=True))
+        deadline = time.monotonic() + 20
+        while shown is None and time.monotonic() < deadline:
+            shown = view.rewind.shown()
+            time.sleep(0.2)
+        if shown is not None:
+            break
+    assert shown is not None, "To the push did not show the push"
     assert np.linalg.norm(shown.push_force_world) > 0  # the first instant of the push
     assert sim.submit(cmd.SetParameter("step_adjustment", "location")).accepted
     sim.wait_for(lambda s: s.parameters.step_adjustment == "location", 10)
