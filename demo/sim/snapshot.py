@@ -161,6 +161,7 @@ class Snapshot:
     # distance to the reachable region (0: they meet; > 0: a fall is expected)
     capture_region_world: np.ndarray | None = None
     capture_gap_m: float = 0.0
+    equations: object = None  # demo.lessons.equations.LiveEquations of the last tick, or None
 
     @property
     def fall_expected(self) -> bool:

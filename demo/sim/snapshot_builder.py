@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from dcm_stepping.controllers.capture.capture_check import check_capture
+from dcm_stepping.demo.lessons.equations import live_equations
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,
@@ -135,4 +136,7 @@ def build_snapshot(
         events=events,
         capture_region_world=None if capture is None else frozen(capture.region.vertices_world),
         capture_gap_m=0.0 if capture is None else capture.gap_m,
+        equations=None
+        if output is None or output.v_com_world is None
+        else live_equations(output, controller.omega, controller.parameters.dcm_gain_per_s),
     )

@@ -19,6 +19,10 @@ import numpy as np
 import viser
 
 from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
+from dcm_stepping.demo.compare.twin import TwinView
+from dcm_stepping.demo.lessons.panel import EquationPanel
+from dcm_stepping.demo.rewind.history import SnapshotHistory
+from dcm_stepping.demo.rewind.panel import RewindPanel
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -142,6 +146,12 @@ class ClientView:
             self.plots = DcmPlots(gui)
         with tabs.add_tab("Learn"):
             topic = self._add_teaching(gui)
+        self.history = SnapshotHistory()  # the last 25 s shown, to rewind (demo.rewind)
+        with tabs.add_tab("Rewind"):
+            self.rewind = RewindPanel(gui, sim, self.history, read_only)
+            self.equations = EquationPanel(gui)
+        with tabs.add_tab("Compare"):
+            self.twin = TwinView(gui, client, sim, models, self.controls, read_only)
         # what a viewer may still change: its own page's topic and camera (viser's uuids)
         self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
         self.scene = SceneView(client)
@@ -162,8 +172,12 @@ class ClientView:
         return topic
 
     def frame(self) -> bool:
-        """Move the scene to the latest snapshot (a robot switch redraws it); True if sent."""
-        snapshot = self.sim.latest()
+        """Move the scene to the latest snapshot, or the rewound one (a robot switch redraws
+        it); True if sent."""
+        latest = self.sim.latest()
+        self.history.add(latest)
+        self.rewind.advance()
+        snapshot = self.rewind.shown() or latest
         if snapshot.robot != self.scene.robot_name:
             models = self._models(snapshot.robot)
             foot = models.spec.feet[0]
@@ -180,13 +194,19 @@ class ClientView:
             return False
         with self.client.atomic():
             self.scene.update(snapshot)
+            self.twin.frame()
         self.last_seq = snapshot.seq
         return True
 
     def slow_update(self) -> None:
         snapshot = self.sim.latest()
-        self.plots.update(snapshot.series)
+        shown = self.rewind.shown()
+        # rewound: the plot window up to that instant
+        self.plots.update(snapshot.series if shown is None else self.history.series_at(shown))
+        label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
+        self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
+        self.twin.slow_update()
         self.status.content = status_html(snapshot, self.who)
         for event in snapshot.events:
             if event.seq <= self._last_event_seq:
@@ -244,8 +264,14 @@ class ClientView:
         if self.client.client_id not in self.server.get_clients():
             log.info("client %s left during a drag: no push", self.client.client_id)
             return
-        if push.force_n >= 1.0:
+        if push.force_n >= 1.0 and self.twin.active:  # the twin view: the same push on B
+            self.twin.push_both(event.client, push.force_n, push.direction_deg)
+        elif push.force_n >= 1.0:
             self.controls.submit_push(event.client, push.force_n, push.direction_deg)
+
+    def close(self) -> None:
+        """The page left: stop what it started (the twin view's robot B)."""
+        self.twin.close()
 
     def end_drag(self) -> None:
         self.dragging = False
