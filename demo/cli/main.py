@@ -40,6 +40,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench_cli.add_parser(sub)
     push_sweep_cli.add_parser(sub)
+    from dcm_stepping.demo.cli import record as record_cli
+
+    record_cli.add_parser(sub)
     from dcm_stepping.demo.experiments import soak
 
     soak.add_parser(sub)

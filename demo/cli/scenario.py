@@ -28,6 +28,13 @@ def add_parser(sub) -> None:
         help="run one of the paper's experiments headless; writes metrics.json and PNG figures",
         description="Scenarios: " + ", ".join(SCENARIOS),
     )
+    add_scenario_arguments(p)
+    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
+    p.set_defaults(func=run)
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """NAME and the scenario options (`scenario`, `record`); `scenario_config_from(args)`."""
     p.add_argument("name", choices=list(SCENARIOS), metavar="NAME", help=", ".join(SCENARIOS))
     p.add_argument(
         "--robot",
@@ -52,16 +59,13 @@ def add_parser(sub) -> None:
         help="push force as a fraction of body weight",
     )
     p.add_argument("--duration-s", type=float, metavar="D", help="simulated time in seconds")
-    p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
-    p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from dcm_stepping.demo.experiments.figures import write_figures
-    from dcm_stepping.demo.experiments.metrics import scenario_metrics
-    from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
+def scenario_config_from(args: argparse.Namespace):
+    """The `ScenarioConfig` that `add_scenario_arguments`' options ask for."""
+    from dcm_stepping.demo.experiments.scenarios import scenario_config
 
-    config = scenario_config(
+    return scenario_config(
         args.name,
         robot=args.robot,
         hierarchy=args.hierarchy,
@@ -70,6 +74,14 @@ def run(args: argparse.Namespace) -> int:
         push_force_fraction=args.push_force_fraction,
         duration_s=args.duration_s,
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    from dcm_stepping.demo.experiments.figures import write_figures
+    from dcm_stepping.demo.experiments.metrics import scenario_metrics
+    from dcm_stepping.demo.experiments.scenarios import run_scenario
+
+    config = scenario_config_from(args)
     writable_dir(args.out)
     print(
         f"scenario {config.name}: robot {config.robot}, {config.duration_s:g} s simulated",

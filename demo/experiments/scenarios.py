@@ -25,7 +25,7 @@ from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.controllers.walking import WalkingController, default_gait_parameters
 from dcm_stepping.demo.sim.recorder import Recorder, Series
-from dcm_stepping.demo.sim.simulation import Push, Simulation
+from dcm_stepping.demo.sim.simulation import Push, Simulation, StepReport
 from dcm_stepping.robots.model import load_robot
 from dcm_stepping.robots.spec import get_robot_spec
 
@@ -181,10 +181,12 @@ def run_scenario(
     config: ScenarioConfig,
     progress: Callable[[float, float], None] | None = None,
     simulation_factory: Callable[[ScenarioConfig], Simulation] | None = None,
+    on_step: Callable[[Simulation, StepReport], None] | None = None,
 ) -> ScenarioResult:
     """Run `config` headless until its duration or a fall; `progress(t_s, duration_s)` is
     called about once per simulated second. `simulation_factory` builds the simulation
-    (default `build_simulation`; an experiment may bring its own controller)."""
+    (default `build_simulation`; an experiment may bring its own controller); `on_step` sees
+    every tick's report (a recording samples its frames there)."""
     sim = (simulation_factory or build_simulation)(config)
     push = config.push()
     if push is not None:
@@ -196,6 +198,8 @@ def run_scenario(
     for k in range(n_ticks):
         report = sim.step()
         recorder.record(report)
+        if on_step is not None:
+            on_step(sim, report)
         if report.fall.fell:
             fell, reason, t_fall = True, report.fall.reason, sim.t_s
             break

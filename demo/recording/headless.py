@@ -1,0 +1,113 @@
+"""A headless scenario run that keeps its frames: `record_scenario`.
+
+The run is `scenario`'s own (`run_scenario`, the same metrics); a frame is sampled every
+1 / `FRAME_RATE_HZ` of simulated time. After a fall the simulation goes on for `AFTER_FALL_S`,
+frames only (the metrics end at the fall, as `scenario`'s do), so that the recording shows the
+robot reach the ground.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from dcm_stepping.demo.experiments.scenarios import (
+    ScenarioConfig,
+    ScenarioResult,
+    build_simulation,
+    run_scenario,
+)
+from dcm_stepping.demo.recording.frames import (
+    FRAME_RATE_HZ,
+    SceneFrame,
+    frame_from_simulation,
+)
+from dcm_stepping.demo.recording.writer import RecordingTrack
+from dcm_stepping.demo.sim.simulation import Simulation, StepReport
+
+log = logging.getLogger(__name__)
+AFTER_FALL_S = 1.0
+
+
+@dataclass(frozen=True, eq=False)
+class RecordedRun:
+    """A scenario's result and the recording track of its robot."""
+
+    result: ScenarioResult
+    track: RecordingTrack
+
+
+def run_label(config: ScenarioConfig) -> str:
+    """What a recording writes above the robot: scenario, robot and the settings that differ."""
+    words = [config.name, config.robot, f"step adjustment {config.step_adjustment.value}"]
+    if config.hierarchy:
+        words.append(f"hierarchy {config.hierarchy}")
+    if config.step_duration_scale != 1.0:
+        words.append(f"T x {config.step_duration_scale:g}")
+    return ", ".join(words)
+
+
+class _FrameSampler:
+    """`on_step` of `run_scenario`: one frame every `period_s` of simulated time."""
+
+    def __init__(self, scenario: str, rate_hz: float) -> None:
+        self.scenario, self.period_s = scenario, 1.0 / rate_hz
+        self.frames: list[SceneFrame] = []
+        self._next_s = self.period_s  # the factory keeps the frame at t = 0
+        self.last_report: StepReport | None = None
+
+    def __call__(self, sim: Simulation, report: StepReport) -> None:
+        self.last_report = report
+        if sim.t_s + 1e-9 >= self._next_s:
+            self.frames.append(frame_from_simulation(sim, report, self.scenario))
+            self._next_s += self.period_s
+
+    def finish(self, sim: Simulation) -> None:
+        """Keep the run's last instant too (the duration need not be a multiple of a period)."""
+        if self.frames[-1].t_s < sim.t_s - 1e-9:
+            self.frames.append(frame_from_simulation(sim, self.last_report, self.scenario))
+
+
+def record_scenario(
+    config: ScenarioConfig, label: str | None = None, rate_hz: float = FRAME_RATE_HZ
+) -> RecordedRun:
+    """Run `config` as `scenario` does, keeping `rate_hz` frames per simulated second."""
+    sims: list[Simulation] = []
+    sampler = _FrameSampler(config.name, rate_hz)
+
+    def factory(c: ScenarioConfig) -> Simulation:
+        sims.append(build_simulation(c))
+        sampler.frames.append(frame_from_simulation(sims[-1], None, c.name))  # the start
+        return sims[-1]
+
+    result = run_scenario(config, simulation_factory=factory, on_step=sampler)
+    sim = sims[-1]
+    sampler.finish(sim)
+    if result.fell:
+        _fall_to_the_ground(sim, sampler)
+    models = sim.models
+    foot = models.spec.feet[0]
+    track = RecordingTrack(
+        label=label or run_label(config),
+        mj_model=models.mj_model,
+        foot_size_m=(2 * foot.half_length_m, 2 * foot.half_width_m),
+        base_height_m=models.spec.nominal_base_height_m,
+        frames=tuple(sampler.frames),
+    )
+    return RecordedRun(result, track)
+
+
+def _fall_to_the_ground(sim: Simulation, sampler: _FrameSampler) -> None:
+    """Step on for `AFTER_FALL_S` after a fall, sampling frames; stop at the first error (the
+    controller of a fallen robot may find no solution)."""
+    end_s = sim.t_s + AFTER_FALL_S
+    while sim.t_s < end_s:
+        try:
+            report = sim.step()
+        except Exception as error:  # noqa: BLE001 - the recording ends with what it has
+            log.info("the fallen robot's simulation stopped at %.2f s: %s", sim.t_s, error)
+            break
+        sampler(sim, report)
+        if report.fall.unstable:
+            break
+    sampler.finish(sim)
