@@ -25,7 +25,6 @@ import viser
 
 from dcm_stepping.demo.recording.frames import SceneFrame
 from dcm_stepping.demo.web.scene import SceneView
-from dcm_stepping.demo.web.view import CAMERA_LOOK_AT_M, CAMERA_OFFSET_M, CAMERA_ROBOT_HEIGHT_M
 
 MIN_FRAMES = 2  # a recording needs a timeline: at least two instants
 LABEL_HEIGHT_M = 1.25  # a track's label floats this high above its robot's start (times scale)
@@ -60,6 +59,13 @@ def check_tracks(tracks: Sequence[RecordingTrack]) -> None:
 def place_camera(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> None:
     """The page's view (front right of the robot), looking at the middle of everything the
     robots' pelvises travel, moved back to keep it all in view."""
+    # the page's own view (imported here: the page's view imports the "Save recording" button)
+    from dcm_stepping.demo.web.view import (
+        CAMERA_LOOK_AT_M,
+        CAMERA_OFFSET_M,
+        CAMERA_ROBOT_HEIGHT_M,
+    )
+
     pelvis = np.array([f.push_point_world for t in tracks for f in t.frames])
     low, high = pelvis.min(axis=0), pelvis.max(axis=0)
     scale = max(t.base_height_m for t in tracks) / CAMERA_ROBOT_HEIGHT_M

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.demo.recording.frames import FrameBuffer, scene_frame
+from dcm_stepping.demo.recording.page import SaveRecordingButton
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -130,14 +132,19 @@ class ClientView:
         gui = client.gui
         self.status = gui.add_html(status_html(sim.latest(), who))
         tabs = gui.add_tab_group()
+        self.recorded = FrameBuffer()  # what "Save recording" saves
         with tabs.add_tab("Controls"):
             self.controls = Controls(client, sim, read_only)
+            with gui.add_folder("Recording"):
+                self.save = SaveRecordingButton(gui, client, self.recorded, models)
         with tabs.add_tab("Plots"):
             self.plots = DcmPlots(gui)
         with tabs.add_tab("Learn"):
             topic = self._add_teaching(gui)
-        # what a viewer may still change: its own page's topic and camera (viser's uuids)
-        self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
+        # what a viewer may still change: its own page's topic, camera and downloads (viser's uuids)
+        self.view_only_uuids = frozenset(
+            handle._impl.uuid for handle in (topic, self.controls.follow, self.save.button)
+        )
         self.scene = SceneView(client)
 
     def _add_teaching(self, gui: viser.GuiApi):
@@ -174,6 +181,7 @@ class ClientView:
             return False
         with self.client.atomic():
             self.scene.update(snapshot)
+        self.recorded.offer(scene_frame(snapshot))
         self.last_seq = snapshot.seq
         return True
 

@@ -1,0 +1,82 @@
+"""The page's "Save recording" button: the last seconds of this page's robot as a download.
+
+Each page keeps the frames of the robot it shows (`FrameBuffer`, the last `PAGE_WINDOW_S`);
+the button writes them as one HTML page (`recording_html`) and hands it to the browser as a
+download, which the browser saves to its downloads folder. A viewer may save too: it changes
+nothing but its own downloads. The recording is built in viser's worker thread, so neither the
+simulation nor the other pages wait for it.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+
+import viser
+
+from dcm_stepping.demo.recording.frames import PAGE_WINDOW_S, FrameBuffer
+from dcm_stepping.demo.recording.writer import RecordingTrack, recording_html
+
+log = logging.getLogger(__name__)
+
+
+def recording_filename(robot: str, saved_at_s: float) -> str:
+    """`dcm-stepping-<robot>-<local date and time>.html`."""
+    return f"dcm-stepping-{robot}-{time.strftime('%Y%m%d-%H%M%S', time.localtime(saved_at_s))}.html"
+
+
+class SaveRecordingButton:
+    """A button on `gui` that saves `frames` (of the robots `models(name)` loads) for `client`."""
+
+    def __init__(
+        self,
+        gui: viser.GuiApi,
+        client: viser.ClientHandle,
+        frames: FrameBuffer,
+        models: Callable[[str], object],
+    ) -> None:
+        self.client, self.frames, self._models = client, frames, models
+        self.button = gui.add_button(
+            "Save recording",
+            hint=(
+                f"the last {PAGE_WINDOW_S:g} s of the 3D scene as one HTML page, downloaded by "
+                "your browser: it plays anywhere, offline, with play / pause / scrub"
+            ),
+        )
+        self.button.on_click(lambda _event: self.save())
+
+    def save(self) -> str | None:
+        """Build the recording and send it to the page; its file name, or None (the page is
+        told why: nothing kept yet)."""
+        frames = self.frames.frames()
+        self.button.disabled = True
+        try:
+            if not frames:
+                raise ValueError("nothing to record yet: let the simulation run a moment first")
+            models = self._models(frames[-1].robot)
+            foot = models.spec.feet[0]
+            track = RecordingTrack(
+                label=f"{models.spec.title}, t = {frames[0].t_s:.1f}-{frames[-1].t_s:.1f} s",
+                mj_model=models.mj_model,
+                foot_size_m=(2 * foot.half_length_m, 2 * foot.half_width_m),
+                base_height_m=models.spec.nominal_base_height_m,
+                frames=frames,
+            )
+            page = recording_html([track], f"dcm-stepping: {track.label}").encode("utf-8")
+        except ValueError as error:
+            self.client.add_notification("Nothing to save", str(error), color="orange")
+            return None
+        finally:
+            self.button.disabled = False
+        name = recording_filename(frames[-1].robot, time.time())
+        self.client.send_file_download(name, page, save_immediately=True)
+        self.client.add_notification(
+            "Recording saved",
+            f"{name} ({frames[-1].t_s - frames[0].t_s:.1f} s, {len(page) / 1e6:.1f} MB) is in "
+            "your browser's downloads: open it in any browser, no server or network needed",
+            color="green",
+            auto_close_seconds=10.0,
+        )
+        log.info("web: saved a recording of %d frames (%d bytes)", len(frames), len(page))
+        return name

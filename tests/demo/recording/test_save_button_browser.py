@@ -1,0 +1,41 @@
+"""The live page's "Save recording" button in headless Chromium: the browser downloads the
+last seconds of the page's robot as a recording, and the simulation runs on."""
+
+from __future__ import annotations
+
+import pytest
+from browser_page import LOAD_TIMEOUT_MS, Page, chromium, click
+from conftest import recorded_messages
+
+
+@pytest.fixture(scope="module")
+def app():
+    from dcm_stepping.demo.web.app import DemoApp
+
+    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
+    demo.start()
+    yield demo
+    demo.stop()
+
+
+def test_save_recording_downloads_the_pages_last_seconds(app, tmp_path):
+    for browser in chromium():
+        page = Page(browser, app.url)
+        assert app.sim.wait_for(lambda s: s.t_s > 2.0, 60.0) is not None
+        with page.page.expect_download(timeout=LOAD_TIMEOUT_MS) as download:
+            click(page.page.get_by_role("button", name="Save recording", exact=True))
+        path = tmp_path / download.value.suggested_filename
+        download.value.save_as(path)
+        page.page.get_by_text("Recording saved").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+        page.page.close()
+    assert path.name.startswith("dcm-stepping-active-") and path.suffix == ".html"
+    recording = recorded_messages(path.read_text())
+    assert recording["durationSeconds"] > 1.0  # the seconds the page had shown
+    pelvis = [
+        message["position"]
+        for _, message in recording["messages"]
+        if message["type"] == "SetPositionMessage" and message["name"] == "/robot_active/pelvis"
+    ]
+    assert len(pelvis) > 10 and pelvis[0] != pelvis[-1]
+    t_saved = app.sim.latest().t_s
+    assert app.sim.wait_for(lambda s: s.t_s > t_saved + 0.5, 30.0) is not None  # runs on
