@@ -1,4 +1,5 @@
-"""A headless scenario run that keeps its frames: `record_scenario`.
+"""Headless scenario runs that keep their frames: `record_scenario`, and `record_compare` for
+the two sides of `dcm-stepping compare` (each in a process of its own, as `run_compare` does).
 
 The run is `scenario`'s own (`run_scenario`, the same metrics); a frame is sampled every
 1 / `FRAME_RATE_HZ` of simulated time. After a fall the simulation goes on for `AFTER_FALL_S`,
@@ -9,8 +10,12 @@ robot reach the ground.
 from __future__ import annotations
 
 import logging
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
+from dcm_stepping.demo.compare.headless import CompareResult, CompareSetup
+from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import (
     ScenarioConfig,
     ScenarioResult,
@@ -111,3 +116,22 @@ def _fall_to_the_ground(sim: Simulation, sampler: _FrameSampler) -> None:
         if report.fall.unstable:
             break
     sampler.finish(sim)
+
+
+def record_compare(setup: CompareSetup) -> tuple[CompareResult, RecordedRun, RecordedRun]:
+    """Both sides of `setup` recorded, in two processes at once; their results as `compare`
+    gives them (the same metrics), and each side's recording track."""
+    methods = multiprocessing.get_all_start_methods()
+    context = multiprocessing.get_context("forkserver" if "forkserver" in methods else "spawn")
+    with ProcessPoolExecutor(max_workers=2, mp_context=context) as pool:
+        future_a = pool.submit(record_scenario, setup.config_a, setup.label_a)
+        future_b = pool.submit(record_scenario, setup.config_b, setup.label_b)
+        run_a, run_b = future_a.result(), future_b.result()
+    compared = CompareResult(
+        setup,
+        run_a.result,
+        run_b.result,
+        scenario_metrics(run_a.result),
+        scenario_metrics(run_b.result),
+    )
+    return compared, run_a, run_b

@@ -27,7 +27,8 @@ from dcm_stepping.demo.recording.frames import SceneFrame
 from dcm_stepping.demo.web.scene import SceneView
 
 MIN_FRAMES = 2  # a recording needs a timeline: at least two instants
-LABEL_HEIGHT_M = 1.25  # a track's label floats this high above its robot's start (times scale)
+LABEL_HEIGHT_M = 1.6  # a track's label floats this high above its robot's start (times scale)
+TWIN_SPACING_M = 1.0  # a second robot stands this far to the first one's right (times scale)
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,24 +57,45 @@ def check_tracks(tracks: Sequence[RecordingTrack]) -> None:
             raise ValueError(f"the frames of {track.label!r} are not in time order")
 
 
-def place_camera(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> None:
-    """The page's view (front right of the robot), looking at the middle of everything the
-    robots' pelvises travel, moved back to keep it all in view."""
-    # the page's own view (imported here: the page's view imports the "Save recording" button)
+def _page_camera() -> tuple[np.ndarray, np.ndarray, float]:
+    """The page's view: camera offset and look-at point for a pelvis this high (m)."""
+    # imported here: the page's view imports the "Save recording" button, which imports this
     from dcm_stepping.demo.web.view import (
         CAMERA_LOOK_AT_M,
         CAMERA_OFFSET_M,
         CAMERA_ROBOT_HEIGHT_M,
     )
 
-    pelvis = np.array([f.push_point_world for t in tracks for f in t.frames])
-    low, high = pelvis.min(axis=0), pelvis.max(axis=0)
-    scale = max(t.base_height_m for t in tracks) / CAMERA_ROBOT_HEIGHT_M
-    extent_m = float(np.linalg.norm(high[:2] - low[:2]))
-    offset = scale * CAMERA_OFFSET_M * (1.0 + 0.5 * extent_m / scale)
-    look_at = np.array([*(0.5 * (low[:2] + high[:2])), 0.0]) + scale * np.array(
-        [0.0, 0.0, CAMERA_LOOK_AT_M[2]]
+    return CAMERA_OFFSET_M, CAMERA_LOOK_AT_M, CAMERA_ROBOT_HEIGHT_M
+
+
+def robot_scale(tracks: Sequence[RecordingTrack]) -> float:
+    """The largest robot's size against the one the page's view is set for."""
+    return max(t.base_height_m for t in tracks) / _page_camera()[2]
+
+
+def track_offset_world(index: int, tracks: Sequence[RecordingTrack]) -> np.ndarray:
+    """Where track `index` is drawn, relative to where it ran: A where it ran, B beside it
+    (to the robots' right, `TWIN_SPACING_M` scaled by the robots' size)."""
+    return np.array([0.0, -index * TWIN_SPACING_M * robot_scale(tracks), 0.0])
+
+
+def place_camera(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> None:
+    """The page's view (front right of the robot), looking at the middle of everything the
+    robots' pelvises travel, moved back to keep it all in view."""
+    pelvis = np.array(
+        [
+            f.push_point_world + track_offset_world(i, tracks)
+            for i, t in enumerate(tracks)
+            for f in t.frames
+        ]
     )
+    low, high = pelvis.min(axis=0), pelvis.max(axis=0)
+    offset_m, look_at_m, _ = _page_camera()
+    scale = robot_scale(tracks)
+    extent_m = float(np.linalg.norm(high[:2] - low[:2]))
+    offset = scale * offset_m * (1.0 + 0.3 * extent_m / scale)
+    look_at = np.array([*(0.5 * (low[:2] + high[:2])), scale * look_at_m[2]])
     server.initial_camera.look_at = tuple(look_at)
     server.initial_camera.position = tuple(look_at + offset)
     server.initial_camera.up = (0.0, 0.0, 1.0)
@@ -87,6 +109,9 @@ def recording_html(tracks: Sequence[RecordingTrack], title: str) -> str:
         server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     try:
         views = _add_tracks(server, tracks)
+        # viser's player lights a recorded environment map far too brightly (the scene turns
+        # white): a recording is lit by the default lights alone
+        server.scene.configure_environment_map(None)
         place_camera(server, tracks)
         serializer = server.get_scene_serializer()
         times_s = sorted({frame.t_s for track in tracks for frame in track.frames})
@@ -107,17 +132,20 @@ def recording_html(tracks: Sequence[RecordingTrack], title: str) -> str:
 
 
 def _add_tracks(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> list[SceneView]:
-    if len(tracks) > 1:
-        raise ValueError("one robot per recording for now (a second needs SceneView roots)")
+    """A `SceneView` per track (the first draws the floor), at its frame 0, and its label."""
     views = []
-    for track in tracks:
-        view = SceneView(server)
+    for index, track in enumerate(tracks):
+        root = "" if index == 0 else f"/track{index}"
+        if root:
+            offset = track_offset_world(index, tracks)
+            server.scene.add_frame(root, position=tuple(offset), show_axes=False)
+        view = SceneView(server, root=root, floor=index == 0)
         first = track.frames[0]
         view.set_robot(first.robot, track.mj_model, track.foot_size_m)
         view.update(first)
         start = first.push_point_world
         server.scene.add_label(
-            "/recording/label",
+            f"{root}/label",
             track.label,
             position=(start[0], start[1], LABEL_HEIGHT_M * track.base_height_m),
         )

@@ -151,12 +151,16 @@ def _arrow_points(tip: np.ndarray, force: np.ndarray) -> np.ndarray:
 class SceneView:
     """Everything in the 3D view besides the robot, and the robot itself."""
 
-    def __init__(self, server: viser.ClientHandle) -> None:
+    def __init__(self, server: viser.ClientHandle, root: str = "", floor: bool = True) -> None:
+        """Every node under `root` ("" or e.g. "/b": a second robot of one scene); `floor`:
+        this view also sets the scene's floor, light and up direction."""
         self.server = server  # one page's scene (`client.scene`); a server's would do too
+        self.root = root
         scene = server.scene
-        scene.set_up_direction("+z")
-        scene.configure_environment_map("warehouse", environment_intensity=0.35)
-        scene.add_grid("/floor", width=40.0, height=40.0, cell_size=0.1, section_size=1.0)
+        if floor:
+            scene.set_up_direction("+z")
+            scene.configure_environment_map("warehouse", environment_intensity=0.35)
+            scene.add_grid("/floor", width=40.0, height=40.0, cell_size=0.1, section_size=1.0)
         self.robot: RobotMeshes | None = None
         self.robot_name = ""
         self.foot_size_m: tuple[float, float] | None = None
@@ -164,26 +168,33 @@ class SceneView:
         self.adjusted = None
         self._add_footprints(FOOT_SIZE_M)
         self.region = scene.add_line_segments(  # where the swing foot may land
-            "/footprints/reachable",
+            f"{root}/footprints/reachable",
             np.zeros((1, 2, 3), dtype=np.float32),
             COLORS["reachable"],
             thickness=0.008,
             visible=False,
         )
-        self.com = scene.add_icosphere("/markers/com", 0.045, COLORS["com"])
-        self.dcm = scene.add_icosphere("/markers/dcm", 0.035, COLORS["dcm"])
-        self.dcm_desired = scene.add_icosphere("/markers/dcm_desired", 0.035, COLORS["dcm_desired"])
-        self.cop = scene.add_icosphere("/markers/cop", 0.025, COLORS["cop"])
+        self.com = scene.add_icosphere(f"{root}/markers/com", 0.045, COLORS["com"])
+        self.dcm = scene.add_icosphere(f"{root}/markers/dcm", 0.035, COLORS["dcm"])
+        self.dcm_desired = scene.add_icosphere(
+            f"{root}/markers/dcm_desired", 0.035, COLORS["dcm_desired"]
+        )
+        self.cop = scene.add_icosphere(f"{root}/markers/cop", 0.025, COLORS["cop"])
         self.pendulum = scene.add_line_segments(  # the LIPM's massless leg, CoP to CoM (Eq. 1)
-            "/markers/pendulum", np.zeros((1, 2, 3)), COLORS["com"], thickness=0.008
+            f"{root}/markers/pendulum", np.zeros((1, 2, 3)), COLORS["com"], thickness=0.008
         )
         zero_arrow = np.zeros((1, 2, 3), dtype=np.float32)
         zero_arrow[0, 1, 0] = 1.0
         self.push_arrow = scene.add_arrows(
-            "/push", zero_arrow, COLORS["push"], shaft_radius=0.015, head_radius=0.04, visible=False
+            f"{root}/push",
+            zero_arrow,
+            COLORS["push"],
+            shaft_radius=0.015,
+            head_radius=0.04,
+            visible=False,
         )
         self.drag_arrow = scene.add_arrows(
-            "/drag",
+            f"{root}/drag",
             zero_arrow,
             COLORS["drag"],
             shaft_radius=0.012,
@@ -200,7 +211,7 @@ class SceneView:
         self.foot_size_m = foot_size_m
         self.planned = [
             scene.add_box(
-                f"/footprints/planned{k}",
+                f"{self.root}/footprints/planned{k}",
                 COLORS["planned"],
                 (*foot_size_m, 0.004),
                 opacity=0.55,
@@ -209,7 +220,7 @@ class SceneView:
             for k in range(N_FOOTPRINTS)
         ]
         self.adjusted = scene.add_box(
-            "/footprints/adjusted",
+            f"{self.root}/footprints/adjusted",
             COLORS["adjusted"],
             (*foot_size_m, 0.008),
             opacity=0.85,
@@ -223,7 +234,7 @@ class SceneView:
         foot gets a small square)."""
         if self.robot is not None:
             self.robot.remove()
-        self.robot = RobotMeshes(self.server, model, f"/robot_{name}")
+        self.robot = RobotMeshes(self.server, model, f"{self.root}/robot_{name}")
         self.robot_name = name
         size = (max(foot_size_m[0], 0.03), max(foot_size_m[1], 0.03))
         if size != self.foot_size_m:
