@@ -93,3 +93,37 @@ def test_record_refuses_bad_options_with_a_clear_message(tmp_path, capsys):
     assert main(["record", "walk-push", "--duration-s", "0", "--out", str(tmp_path)]) == 2
     assert "duration must be in (0, 3600] s, got 0.0" in capsys.readouterr().err
     assert not (tmp_path / "recording.html").exists()
+
+
+def test_record_compare_draws_both_sides_and_writes_compares_outputs(tmp_path, capsys):
+    sides = ["--compare", "--a", "step-adjustment=location", "--b", "step-adjustment=off"]
+    argv = ["record", "walk-push", "--duration-s", "0.6", *sides, "--out", str(tmp_path)]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    assert "A: location: no fall" in out and "B: off: no fall" in out
+    for side, mode in (("a", "location"), ("b", "off")):
+        metrics = json.loads((tmp_path / side / "metrics.json").read_text())
+        assert metrics["step_adjustment_mode"] == mode
+    assert (tmp_path / "compare.png").stat().st_size > 0
+    recording = recorded_messages((tmp_path / "recording.html").read_text())
+    labels = {m["props"]["text"] for _, m in recording["messages"] if m["type"] == "LabelMessage"}
+    assert labels == {"A: location", "B: off"}
+    a = _positions(recording, "/robot_active/pelvis")
+    b = _positions(recording, "/track1/robot_active/pelvis")
+    assert len(a) == len(b) > 10  # both robots move on one timeline
+    assert [t for t, _ in a] == pytest.approx([t for t, _ in b], abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--a", "step-adjustment=off"], "--a and --b set the two sides of --compare"),
+        (["--compare"], "--compare needs the settings that differ"),
+        (["--compare", "--a", "stepsize=2"], "--a: unknown key 'stepsize'; keys: step-adjustment"),
+        (["--compare", "--b", "step-duration-scale=9"], "step duration scale must be in [0.2, 3]"),
+    ],
+)
+def test_record_compare_refuses_bad_sides(tmp_path, capsys, argv, message):
+    assert main(["record", "walk-push", *argv, "--out", str(tmp_path)]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "recording.html").exists()
