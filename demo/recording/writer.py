@@ -27,8 +27,8 @@ from dcm_stepping.demo.recording.frames import SceneFrame
 from dcm_stepping.demo.web.scene import SceneView
 
 MIN_FRAMES = 2  # a recording needs a timeline: at least two instants
-LABEL_HEIGHT_M = 1.6  # a track's label floats this high above its robot's start (times scale)
-TWIN_SPACING_M = 1.0  # a second robot stands this far to the first one's right (times scale)
+LABEL_ABOVE_PELVIS_M = 0.75  # a track's label floats this high above its pelvis (times scale)
+TWIN_SPACING_M = 1.0  # a second robot stands this far to the first one's left (times scale)
 
 
 @dataclass(frozen=True, eq=False)
@@ -76,8 +76,9 @@ def robot_scale(tracks: Sequence[RecordingTrack]) -> float:
 
 def track_offset_world(index: int, tracks: Sequence[RecordingTrack]) -> np.ndarray:
     """Where track `index` is drawn, relative to where it ran: A where it ran, B beside it
-    (to the robots' right, `TWIN_SPACING_M` scaled by the robots' size)."""
-    return np.array([0.0, -index * TWIN_SPACING_M * robot_scale(tracks), 0.0])
+    (to the robots' left, where the paper's pushes send them: a falling B falls away from A;
+    `TWIN_SPACING_M` scaled by the robots' size)."""
+    return np.array([0.0, index * TWIN_SPACING_M * robot_scale(tracks), 0.0])
 
 
 def place_camera(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> None:
@@ -131,25 +132,37 @@ def recording_html(tracks: Sequence[RecordingTrack], title: str) -> str:
     return page.replace("<title>Viser</title>", f"<title>{html.escape(title)}</title>", 1)
 
 
-def _add_tracks(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> list[SceneView]:
-    """A `SceneView` per track (the first draws the floor), at its frame 0, and its label."""
+class _TrackView:
+    """One track's `SceneView` and the label that follows its robot."""
+
+    def __init__(self, server: viser.ViserServer, track: RecordingTrack, index: int, root: str):
+        self.scene = SceneView(server, root=root, floor=index == 0)
+        self.label_height_m = LABEL_ABOVE_PELVIS_M * robot_scale([track])
+        first = track.frames[0]
+        self.scene.set_robot(first.robot, track.mj_model, track.foot_size_m)
+        self.label = server.scene.add_label(
+            f"{root}/label", track.label, position=self._label_position(first)
+        )
+        self.update(first)
+
+    def _label_position(self, frame: SceneFrame) -> tuple[float, float, float]:
+        pelvis = frame.push_point_world
+        return (float(pelvis[0]), float(pelvis[1]), float(pelvis[2]) + self.label_height_m)
+
+    def update(self, frame: SceneFrame) -> None:
+        self.scene.update(frame)
+        self.label.position = self._label_position(frame)
+
+
+def _add_tracks(server: viser.ViserServer, tracks: Sequence[RecordingTrack]) -> list[_TrackView]:
+    """A view per track (the first draws the floor), at its frame 0, each under its root."""
     views = []
     for index, track in enumerate(tracks):
         root = "" if index == 0 else f"/track{index}"
         if root:
             offset = track_offset_world(index, tracks)
             server.scene.add_frame(root, position=tuple(offset), show_axes=False)
-        view = SceneView(server, root=root, floor=index == 0)
-        first = track.frames[0]
-        view.set_robot(first.robot, track.mj_model, track.foot_size_m)
-        view.update(first)
-        start = first.push_point_world
-        server.scene.add_label(
-            f"{root}/label",
-            track.label,
-            position=(start[0], start[1], LABEL_HEIGHT_M * track.base_height_m),
-        )
-        views.append(view)
+        views.append(_TrackView(server, track, index, root))
     return views
 
 
