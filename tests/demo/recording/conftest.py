@@ -13,7 +13,7 @@ from dcm_stepping.demo.experiments.scenarios import scenario_config
 from dcm_stepping.demo.recording.headless import record_scenario
 from dcm_stepping.demo.recording.writer import write_recording
 
-WALK_S = 3.0  # the first step lifts off before 2 s
+WALK_S = 4.0  # the first step lifts off before 2 s
 
 
 @pytest.fixture(scope="session")

@@ -9,13 +9,18 @@ import numpy as np
 from browser_page import CHROMIUM, CHROMIUM_ARGS, LOAD_TIMEOUT_MS, THROTTLE_RENDERING, sync_api
 from PIL import Image
 
-EARLY_S, LATE_S = 0.2, 2.9  # standing still, then mid-walk (the robot walked about 0.3 m)
+EARLY_S, LATE_S = 1, 3  # whole seconds: standing, then mid-walk (the pelvis 0.2 m further)
 
 
-def _scene_at(page, t_s: float):
-    """The scene's pixels after scrubbing to `t_s` with the time box (which pauses)."""
-    page.locator("input[inputmode='decimal']").first.fill(f"{t_s:.1f}")
+def _scene_at(page, t_s: int):
+    """The 3D view's pixels after scrubbing to `t_s` by typing it in the time box (which
+    pauses there). One keystroke: the box reformats its text on every change."""
+    time_box = page.locator("input[inputmode='decimal']").first
+    time_box.click(timeout=LOAD_TIMEOUT_MS)
+    page.keyboard.press("Control+A")
+    page.keyboard.type(str(t_s))
     page.wait_for_timeout(2500)  # a few frames of software WebGL
+    assert float(time_box.input_value()) == t_s, time_box.input_value()  # paused there
     box = page.locator("canvas").first.bounding_box()  # the 3D view, not the playback bar
     png = page.screenshot(clip=box, timeout=LOAD_TIMEOUT_MS)
     return np.asarray(Image.open(io.BytesIO(png)).convert("L"), dtype=float)
@@ -46,6 +51,10 @@ def test_a_recording_plays_from_disk_offline_and_moves_the_robot(walk_recording)
         page.on("console", lambda message: console.append(message.text))
         page.goto(path.as_uri())
         page.locator("input[inputmode='decimal']").first.wait_for(timeout=LOAD_TIMEOUT_MS)
+        # it plays at once: pause first (the play / pause button leads the playback bar), so
+        # that no late tick of the player's clock moves a scrubbed instant on
+        page.locator(".mantine-ActionIcon-root").first.click(timeout=LOAD_TIMEOUT_MS)
+        page.wait_for_timeout(1000)
         early = _scene_at(page, EARLY_S)
         late = _scene_at(page, LATE_S)
         early_again = _scene_at(page, EARLY_S)
