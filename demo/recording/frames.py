@@ -25,7 +25,7 @@ from dcm_stepping.demo.sim.snapshot import (
 from dcm_stepping.demo.sim.snapshot_builder import build_snapshot
 
 FRAME_RATE_HZ = 25.0  # frames per simulated second: smooth, and small (docs/recordings.md)
-PAGE_WINDOW_S = 20.0  # what the page keeps for "Save recording"
+PAGE_WINDOW_S = 20.0  # what "Save recording" saves of the page's rewind history
 
 
 @dataclass(frozen=True, eq=False)

@@ -1,21 +1,22 @@
 """The page's "Save recording" button: the last seconds of this page's robot as a download.
 
-Each page keeps the frames of the robot it shows (`FrameBuffer`, the last `PAGE_WINDOW_S`);
-the button writes them as one HTML page (`recording_html`) and hands it to the browser as a
-download, which the browser saves to its downloads folder. A viewer may save too: it changes
-nothing but its own downloads. The recording is built in viser's worker thread, so neither the
-simulation nor the other pages wait for it.
+The page keeps the snapshots it was shown (`demo.rewind.history.SnapshotHistory`, for rewind);
+the button takes the last `PAGE_WINDOW_S` of the newest run from them (`kept_frames`), writes
+them as one HTML page (`recording_html`) and hands it to the browser as a download, which the
+browser saves to its downloads folder. A viewer may save too: it changes nothing but its own
+downloads. The recording is built in viser's worker thread, so neither the simulation nor the
+other pages wait for it.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import viser
 
-from dcm_stepping.demo.recording.frames import PAGE_WINDOW_S, FrameBuffer
+from dcm_stepping.demo.recording.frames import PAGE_WINDOW_S, FrameBuffer, SceneFrame, scene_frame
 from dcm_stepping.demo.recording.writer import RecordingTrack, recording_html
 
 log = logging.getLogger(__name__)
@@ -26,14 +27,24 @@ def recording_filename(robot: str, saved_at_s: float) -> str:
     return f"dcm-stepping-{robot}-{time.strftime('%Y%m%d-%H%M%S', time.localtime(saved_at_s))}.html"
 
 
+def kept_frames(history, window_s: float = PAGE_WINDOW_S) -> tuple[SceneFrame, ...]:
+    """The frames of the newest run in `history` (anything with `len` and `at(index)` of
+    snapshots, oldest first): its last `window_s`, at `FRAME_RATE_HZ`."""
+    frames = FrameBuffer(window_s)  # a reset or a robot switch starts it anew
+    for index in range(len(history)):
+        frames.offer(scene_frame(history.at(index)))
+    return frames.frames()
+
+
 class SaveRecordingButton:
-    """A button on `gui` that saves `frames` (of the robots `models(name)` loads) for `client`."""
+    """A button on `gui` that saves the frames `frames()` gives (of the robots `models(name)`
+    loads) for `client`."""
 
     def __init__(
         self,
         gui: viser.GuiApi,
         client: viser.ClientHandle,
-        frames: FrameBuffer,
+        frames: Callable[[], Sequence[SceneFrame]],
         models: Callable[[str], object],
     ) -> None:
         self.client, self.frames, self._models = client, frames, models
@@ -49,8 +60,8 @@ class SaveRecordingButton:
     def save(self) -> str | None:
         """Build the recording and send it to the page; its file name, or None (the page is
         told why: nothing kept yet)."""
-        frames = self.frames.frames()
         self.button.disabled = True
+        frames = tuple(self.frames())
         try:
             if not frames:
                 raise ValueError("nothing to record yet: let the simulation run a moment first")

@@ -136,7 +136,7 @@ class _TrackView:
     """One track's `SceneView` and the label that follows its robot."""
 
     def __init__(self, server: viser.ViserServer, track: RecordingTrack, index: int, root: str):
-        self.scene = SceneView(server, root=root, floor=index == 0)
+        self.scene = SceneView(server, root=root)  # the first ("" root) draws the floor
         self.label_height_m = LABEL_ABOVE_PELVIS_M * robot_scale([track])
         first = track.frames[0]
         self.scene.set_robot(first.robot, track.mj_model, track.foot_size_m)

@@ -151,13 +151,12 @@ def _arrow_points(tip: np.ndarray, force: np.ndarray) -> np.ndarray:
 class SceneView:
     """Everything in the 3D view besides the robot, and the robot itself."""
 
-    def __init__(self, server: viser.ClientHandle, root: str = "", floor: bool = True) -> None:
-        """Every node under `root` ("" or e.g. "/b": a second robot of one scene); `floor`:
-        this view also sets the scene's floor, light and up direction."""
+    def __init__(self, server: viser.ClientHandle, root: str = "") -> None:
+        """`root`: a scene frame to draw under (the twin view's robot B); "" draws the floor."""
         self.server = server  # one page's scene (`client.scene`); a server's would do too
         self.root = root
         scene = server.scene
-        if floor:
+        if not root:
             scene.set_up_direction("+z")
             scene.configure_environment_map("warehouse", environment_intensity=0.35)
             scene.add_grid("/floor", width=40.0, height=40.0, cell_size=0.1, section_size=1.0)
@@ -168,25 +167,25 @@ class SceneView:
         self.adjusted = None
         self._add_footprints(FOOT_SIZE_M)
         self.region = scene.add_line_segments(  # where the swing foot may land
-            f"{root}/footprints/reachable",
+            f"{self.root}/footprints/reachable",
             np.zeros((1, 2, 3), dtype=np.float32),
             COLORS["reachable"],
             thickness=0.008,
             visible=False,
         )
-        self.com = scene.add_icosphere(f"{root}/markers/com", 0.045, COLORS["com"])
-        self.dcm = scene.add_icosphere(f"{root}/markers/dcm", 0.035, COLORS["dcm"])
+        self.com = scene.add_icosphere(f"{self.root}/markers/com", 0.045, COLORS["com"])
+        self.dcm = scene.add_icosphere(f"{self.root}/markers/dcm", 0.035, COLORS["dcm"])
         self.dcm_desired = scene.add_icosphere(
-            f"{root}/markers/dcm_desired", 0.035, COLORS["dcm_desired"]
+            f"{self.root}/markers/dcm_desired", 0.035, COLORS["dcm_desired"]
         )
-        self.cop = scene.add_icosphere(f"{root}/markers/cop", 0.025, COLORS["cop"])
+        self.cop = scene.add_icosphere(f"{self.root}/markers/cop", 0.025, COLORS["cop"])
         self.pendulum = scene.add_line_segments(  # the LIPM's massless leg, CoP to CoM (Eq. 1)
-            f"{root}/markers/pendulum", np.zeros((1, 2, 3)), COLORS["com"], thickness=0.008
+            f"{self.root}/markers/pendulum", np.zeros((1, 2, 3)), COLORS["com"], thickness=0.008
         )
         zero_arrow = np.zeros((1, 2, 3), dtype=np.float32)
         zero_arrow[0, 1, 0] = 1.0
         self.push_arrow = scene.add_arrows(
-            f"{root}/push",
+            f"{self.root}/push",
             zero_arrow,
             COLORS["push"],
             shaft_radius=0.015,
@@ -194,7 +193,7 @@ class SceneView:
             visible=False,
         )
         self.drag_arrow = scene.add_arrows(
-            f"{root}/drag",
+            f"{self.root}/drag",
             zero_arrow,
             COLORS["drag"],
             shaft_radius=0.012,

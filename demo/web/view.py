@@ -18,8 +18,11 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
-from dcm_stepping.demo.recording.frames import FrameBuffer, scene_frame
-from dcm_stepping.demo.recording.page import SaveRecordingButton
+from dcm_stepping.demo.compare.twin import TwinView
+from dcm_stepping.demo.lessons.panel import EquationPanel
+from dcm_stepping.demo.recording.page import SaveRecordingButton, kept_frames
+from dcm_stepping.demo.rewind.history import SnapshotHistory
+from dcm_stepping.demo.rewind.panel import RewindPanel
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -132,15 +135,22 @@ class ClientView:
         gui = client.gui
         self.status = gui.add_html(status_html(sim.latest(), who))
         tabs = gui.add_tab_group()
-        self.recorded = FrameBuffer()  # what "Save recording" saves
+        self.history = SnapshotHistory()  # the last 25 s shown, to rewind (demo.rewind)
         with tabs.add_tab("Controls"):
             self.controls = Controls(client, sim, read_only)
             with gui.add_folder("Recording"):
-                self.save = SaveRecordingButton(gui, client, self.recorded, models)
+                self.save = SaveRecordingButton(
+                    gui, client, lambda: kept_frames(self.history), models
+                )
         with tabs.add_tab("Plots"):
             self.plots = DcmPlots(gui)
         with tabs.add_tab("Learn"):
             topic = self._add_teaching(gui)
+        with tabs.add_tab("Rewind"):
+            self.rewind = RewindPanel(gui, sim, self.history, read_only)
+            self.equations = EquationPanel(gui)
+        with tabs.add_tab("Compare"):
+            self.twin = TwinView(gui, client, sim, models, self.controls)
         # what a viewer may still change: its own page's topic, camera and downloads (viser's uuids)
         self.view_only_uuids = frozenset(
             handle._impl.uuid for handle in (topic, self.controls.follow, self.save.button)
@@ -163,8 +173,12 @@ class ClientView:
         return topic
 
     def frame(self) -> bool:
-        """Move the scene to the latest snapshot (a robot switch redraws it); True if sent."""
-        snapshot = self.sim.latest()
+        """Move the scene to the latest snapshot, or the rewound one (a robot switch redraws
+        it); True if sent."""
+        latest = self.sim.latest()
+        self.history.add(latest)
+        self.rewind.advance()
+        snapshot = self.rewind.shown() or latest
         if snapshot.robot != self.scene.robot_name:
             models = self._models(snapshot.robot)
             foot = models.spec.feet[0]
@@ -181,14 +195,18 @@ class ClientView:
             return False
         with self.client.atomic():
             self.scene.update(snapshot)
-        self.recorded.offer(scene_frame(snapshot))
+            self.twin.frame()
         self.last_seq = snapshot.seq
         return True
 
     def slow_update(self) -> None:
         snapshot = self.sim.latest()
-        self.plots.update(snapshot.series)
+        shown = self.rewind.shown()
+        self.plots.update((shown or snapshot).series)  # rewound: the window up to that instant
+        label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
+        self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
+        self.twin.slow_update()
         self.status.content = status_html(snapshot, self.who)
         for event in snapshot.events:
             if event.seq <= self._last_event_seq:
@@ -246,8 +264,14 @@ class ClientView:
         if self.client.client_id not in self.server.get_clients():
             log.info("client %s left during a drag: no push", self.client.client_id)
             return
-        if push.force_n >= 1.0:
+        if push.force_n >= 1.0 and self.twin.active:  # the twin view: the same push on B
+            self.twin.push_both(event.client, push.force_n, push.direction_deg)
+        elif push.force_n >= 1.0:
             self.controls.submit_push(event.client, push.force_n, push.direction_deg)
+
+    def close(self) -> None:
+        """The page left: stop what it started (the twin view's robot B)."""
+        self.twin.close()
 
     def end_drag(self) -> None:
         self.dragging = False

@@ -11,7 +11,7 @@ import viser
 from conftest import recorded_messages
 
 from dcm_stepping.demo.recording.frames import FrameBuffer
-from dcm_stepping.demo.recording.page import SaveRecordingButton
+from dcm_stepping.demo.recording.page import SaveRecordingButton, kept_frames
 from dcm_stepping.robots.model import load_robot
 
 
@@ -38,7 +38,7 @@ def gui():
 
 def test_save_with_nothing_kept_tells_the_page_and_sends_nothing(gui, walk_recording):
     page, frames = _Page(), FrameBuffer()
-    button = SaveRecordingButton(gui, page, frames, load_robot)
+    button = SaveRecordingButton(gui, page, frames.frames, load_robot)
     assert button.save() is None
     frames.offer(walk_recording[0].track.frames[0])  # one frame: no timeline yet
     assert button.save() is None
@@ -51,7 +51,7 @@ def test_save_sends_the_kept_window_as_a_page_that_plays(gui, walk_recording):
     page, frames = _Page(), FrameBuffer(window_s=1.0)
     for frame in walk_recording[0].track.frames:  # 3 s offered, the last 1 s kept
         frames.offer(frame)
-    name = SaveRecordingButton(gui, page, frames, load_robot).save()
+    name = SaveRecordingButton(gui, page, frames.frames, load_robot).save()
     assert name is not None and name.startswith("dcm-stepping-active-") and name.endswith(".html")
     [(sent_name, content)] = page.downloads
     assert sent_name == name and page.notifications[0][0] == "Recording saved"
@@ -71,3 +71,26 @@ def test_a_robot_switch_starts_the_kept_window_anew(walk_recording):
     for frame in (*frames[:5], replace(frames[0], robot="passive")):
         buffer.offer(frame)
     assert [f.robot for f in buffer.frames()] == ["passive"]  # a robot switch starts anew
+
+
+class _History:
+    """The page's snapshot history as `kept_frames` reads it (frames stand in for snapshots:
+    they have the fields it takes)."""
+
+    def __init__(self, items) -> None:
+        self.items = list(items)
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def at(self, index: int):
+        return self.items[index]
+
+
+def test_the_button_saves_the_last_window_of_the_newest_run_of_the_history(walk_recording):
+    frames = walk_recording[0].track.frames  # 4 s at 25 Hz
+    after_reset = frames[:30]  # time starts again at 0
+    kept = kept_frames(_History([*frames, *after_reset]), window_s=20.0)
+    assert [f.t_s for f in kept] == [f.t_s for f in after_reset]
+    last_second = kept_frames(_History(frames), window_s=1.0)
+    assert [f.t_s for f in last_second] == [f.t_s for f in frames[-26:]]
