@@ -3,9 +3,14 @@ last seconds of the page's robot as a recording, and the simulation runs on."""
 
 from __future__ import annotations
 
+import time
+
 import pytest
 from browser_page import LOAD_TIMEOUT_MS, Page, chromium, click
 from conftest import recorded_messages
+
+from dcm_stepping.demo.recording.frames import FRAME_RATE_HZ
+from dcm_stepping.demo.recording.page import kept_frames
 
 
 @pytest.fixture(scope="module")
@@ -18,10 +23,21 @@ def app():
     demo.stop()
 
 
+def _wait_until_the_page_has_shown(app, seconds: float, timeout_s: float = 120.0) -> None:
+    """Until the page's own history holds `seconds` of its robot (it starts with the page)."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        views = list(app.views.values())
+        if views and len(kept_frames(views[0].history)) > seconds * FRAME_RATE_HZ:
+            return
+        time.sleep(0.5)
+    pytest.fail(f"the page did not show {seconds} s of its robot in {timeout_s} s")
+
+
 def test_save_recording_downloads_the_pages_last_seconds(app, tmp_path):
     for browser in chromium():
         page = Page(browser, app.url)
-        assert app.sim.wait_for(lambda s: s.t_s > 2.0, 60.0) is not None
+        _wait_until_the_page_has_shown(app, seconds=2.0)
         with page.page.expect_download(timeout=LOAD_TIMEOUT_MS) as download:
             click(page.page.get_by_role("button", name="Save recording", exact=True))
         path = tmp_path / download.value.suggested_filename
