@@ -1,8 +1,9 @@
 """What a recording keeps of a run: one `SceneFrame` per shown instant, a few dozen a second.
 
 A `SceneFrame` holds the `Snapshot` fields that `SceneView.update` reads, and nothing else (no
-plot series, no text), so that the page can keep the last seconds of its robot cheaply.
-`FrameBuffer` is that sliding window; `frame_from_simulation` builds a frame in a headless run.
+plot series, no text). `FrameBuffer` is a sliding window of them at `FRAME_RATE_HZ` (the page's
+"Save recording" thins its rewind history through one); `frame_from_simulation` builds a frame
+in a headless run.
 """
 
 from __future__ import annotations
