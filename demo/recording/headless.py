@@ -2,14 +2,13 @@
 the two sides of `dcm-stepping compare` (each in a process of its own, as `run_compare` does).
 
 The run is `scenario`'s own (`run_scenario`, the same metrics); a frame is sampled every
-1 / `FRAME_RATE_HZ` of simulated time. After a fall the simulation goes on for `AFTER_FALL_S`,
-frames only (the metrics end at the fall, as `scenario`'s do), so that the recording shows the
-robot reach the ground.
+1 / `FRAME_RATE_HZ` of simulated time. A recording ends where `scenario` declares a fall (pelvis
+below 60 % of its height or torso tilted 45 degrees): the models collide with the floor only
+at their soles, so what would follow is not worth simulating.
 """
 
 from __future__ import annotations
 
-import logging
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -29,9 +28,6 @@ from dcm_stepping.demo.recording.frames import (
 )
 from dcm_stepping.demo.recording.writer import RecordingTrack
 from dcm_stepping.demo.sim.simulation import Simulation, StepReport
-
-log = logging.getLogger(__name__)
-AFTER_FALL_S = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -58,14 +54,14 @@ class _FrameSampler:
     def __init__(self, scenario: str, rate_hz: float) -> None:
         self.scenario, self.period_s = scenario, 1.0 / rate_hz
         self.frames: list[SceneFrame] = []
-        self._next_s = self.period_s  # the factory keeps the frame at t = 0
+        self.next_s = self.period_s  # the factory keeps the frame at t = 0
         self.last_report: StepReport | None = None
 
     def __call__(self, sim: Simulation, report: StepReport) -> None:
         self.last_report = report
-        if sim.t_s + 1e-9 >= self._next_s:
+        if sim.t_s + 1e-9 >= self.next_s:
             self.frames.append(frame_from_simulation(sim, report, self.scenario))
-            self._next_s += self.period_s
+            self.next_s += self.period_s
 
     def finish(self, sim: Simulation) -> None:
         """Keep the run's last instant too (the duration need not be a multiple of a period)."""
@@ -88,8 +84,6 @@ def record_scenario(
     result = run_scenario(config, simulation_factory=factory, on_step=sampler)
     sim = sims[-1]
     sampler.finish(sim)
-    if result.fell:
-        _fall_to_the_ground(sim, sampler)
     models = sim.models
     foot = models.spec.feet[0]
     track = RecordingTrack(
@@ -100,22 +94,6 @@ def record_scenario(
         frames=tuple(sampler.frames),
     )
     return RecordedRun(result, track)
-
-
-def _fall_to_the_ground(sim: Simulation, sampler: _FrameSampler) -> None:
-    """Step on for `AFTER_FALL_S` after a fall, sampling frames; stop at the first error (the
-    controller of a fallen robot may find no solution)."""
-    end_s = sim.t_s + AFTER_FALL_S
-    while sim.t_s < end_s:
-        try:
-            report = sim.step()
-        except Exception as error:  # noqa: BLE001 - the recording ends with what it has
-            log.info("the fallen robot's simulation stopped at %.2f s: %s", sim.t_s, error)
-            break
-        sampler(sim, report)
-        if report.fall.unstable:
-            break
-    sampler.finish(sim)
 
 
 def record_compare(setup: CompareSetup) -> tuple[CompareResult, RecordedRun, RecordedRun]:
