@@ -150,7 +150,7 @@ class ClientView:
             self.rewind = RewindPanel(gui, sim, self.history, read_only)
             self.equations = EquationPanel(gui)
         with tabs.add_tab("Compare"):
-            self.twin = TwinView(gui, client, sim, models, self.controls)
+            self.twin = TwinView(gui, client, sim, models, self.controls, read_only)
         # what a viewer may still change: its own page's topic, camera and downloads (viser's uuids)
         self.view_only_uuids = frozenset(
             handle._impl.uuid for handle in (topic, self.controls.follow, self.save.button)
@@ -202,7 +202,8 @@ class ClientView:
     def slow_update(self) -> None:
         snapshot = self.sim.latest()
         shown = self.rewind.shown()
-        self.plots.update((shown or snapshot).series)  # rewound: the window up to that instant
+        # rewound: the plot window up to that instant
+        self.plots.update(snapshot.series if shown is None else self.history.series_at(shown))
         label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
         self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
