@@ -21,6 +21,7 @@ import viser
 from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
 from dcm_stepping.demo.compare.twin import TwinView
 from dcm_stepping.demo.lessons.panel import EquationPanel
+from dcm_stepping.demo.recording.page import SaveRecordingButton, kept_frames
 from dcm_stepping.demo.rewind.history import SnapshotHistory
 from dcm_stepping.demo.rewind.panel import RewindPanel
 from dcm_stepping.demo.sim.process import SimProcess
@@ -140,20 +141,26 @@ class ClientView:
         gui = client.gui
         self.status = gui.add_html(status_html(sim.latest(), who))
         tabs = gui.add_tab_group()
+        self.history = SnapshotHistory()  # the last 25 s shown, to rewind (demo.rewind)
         with tabs.add_tab("Controls"):
             self.controls = Controls(client, sim, read_only)
+            with gui.add_folder("Recording"):
+                self.save = SaveRecordingButton(
+                    gui, client, lambda: kept_frames(self.history), models
+                )
         with tabs.add_tab("Plots"):
             self.plots = DcmPlots(gui)
         with tabs.add_tab("Learn"):
             topic = self._add_teaching(gui)
-        self.history = SnapshotHistory()  # the last 25 s shown, to rewind (demo.rewind)
         with tabs.add_tab("Rewind"):
             self.rewind = RewindPanel(gui, sim, self.history, read_only)
             self.equations = EquationPanel(gui)
         with tabs.add_tab("Compare"):
             self.twin = TwinView(gui, client, sim, models, self.controls, read_only)
-        # what a viewer may still change: its own page's topic and camera (viser's uuids)
-        self.view_only_uuids = frozenset((topic._impl.uuid, self.controls.follow._impl.uuid))
+        # what a viewer may still change: its own page's topic, camera and downloads (viser's uuids)
+        self.view_only_uuids = frozenset(
+            handle._impl.uuid for handle in (topic, self.controls.follow, self.save.button)
+        )
         self.scene = SceneView(client)
 
     def _add_teaching(self, gui: viser.GuiApi):

@@ -33,7 +33,8 @@ from dcm_stepping.demo.web.guard import LOOPBACK_NAMES
 
 PRESENTER = "presenter-token-0123456789"
 VIEWER = "viewer-token-0123456789abc"
-VIEW_ONLY_LABELS = {"Topic", "Camera follows robot"}  # a viewer's own page, nothing shared
+# a viewer's own page, nothing shared: its notes, its camera, its downloads
+VIEW_ONLY_LABELS = {"Topic", "Camera follows robot", "Save recording"}
 
 
 def http_get(port: int, path: str, cookie: str | None = None) -> tuple[int, str, bytes]:
