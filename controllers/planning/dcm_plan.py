@@ -100,6 +100,18 @@ class DcmPlan:
         return rel * np.exp(self.omega_per_s * tau)[:, None] + self.footprints_world[step]
 
 
+def dcm_boundary_values(footprints_world: np.ndarray, step_duration_s: float, omega: float):
+    """xi_{0,0..n} (shape (n+1, 2)) of footprints u_0 .. u_n (shape (n+1, 2), world frame, m),
+    backwards from xi_{0,n} = u_n. Implements Eq. 4 and Eq. 5 (inputs already checked)."""
+    u = footprints_world
+    decay = math.exp(-omega * step_duration_s)
+    xi = np.empty_like(u)
+    xi[-1] = u[-1]  # the DCM ends on the last previewed footprint
+    for k in range(len(u) - 1, 0, -1):  # Eq. 4 for k = n, Eq. 5 below
+        xi[k - 1] = (xi[k] - u[k - 1]) * decay + u[k - 1]
+    return xi
+
+
 def plan_dcm(footprints, step_duration_s: float, omega: float) -> DcmPlan:
     """Boundary values xi_{0,0..n} for footprints u_0 .. u_n. Implements Eq. 4 and Eq. 5.
 
@@ -115,11 +127,7 @@ def plan_dcm(footprints, step_duration_s: float, omega: float) -> DcmPlan:
         raise ValueError(f"footprints must have shape (n+1, 2) with n >= 0, got {u.shape}")
     if not np.all(np.isfinite(u)):
         raise ValueError("footprints must be finite")
-    decay = math.exp(-omega * step_duration_s)
-    xi = np.empty_like(u)
-    xi[-1] = u[-1]  # the DCM ends on the last previewed footprint
-    for k in range(len(u) - 1, 0, -1):  # Eq. 4 for k = n, Eq. 5 below
-        xi[k - 1] = (xi[k] - u[k - 1]) * decay + u[k - 1]
+    xi = dcm_boundary_values(u, step_duration_s, omega)
     u.flags.writeable = False
     xi.flags.writeable = False
     return DcmPlan(u, xi, step_duration_s, omega)
