@@ -44,6 +44,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     soak.add_parser(sub)
     serve_cli.add_parser(sub)
+    from dcm_stepping.demo.exercise import cli as exercise_cli
+
+    exercise_cli.add_parser(sub)
     return parser
 
 

@@ -10,6 +10,7 @@ from pathlib import Path
 from dcm_stepping.controllers.hid.hierarchy import PRESETS
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.cli.paths import writable_dir
+from dcm_stepping.demo.exercise.cli import add_exercise_argument
 from dcm_stepping.demo.experiments.scenarios import SCENARIOS
 from dcm_stepping.robots.registry import validate_robot_argument
 
@@ -53,6 +54,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--duration-s", type=float, metavar="D", help="simulated time in seconds")
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
+    add_exercise_argument(p)
     p.set_defaults(func=run)
 
 
@@ -79,7 +81,12 @@ def run(args: argparse.Namespace) -> int:
     def progress(t_s: float, duration_s: float) -> None:
         print(f"  {t_s:6.1f} / {duration_s:g} s", file=sys.stderr, flush=True)
 
-    result = run_scenario(config, progress)
+    if args.exercise is None:
+        result = run_scenario(config, progress)
+    else:
+        result = _run_on_exercise(args.exercise, config, progress)
+        if result is None:
+            return 2
     metrics = scenario_metrics(result)
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "metrics.json").write_text(json.dumps(metrics, indent=2) + "\n")
@@ -98,3 +105,21 @@ def run(args: argparse.Namespace) -> int:
     )
     print(f"wrote {args.out / 'metrics.json'} and {', '.join(str(f) for f in figures)}")
     return 0
+
+
+def _run_on_exercise(path, config, progress):
+    """`run_scenario` with the functions of the student's file `path` (None if they failed)."""
+    from dcm_stepping.demo.exercise.plugin import ExercisePlugin
+    from dcm_stepping.demo.exercise.status import StudentCodeError
+    from dcm_stepping.demo.experiments.scenarios import run_scenario
+
+    plugin = ExercisePlugin(path)
+    if plugin.error is not None:
+        raise ValueError(str(plugin.error))
+    print(f"the robot runs your {', '.join(plugin.functions)} ({plugin.path.name})", flush=True)
+    try:
+        with plugin.installed():
+            return run_scenario(config, progress)
+    except StudentCodeError as error:
+        print(f"dcm-stepping: your code stopped the run: {error}", file=sys.stderr)
+        return None

@@ -18,6 +18,7 @@ import socket
 import sys
 import time
 
+from dcm_stepping.demo.exercise.cli import add_exercise_argument
 from dcm_stepping.robots.registry import validate_robot_argument
 
 DEFAULT_HOST = "127.0.0.1"
@@ -62,6 +63,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--viewer-token",
         help="the viewers' token (default: $DCM_STEPPING_VIEWER_TOKEN, else a random one)",
     )
+    add_exercise_argument(p)
+    p.add_argument(
+        "--allow-exercises",
+        action="store_true",
+        help="allow --exercise on a host other than loopback (the file's Python runs in the "
+        "server, and a page can drive the robot on it)",
+    )
     p.add_argument(
         "--no-token",
         action="store_true",
@@ -105,6 +113,12 @@ def run(args: argparse.Namespace) -> int:
     if not 0 <= args.sessions <= MAX_SESSIONS:
         raise ValueError(f"--sessions must be in [0, {MAX_SESSIONS}], got {args.sessions}")
     loopback = args.host in LOOPBACK_NAMES
+    if args.exercise is not None and not loopback and not args.allow_exercises:
+        raise ValueError(
+            f"--exercise runs {args.exercise}'s Python in the server; serving on {args.host} "
+            "(not loopback), add --allow-exercises if everyone who can reach it may, or serve "
+            "on 127.0.0.1"
+        )
     access = make_access(args.token, args.viewer_token, args.no_token, loopback)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)
@@ -112,7 +126,12 @@ def run(args: argparse.Namespace) -> int:
     if warning:
         print(warning, file=sys.stderr)
     app = DemoApp(
-        host=args.host, port=args.port, robot=args.robot, access=access, sessions=args.sessions
+        host=args.host,
+        port=args.port,
+        robot=args.robot,
+        access=access,
+        sessions=args.sessions,
+        exercise=args.exercise,
     )
     try:
         app.start()

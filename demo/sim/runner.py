@@ -17,6 +17,8 @@ from collections import deque
 from dataclasses import replace
 
 from dcm_stepping.controllers.hid.hierarchy import get_preset
+from dcm_stepping.demo.exercise.plugin import ExercisePlugin
+from dcm_stepping.demo.exercise.status import StudentCodeError
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.faults import FaultInjector, InjectFault
 from dcm_stepping.demo.sim.simulation import FallCheck, Push, check_state
@@ -41,7 +43,13 @@ QP_EVENT_MIN_INTERVAL_S = 1.0  # simulated time between two "qp" events
 class SimRunner:
     """One simulation and everything that happens to it; not thread-safe by design."""
 
-    def __init__(self, setup: RunSetup, factory: SimulationFactory, max_events: int = 20):
+    def __init__(
+        self,
+        setup: RunSetup,
+        factory: SimulationFactory,
+        max_events: int = 20,
+        exercise: ExercisePlugin | None = None,
+    ):
         self.factory = factory
         self.setup = setup
         self.paused, self.speed, self.pending_ticks = False, 1.0, 0
@@ -57,6 +65,11 @@ class SimRunner:
         self._qp_failed_ticks, self._next_qp_event_s = 0, 0.0
         self.sim = factory(setup)
         self._start_run()
+        self.exercise, self._paused_by_exercise = exercise, False
+        if exercise is not None:
+            exercise.install()
+            if exercise.error is not None:
+                self._pause_for_exercise(exercise.error)
 
     @property
     def t_s(self) -> float:
@@ -84,6 +97,11 @@ class SimRunner:
             self.faults.after_tick()
             row = plot_row(report.output, report.t_s)  # a malformed output raises here
             controller_s = report.output.timing.total_s
+        except StudentCodeError as error:
+            self._count(errors=1)
+            self.restart()
+            self._pause_for_exercise(error)
+            return False
         except Exception as error:
             self._on_step_error(t_s, error)
             return False
@@ -147,6 +165,25 @@ class SimRunner:
             )
         else:
             self.event("error", f"controller error at t = {t_s:.2f} s ({text}); reset")
+
+    # -- a student's functions (demo.exercise) ---------------------------------------------
+    def _pause_for_exercise(self, error: StudentCodeError) -> None:
+        log.warning("the student's code failed: %s", error)
+        self.paused, self._paused_by_exercise = True, True
+        self.event("exercise", f"{error}. Paused: fix the file, it is loaded again when saved")
+
+    def poll_exercise(self) -> None:
+        """Load the student's file again if it changed; a fixed file resumes a fresh run."""
+        exercise = self.exercise
+        if exercise is None or not exercise.poll():
+            return
+        if exercise.error is not None:
+            self._pause_for_exercise(exercise.error)
+            return
+        self.event("info", f"loaded {exercise.path.name}: {', '.join(exercise.functions)}")
+        if self._paused_by_exercise:
+            self.restart()
+            self.paused, self._paused_by_exercise = False, False
 
     # -- commands -------------------------------------------------------------------------
     def validate(self, command: object) -> cmd.Command:
@@ -277,4 +314,5 @@ class SimRunner:
             series=self._plot.series(),
             counters=counters,
             events=tuple(self.events),
+            exercise=None if self.exercise is None else self.exercise.status(),
         )

@@ -13,6 +13,7 @@ import numpy as np
 
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.demo.exercise.status import ExerciseStatus
 
 PLOT_WINDOW_S = 10.0
 PLOT_SAMPLE_PERIOD_S = 0.02  # 50 Hz in simulated time
@@ -156,6 +157,7 @@ class Snapshot:
     series: PlotSeries
     counters: Counters
     events: tuple[SimEvent, ...]  # the most recent events, oldest first
+    exercise: ExerciseStatus | None = None  # the student's functions the robot runs, if any
 
 
 def plot_row(output, t_s: float) -> tuple[float, ...]:

@@ -7,6 +7,7 @@ import time
 import mujoco
 import numpy as np
 
+from dcm_stepping.demo.exercise.status import ExerciseStatus
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,
@@ -59,6 +60,7 @@ def build_snapshot(
     series: PlotSeries,
     counters: Counters,
     events: tuple[SimEvent, ...],
+    exercise: ExerciseStatus | None = None,
 ) -> Snapshot:
     """The published state; `output` is the last `ControlOutput` (None right after a reset)."""
     data, spec = sim.data, sim.models.spec
@@ -131,4 +133,5 @@ def build_snapshot(
         series=series,
         counters=counters,
         events=events,
+        exercise=exercise,
     )

@@ -23,6 +23,7 @@ from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from dcm_stepping.demo.exercise.plugin import ExercisePlugin
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.faults import InjectFault
 from dcm_stepping.demo.sim.runner import SimRunner
@@ -110,9 +111,11 @@ class SimThread:
         preset: str | None = None,
         factory: SimulationFactory = default_simulation_factory,
         publish_hz: float = 30.0,
+        exercise: ExercisePlugin | None = None,
     ) -> None:
         check_setup(robot, preset, publish_hz)
-        self._runner = SimRunner(preset_setup(preset) if preset else robot_setup(robot), factory)
+        setup = preset_setup(preset) if preset else robot_setup(robot)
+        self._runner = SimRunner(setup, factory, exercise=exercise)
         self._publish_period_s = 1.0 / publish_hz
         self._commands: queue.Queue = queue.Queue(MAX_QUEUED_COMMANDS)
         self._stop = threading.Event()
@@ -224,6 +227,7 @@ class SimThread:
                         if not runner.tick():
                             self._anchor()
                 if time.perf_counter() >= next_publish:
+                    runner.poll_exercise()  # a student's file changed: loaded again
                     self._publish()
                     next_publish = max(next_publish + self._publish_period_s, time.perf_counter())
             except Exception as error:  # the loop itself must never die

@@ -34,9 +34,11 @@ import threading
 import time
 import warnings
 from dataclasses import dataclass
+from pathlib import Path
 
 import viser
 
+from dcm_stepping.demo.exercise.plugin import ExercisePlugin
 from dcm_stepping.demo.sim.process import SimProcess, prepare_workers
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -121,6 +123,7 @@ class DemoApp:
         publish_hz: float = 30.0,
         access: Access | None = None,
         sessions: int = 0,
+        exercise: Path | None = None,
     ) -> None:
         if isinstance(sessions, bool) or not isinstance(sessions, int):
             raise ValueError(f"sessions must be a whole number, got {sessions!r}")
@@ -133,7 +136,13 @@ class DemoApp:
         # with sessions, the shared robot too runs in a process: the server's own process then
         # only serves the pages, and no robot competes with them for its interpreter
         shared = SimProcess if sessions > 0 else SimThread
-        self.sim = shared(robot, preset, publish_hz=publish_hz)
+        if exercise is None:
+            self.sim = shared(robot, preset, publish_hz=publish_hz)
+        else:  # the student's functions run in this process, in the shared robot's thread
+            if sessions > 0:
+                raise ValueError("--exercise runs one robot in the server: drop --sessions")
+            plugin = ExercisePlugin(exercise)
+            self.sim = SimThread(robot, preset, publish_hz=publish_hz, exercise=plugin)
         self.frames_published = 0
         self.guard: WebGuard | None = None
         self._stopping = threading.Event()

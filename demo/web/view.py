@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import viser
 
+from dcm_stepping.demo.exercise.status import ExerciseStatus
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import Snapshot
 from dcm_stepping.demo.sim.thread import SimThread
@@ -37,6 +38,7 @@ EVENT_STYLE = {  # kind -> (notification title, colour)
     "qp": ("QP failure", "orange"),
     "refused": ("Refused", "red"),
     "info": ("Info", "blue"),
+    "exercise": ("Your code", "red"),
 }
 CAMERA_OFFSET_M = np.array([2.1, -1.3, 1.05])  # front right of the robot (it walks along +x)
 CAMERA_LOOK_AT_M = np.array([0.0, 0.35, 0.5])  # beside the pelvis: robot clear of the panel
@@ -69,11 +71,28 @@ def status_html(s: Snapshot, who: str = "") -> str:
         f"{phase} &middot; DCM error {100 * s.dcm_error_m:.1f} cm &middot; controller {controller}",
     )
     rows = "".join(f'<div style="{_LINE_STYLE}">{line}</div>' for line in lines)
-    return f'<div style="{_BOX_STYLE}">{rows}</div>'
+    if s.exercise is None:
+        return f'<div style="{_BOX_STYLE}">{rows}</div>'
+    return f'<div style="{_BOX_STYLE}">{rows}</div>{exercise_html(s.exercise)}'
+
+
+def exercise_html(e: ExerciseStatus) -> str:
+    """The student's file under the status line: its functions, or the error that paused."""
+    names = ", ".join(e.functions) or "none"
+    head = f"<b>your code</b> {html.escape(e.path)}: {html.escape(names)}"
+    if e.error is None:
+        return f'<div style="{_EXERCISE_STYLE}">{head} &middot; running</div>'
+    line = f"line {e.error_line}" if e.error_line is not None else "error"
+    return (
+        f'<div style="{_EXERCISE_STYLE}">{head} &middot; <b style="color: #c92a2a">paused, '
+        f'{line}</b><div style="color: #c92a2a; white-space: pre-wrap">{html.escape(e.error)}'
+        "</div>fix the file: it is loaded again when saved</div>"
+    )
 
 
 _BOX_STYLE = "height: 5.8em; font-size: 0.8em; line-height: 1.45em; padding: 0 0.75em;"
 _LINE_STYLE = "white-space: nowrap; overflow: hidden; text-overflow: ellipsis;"
+_EXERCISE_STYLE = "font-size: 0.8em; line-height: 1.45em; padding: 0.3em 0.75em;"
 
 
 @dataclass(frozen=True, eq=False)
