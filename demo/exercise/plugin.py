@@ -165,18 +165,25 @@ class ExercisePlugin:
 
     def _guard(self, function: ExerciseFunction) -> Callable:
         """The student's ``function.name``, its result checked for shape and finiteness."""
-        name, signature = function.name, inspect.signature(function.project())
+        name, project = function.name, function.project()
+        signature = inspect.signature(project)
+        inside = [False]  # the student's code calling the project's own function reaches it
 
         def guarded(*args, **kwargs):
+            if inside[0]:
+                return project(*args, **kwargs)
             student = self.functions[name]
             if kwargs:
                 bound = signature.bind(*args, **kwargs)
                 args, kwargs = bound.args, {}
+            inside[0] = True
             try:
                 value = student(*args)
             except Exception as error:
                 text = f"raised {type(error).__name__}: {error}"
                 raise self._fail(name, text, _student_line(str(self.path), error)) from error
+            finally:
+                inside[0] = False
             line = student.__code__.co_firstlineno
             if not (isinstance(value, np.ndarray) and value.dtype == np.float64):
                 try:

@@ -143,6 +143,8 @@ class SimThread:
             pass
         if self._thread.is_alive():
             self._thread.join(timeout_s)
+        if self._runner.exercise is not None:
+            self._runner.exercise.uninstall()  # the project's functions back in this process
 
     def hold(self, held: bool) -> None:
         """Stop ticking (and publishing) until released, e.g. while no page shows this
