@@ -119,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
             "(not loopback), add --allow-exercises if everyone who can reach it may, or serve "
             "on 127.0.0.1"
         )
+    if args.exercise is not None and args.sessions:
+        raise ValueError("--exercise runs one robot in the server: drop --sessions")
     access = make_access(args.token, args.viewer_token, args.no_token, loopback)
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("websockets").setLevel(logging.WARNING)

@@ -84,12 +84,12 @@ def _metrics(out: Path) -> dict:
 
 
 def test_walk_push_on_a_correct_file_gives_the_same_metrics_and_a_wrong_eq7_falls(tmp_path):
-    args = ["scenario", "walk-push", "--duration-s", "7"]
+    args = ["scenario", "walk-push", "--duration-s", "6"]
     assert main([*args, "--out", str(tmp_path / "project")]) == 0
     correct = ["--exercise", str(HERE / "correct.py")]
     assert main([*args, "--out", str(tmp_path / "student"), *correct]) == 0
     project, student = _metrics(tmp_path / "project"), _metrics(tmp_path / "student")
-    assert project["push_force_n"] > 0 and project["push_start_s"] < 7 and not project["fell"]
+    assert project["push_force_n"] > 0 and project["push_start_s"] < 5.5 and not project["fell"]
     for key in set(project) - WALL_CLOCK_KEYS:
         assert json.dumps(student[key]) == json.dumps(project[key]), key
     wrong = (HERE / "written_solution.py").read_text()
