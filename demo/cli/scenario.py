@@ -111,7 +111,7 @@ def _run_on_exercise(path, config, progress):
     """`run_scenario` with the functions of the student's file `path` (None if they failed)."""
     from dcm_stepping.demo.exercise.plugin import ExercisePlugin
     from dcm_stepping.demo.exercise.status import StudentCodeError
-    from dcm_stepping.demo.experiments.scenarios import run_scenario
+    from dcm_stepping.demo.experiments.scenarios import build_simulation, run_scenario
 
     plugin = ExercisePlugin(path)
     if plugin.error is not None:
@@ -119,7 +119,7 @@ def _run_on_exercise(path, config, progress):
     print(f"the robot runs your {', '.join(plugin.functions)} ({plugin.path.name})", flush=True)
     try:
         with plugin.installed():
-            return run_scenario(config, progress)
+            return run_scenario(config, progress, lambda c: plugin.prepare(build_simulation(c)))
     except StudentCodeError as error:
         print(f"dcm-stepping: your code stopped the run: {error}", file=sys.stderr)
         return None

@@ -215,6 +215,15 @@ def logged_inputs(name: str) -> tuple[tuple, ...]:
     return tuple(tuple(c[j] for j in sorted(c)) for _, c in sorted(calls.items()))
 
 
+def _cascade(rng) -> list[Check]:
+    from dcm_stepping.demo.exercise.cases_cascade import checks
+
+    return checks(rng)
+
+
+GENERATORS["solve_level"] = _cascade
+
+
 def checks_for(name: str, seed: int = 0) -> list[Check]:
     """The checks of exercise function ``name``: its random and edge cases, then the logged."""
     checks = GENERATORS[name](np.random.default_rng(seed))

@@ -33,7 +33,9 @@ class ExerciseFunction:
     name: str
     module: str
     equation: str
-    result_shape: Callable[..., tuple[int, ...]]
+    result_shape: Callable[..., tuple[int, ...]] | None  # None: ``observe`` checks the result
+    observe: Callable[[object], np.ndarray] | None = None  # an object result as numbers
+    qp_solver: str | None = None  # the HID back end that calls it (demo.exercise.plugin)
 
     def project(self) -> Callable:
         """The project's own function (the original, even while a student's is installed)."""
@@ -55,6 +57,22 @@ class Exercise:
     @property
     def skeleton_path(self) -> Path:
         return EXERCISES_DIR / self.file
+
+
+def observe_level_step(step) -> np.ndarray:
+    """A LevelStep as numbers: x below, the projector Z Z^T onto the freedom left (a basis is
+    not unique, its projector is), the held rows and bounds, the rank consumed, solved."""
+    below = step.below
+    return np.concatenate(
+        (
+            below.x,
+            (below.Z @ below.Z.T).ravel(),
+            below.C_held.ravel(),
+            below.held_lower,
+            below.held_upper,
+            [step.rank_consumed, float(step.solved)],
+        )
+    )
 
 
 @functools.cache
@@ -133,6 +151,21 @@ EXERCISES: tuple[Exercise, ...] = (
                 "dcm_stepping.controllers.hid.tasks.com",
                 "Eq. 14",
                 lambda terms, refs, gains: (3,),
+            ),
+        ),
+    ),
+    Exercise(
+        "cascade-level",
+        "06_cascade_level.py",
+        "one level of the strict-priority cascade (Sec. IV)",
+        (
+            ExerciseFunction(
+                "solve_level",
+                "dcm_stepping.controllers.qp.strict_priority",
+                "Sec. IV",
+                None,
+                observe=lambda step: observe_level_step(step),
+                qp_solver="textbook",
             ),
         ),
     ),

@@ -57,15 +57,18 @@ def _show(value) -> str:
         inner = ", ".join(f"{k}={_show(v)}" for k, v in vars(value).items())
         return f"({inner})"
     if isinstance(value, np.ndarray):
-        return np.array2string(value, precision=6, separator=", ").replace("\n", "")
+        text = np.array2string(value, precision=6, separator=", ", threshold=24)
+        return text.replace("\n", "")
     if isinstance(value, float):
         return f"{value:.6g}"
-    return repr(value)
+    text = repr(value)
+    return text if len(text) <= 120 else f"<{type(value).__name__}>"
 
 
-def _explain(name, parameters, args, expected, obtained, hint) -> str:
+def _explain(function, parameters, args, expected, obtained, hint) -> str:
     inputs = ", ".join(f"{p}={_show(a)}" for p, a in zip(parameters, args, strict=True))
-    mistake = likely_mistake(name, args, obtained, close)
+    observe = function.observe or (lambda value: value)
+    mistake = likely_mistake(function.name, args, obtained, lambda a, b: close(a, observe(b)))
     return (
         f"{inputs}: expected {_show(np.asarray(expected))}, obtained {_show(obtained)}. "
         f"Hint: {'looks like ' + mistake if mistake else hint}"
@@ -85,15 +88,17 @@ def run_check(name: str, student, check) -> CheckResult:
             text = f"{where} raised {type(error).__name__}: {error}"
             return CheckResult(name, check.name, False, len(check.inputs), text)
         try:
+            if function.observe is not None:
+                expected, obtained = function.observe(expected), function.observe(obtained)
             obtained = np.asarray(obtained, dtype=float)
-        except (TypeError, ValueError):
+        except Exception:
             text = f"{where} returned a {type(obtained).__name__}, not an array of numbers"
             return CheckResult(name, check.name, False, len(check.inputs), text)
         if obtained.shape != np.shape(expected):
             text = f"{where}: shape {obtained.shape}, expected {np.shape(expected)}"
             return CheckResult(name, check.name, False, len(check.inputs), text)
         if not close(obtained, expected):
-            detail = _explain(name, parameters, args, expected, obtained, check.hint)
+            detail = _explain(function, parameters, args, expected, obtained, check.hint)
             return CheckResult(name, check.name, False, len(check.inputs), f"{where}: {detail}")
     return CheckResult(name, check.name, True, len(check.inputs))
 

@@ -76,7 +76,49 @@ def _timing(problem, tau, t_sign=-1.0, with_tau=True, add_back=True):
     return (xi - u) * decay * (tau if with_tau else 1.0) + (u if add_back else 0.0)
 
 
+def _level_step(level, above, settings, **wrong):
+    """The project's `solve_level`, then one part of what it hands on undone (``wrong``)."""
+    from dataclasses import replace
+
+    from dcm_stepping.controllers.qp.strict_priority import AboveLevel, solve_level
+
+    if wrong.get("drop_held"):
+        n = above.x.shape[0]
+        above = AboveLevel(above.x, above.Z, np.zeros((0, n)), np.zeros(0), np.zeros(0))
+    if wrong.get("ignore_z"):
+        above = AboveLevel(
+            above.x, np.eye(above.x.shape[0]), above.C_held, above.held_lower, above.held_upper
+        )
+    step = solve_level(level, above, settings)
+    below = step.below
+    if wrong.get("keep_z"):
+        below = replace(below, Z=above.Z)
+    if wrong.get("own_not_held"):
+        below = replace(
+            below, C_held=above.C_held, held_lower=above.held_lower, held_upper=above.held_upper
+        )
+    return replace(step, below=below)
+
+
 MISTAKES: dict[str, tuple[Mistake, ...]] = {
+    "solve_level": (
+        (
+            "Z not shrunk: the level's equalities left free for the levels below",
+            lambda *a: _level_step(*a, keep_z=True),
+        ),
+        (
+            "the level's own inequalities not held for the levels below",
+            lambda *a: _level_step(*a, own_not_held=True),
+        ),
+        (
+            "the held rows of the levels above dropped (they are hard bounds)",
+            lambda *a: _level_step(*a, drop_held=True),
+        ),
+        (
+            "x moved in all of R^n, not in the null space Z of the levels above",
+            lambda *a: _level_step(*a, ignore_z=True),
+        ),
+    ),
     "dcm_from_com": (
         ("the sign of x'/w0 flipped (x - x'/w0)", lambda p, v, w: _arr(p)[0] - _arr(v)[0] / w),
         ("x' multiplied by w0 instead of divided", lambda p, v, w: _arr(p)[0] + _arr(v)[0] * w),

@@ -142,6 +142,15 @@ class ExercisePlugin:
         finally:
             self.uninstall()
 
+    def prepare(self, sim):
+        """Switch ``sim``'s controller to the QP back end that calls the student's functions
+        (the cascade exercise needs the textbook cascade); returns ``sim``."""
+        known = all_functions()
+        for name in self.functions:
+            if known[name].qp_solver is not None:
+                sim.controller.hid.set_qp_solver(known[name].qp_solver)
+        return sim
+
     def status(self) -> ExerciseStatus:
         error = self.error
         return ExerciseStatus(
@@ -185,6 +194,15 @@ class ExercisePlugin:
             finally:
                 inside[0] = False
             line = student.__code__.co_firstlineno
+            if function.observe is not None:  # an object result: checked through its numbers
+                try:
+                    numbers = function.observe(value)
+                except Exception as error:
+                    text = f"returned a {type(value).__name__} ({type(error).__name__}: {error})"
+                    raise self._fail(name, text, line) from None
+                if np.isnan(numbers).any():
+                    raise self._fail(name, "returned NaN", line)
+                return value
             if not (isinstance(value, np.ndarray) and value.dtype == np.float64):
                 try:
                     value = np.asarray(value, dtype=float)

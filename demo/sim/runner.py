@@ -50,6 +50,8 @@ class SimRunner:
         max_events: int = 20,
         exercise: ExercisePlugin | None = None,
     ):
+        if exercise is not None:  # the controller's QP back end the student's code needs
+            factory = _prepared_by(exercise, factory)
         self.factory = factory
         self.setup = setup
         self.paused, self.speed, self.pending_ticks = False, 1.0, 0
@@ -316,3 +318,7 @@ class SimRunner:
             events=tuple(self.events),
             exercise=None if self.exercise is None else self.exercise.status(),
         )
+
+
+def _prepared_by(exercise: ExercisePlugin, factory: SimulationFactory) -> SimulationFactory:
+    return lambda setup: exercise.prepare(factory(setup))

@@ -11,6 +11,7 @@ from dcm_stepping.demo.exercise.grader import grade_file
 
 HERE = Path(__file__).parent
 CORRECT, WRITTEN = HERE / "correct.py", HERE / "written_solution.py"
+CASCADE = HERE / "correct_cascade.py"
 
 # (marked line's tag, the text replaced, its mistake, the hint the grader must give)
 MISTAKES = [
@@ -28,6 +29,7 @@ MISTAKES = [
      "com_reference_acceleration", "x and u_des swapped"),
     ("timing", "math.exp(-problem.omega_per_s", "math.exp(problem.omega_per_s",
      "end_of_step_dcm", "the sign of the exponent flipped: e^(+w0 t)"),
+    ("cascade", "Z @ Z_null", "Z", "solve_level", "Z not shrunk"),
 ]  # fmt: skip
 
 
@@ -40,13 +42,20 @@ def test_every_skeleton_fails_with_a_clear_message(exercise):
         assert not result.passed and "raised NotImplementedError: exercise" in result.detail
 
 
-@pytest.mark.parametrize("path", [CORRECT, WRITTEN], ids=["project-functions", "written"])
-def test_a_solution_passes_every_check(path):
-    report = grade_file(path)
+def test_a_solution_from_the_project_functions_passes_every_check():
+    report = grade_file(CORRECT)
+    assert report.passed, "\n".join(r.line for r in report.results if not r.passed)
+    assert {r.function for r in report.results} == set(all_functions()) - {"solve_level"}
+    logged = [r for r in report.results if r.check.startswith("states logged")]
+    assert len(logged) == len(all_functions()) - 1  # each meets the scenarios' states
+    cascade = grade_file(CASCADE)
+    assert cascade.passed and {r.function for r in cascade.results} == {"solve_level"}
+
+
+def test_a_solution_written_from_the_equations_passes_every_check():
+    report = grade_file(WRITTEN)
     assert report.passed, "\n".join(r.line for r in report.results if not r.passed)
     assert {r.function for r in report.results} == set(all_functions())
-    logged = [r for r in report.results if r.check.startswith("states logged")]
-    assert len(logged) == len(all_functions())  # every function meets the scenarios' states
 
 
 @pytest.mark.parametrize(

@@ -50,3 +50,38 @@ def end_of_step_dcm(problem, tau):
     rel = problem.dcm_measured_world - problem.stance_world
     decay = math.exp(-problem.omega_per_s * problem.time_in_step_s)  # MARK timing
     return rel * decay * tau + problem.stance_world
+
+
+def solve_level(level, above, settings):
+    from dcm_stepping.controllers.qp.active_set import primal_active_set
+    from dcm_stepping.controllers.qp.nullspace import row_norms
+    from dcm_stepping.controllers.qp.strict_priority import AboveLevel, LevelStep, null_space_basis
+
+    A, b, w, C, lower, upper, slack_weight = level.stacked
+    x, Z = above.x, above.Z
+    r, m_in = Z.shape[1], C.shape[0]
+    AZ = A @ Z
+    H = AZ.T @ np.diag(w) @ AZ + settings.regularization * np.eye(r)
+    g = -AZ.T @ (w * (b - A @ x))
+    G = np.vstack([above.C_held @ Z, C @ Z])
+    lower_z = np.concatenate([above.held_lower - above.C_held @ x, lower - C @ x])
+    upper_z = np.concatenate([above.held_upper - above.C_held @ x, upper - C @ x])
+    if r:
+        found = primal_active_set(H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in))
+    else:
+        own = slice(G.shape[0] - m_in, None)
+        found = (np.clip(0.0, lower_z[own], upper_z[own]), None, 0)
+    if found is None:
+        return LevelStep(above, np.zeros(r + m_in), 0, False, 0)
+    w_found, _, iterations = found
+    x_below = x + Z @ w_found[:r]
+    norms = row_norms(A)
+    moving = norms > 0.0
+    Z_null, rank = null_space_basis(AZ[moving] / norms[moving, None], settings.rank_tol)
+    C_held = np.vstack([above.C_held, C])
+    v = C_held @ x_below
+    held_lower = np.minimum(np.concatenate([above.held_lower, lower - settings.hold_tol]), v)
+    held_upper = np.maximum(np.concatenate([above.held_upper, upper + settings.hold_tol]), v)
+    Z_below = Z @ Z_null  # MARK cascade
+    below = AboveLevel(x_below, Z_below, C_held, held_lower, held_upper)
+    return LevelStep(below, w_found, rank, True, iterations)
