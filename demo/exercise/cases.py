@@ -24,6 +24,9 @@ OBJECT_ATTRIBUTES = {  # the attributes an exercise may read of its object argum
     "refs": ("cop_desired_world", "omega_rad_s", "com_height_m"),
     "gains": ("com_height_kp", "com_height_kd"),
     "problem": ("dcm_measured_world", "stance_world", "omega_per_s", "time_in_step_s"),
+    "level": ("stacked",),  # (A, b, w, C, lower, upper, slack_weight), stored item by item
+    "above": ("x", "Z", "C_held", "held_lower", "held_upper"),
+    "settings": ("regularization", "rank_tol", "hold_tol"),
 }
 
 
@@ -208,10 +211,23 @@ def logged_inputs(name: str) -> tuple[tuple, ...]:
             value = data[key]
             value = float(value) if value.ndim == 0 else value
             slot = calls.setdefault(int(i), {})
-            if attribute:
-                setattr(slot.setdefault(int(j), SimpleNamespace()), attribute[0], value)
-            else:
+            if not attribute:
                 slot[int(j)] = value
+                continue
+            target = slot.setdefault(int(j), SimpleNamespace())
+            if len(attribute) == 1:
+                setattr(target, attribute[0], value)
+            else:  # an item of a tuple attribute (a level's stacked arrays)
+                items = getattr(target, attribute[0], {})
+                items[int(attribute[1])] = value
+                setattr(target, attribute[0], items)
+    for slot in calls.values():
+        for value in slot.values():
+            for attribute, items in (
+                vars(value).items() if isinstance(value, SimpleNamespace) else ()
+            ):
+                if isinstance(items, dict):
+                    setattr(value, attribute, tuple(items[k] for k in sorted(items)))
     return tuple(tuple(c[j] for j in sorted(c)) for _, c in sorted(calls.items()))
 
 

@@ -18,14 +18,28 @@ from dcm_stepping.demo.exercise.catalog import ExerciseFunction, all_functions
 from dcm_stepping.demo.exercise.plugin import lookup_sites
 
 SAMPLES_PER_FUNCTION = 30
-DURATION_S = 10.0  # past the push (it starts in step 7, at about 6 s)
+# the cascade's levels are large: a copy of every 50th call, 8 kept
+RECORD_EVERY = {"solve_level": 50}
+SAMPLES = {"solve_level": 8}
+DURATION_S = 10.0  # past the push (it starts in step 7, at about 5 s)
+CASCADE_DURATION_S = 2.5  # the textbook cascade, which calls solve_level, runs at 0.1 x real time
+
+
+def _on_textbook_cascade(config):
+    from dcm_stepping.demo.experiments.scenarios import build_simulation
+
+    sim = build_simulation(config)
+    sim.controller.hid.set_qp_solver("textbook")
+    return sim
 
 
 def _recorder(function: ExerciseFunction, calls: list) -> Callable:
-    project = function.project()
+    project, every, seen = function.project(), RECORD_EVERY.get(function.name, 1), [0]
 
     def recorded(*args):
-        calls.append(copy.deepcopy(args))
+        if seen[0] % every == 0:
+            calls.append(copy.deepcopy(args))
+        seen[0] += 1
         return project(*args)
 
     return recorded
@@ -45,6 +59,8 @@ def record_calls() -> dict[str, list]:
         base = scenario_config("walk-push", duration_s=DURATION_S)
         for mode in ("location", "timing"):
             run_scenario(replace(base, step_adjustment=mode))
+        cascade = replace(base, duration_s=CASCADE_DURATION_S)
+        run_scenario(cascade, simulation_factory=_on_textbook_cascade)
     finally:
         for module, attribute, original in reversed(installed):
             setattr(module, attribute, original)
@@ -53,13 +69,19 @@ def record_calls() -> dict[str, list]:
 
 def _arrays(name: str, calls: list) -> dict[str, np.ndarray]:
     parameters = all_functions()[name].parameters()
-    picked = np.unique(np.linspace(0, len(calls) - 1, SAMPLES_PER_FUNCTION).astype(int))
+    samples = SAMPLES.get(name, SAMPLES_PER_FUNCTION)
+    picked = np.unique(np.linspace(0, len(calls) - 1, samples).astype(int))
     out = {}
     for i, k in enumerate(picked if calls else ()):
         for j, (parameter, value) in enumerate(zip(parameters, calls[k], strict=True)):
             if parameter in OBJECT_ATTRIBUTES:
                 for attribute in OBJECT_ATTRIBUTES[parameter]:
-                    out[f"{name}.{i}.{j}.{attribute}"] = np.asarray(getattr(value, attribute))
+                    item = getattr(value, attribute)
+                    if isinstance(item, tuple):
+                        for k, part in enumerate(item):
+                            out[f"{name}.{i}.{j}.{attribute}.{k}"] = np.asarray(part)
+                    else:
+                        out[f"{name}.{i}.{j}.{attribute}"] = np.asarray(item)
             else:
                 out[f"{name}.{i}.{j}"] = np.asarray(value, dtype=float)
     return out
@@ -70,7 +92,8 @@ def main() -> None:
     arrays = {}
     for name, function_calls in calls.items():
         arrays.update(_arrays(name, function_calls))
-        print(f"{name}: {len(function_calls)} calls, {SAMPLES_PER_FUNCTION} kept")
+        kept = min(len(function_calls), SAMPLES.get(name, SAMPLES_PER_FUNCTION))
+        print(f"{name}: {len(function_calls)} calls recorded, {kept} kept")
     np.savez_compressed(LOGGED_STATES, **arrays)
     print(f"wrote {LOGGED_STATES}")
 

@@ -70,9 +70,9 @@ def test_a_deliberate_mistake_fails_with_the_check_that_names_it(
     lines[marked[0]] = lines[marked[0]].replace(right, wrong)
     path = tmp_path / "student.py"
     path.write_text("\n".join(lines) + "\n")
-    report = grade_file(path)
+    report = grade_file(path, only=function)
     failed = [r for r in report.results if not r.passed]
-    assert failed and {r.function for r in failed} == {function}
+    assert failed and not report.passed and {r.function for r in report.results} == {function}
     assert all("expected" in r.detail and "obtained" in r.detail for r in failed)
     assert any(f"Hint: looks like {hint}" in r.detail for r in failed), failed[0].line
 

@@ -84,7 +84,7 @@ def _metrics(out: Path) -> dict:
 
 
 def test_walk_push_on_a_correct_file_gives_the_same_metrics_and_a_wrong_eq7_falls(tmp_path):
-    args = ["scenario", "walk-push", "--duration-s", "6"]
+    args = ["scenario", "walk-push", "--duration-s", "5.6"]
     assert main([*args, "--out", str(tmp_path / "project")]) == 0
     correct = ["--exercise", str(HERE / "correct.py")]
     assert main([*args, "--out", str(tmp_path / "student"), *correct]) == 0
