@@ -36,9 +36,9 @@ held_lower, held_upper; x in the decision variables' units: joint accelerations 
 m/s^2 and contact wrenches in N, N m); ``settings`` a CascadeSettings. Returns a LevelStep.
 
 Check by hand: n = 2, nothing above (AboveLevel.start(2)), one equality x_0 + x_1 = 2 and the
-inequality x_0 <= 0.5 at the same level, eps = 0: the equality alone wants x = (1, 1), the
-inequality costs slack; with a large slack weight x_below is about (0.5, 1.5), Z_below is the
-single column +-(1, -1)/sqrt(2), rank 1.
+inequality x_0 <= 0.5 at the same level, CascadeSettings(): the equality alone would take the
+smallest step, x = (1, 1); with the inequality the level's optimum meets both,
+x_below = (0.5, 1.5) (no slack), Z_below the single column +-(-1, 1)/sqrt(2), rank 1.
 
 The robot uses it when the textbook cascade solves the HID (the exercise switches it on).
 """
