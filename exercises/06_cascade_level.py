@@ -17,12 +17,13 @@ Steps (the names are those of controllers/qp/strict_priority.py, which you may i
     2. H = (A Z)^T diag(w) (A Z) + settings.regularization I,   g = -(A Z)^T diag(w) (b - A x)
     3. G = [C_held Z; C Z], bounds relative to x: [held_lower; lower] - [C_held x; C x] (and
        upper alike); solve with primal_active_set(H, g, slack_weight, G, lower_z, upper_z,
-       ones(m_in)) from controllers.qp.active_set: it returns (w_found, y, iterations) or None
+       ones(m_in), decrease_tol=1e-13) from controllers.qp.active_set (a step that lowers the
+       cost by less counts as zero): it returns (w_found, y, iterations) or None
        (then return LevelStep(above, zeros(r + m_in), 0, False, 0)). With r = 0 (nothing left to
        move) only the slacks remain: w_found = clip(0, own rows' lower_z, upper_z).
     4. x_below = x + Z w_found[:r]
-    5. Consume the equalities: the rows of A Z with nonzero norm in x (row_norms(A) from
-       controllers.qp.nullspace), each divided by its norm; (Z_null, rank) =
+    5. Consume the equalities: the rows of A Z whose row of A has a nonzero norm
+       (np.linalg.norm(A, axis=1)), each divided by that norm; (Z_null, rank) =
        null_space_basis(those rows, settings.rank_tol); Z_below = Z Z_null
     6. Hold every inequality, the level's own included, with what it needed at x_below:
        C_held_below = [C_held; C], bounds [held_lower; lower - settings.hold_tol] and

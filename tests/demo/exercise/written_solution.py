@@ -54,7 +54,6 @@ def end_of_step_dcm(problem, tau):
 
 def solve_level(level, above, settings):
     from dcm_stepping.controllers.qp.active_set import primal_active_set
-    from dcm_stepping.controllers.qp.nullspace import row_norms
     from dcm_stepping.controllers.qp.strict_priority import AboveLevel, LevelStep, null_space_basis
 
     A, b, w, C, lower, upper, slack_weight = level.stacked
@@ -67,7 +66,9 @@ def solve_level(level, above, settings):
     lower_z = np.concatenate([above.held_lower - above.C_held @ x, lower - C @ x])
     upper_z = np.concatenate([above.held_upper - above.C_held @ x, upper - C @ x])
     if r:
-        found = primal_active_set(H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in))
+        found = primal_active_set(
+            H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in), decrease_tol=1e-13
+        )
     else:
         own = slice(G.shape[0] - m_in, None)
         found = (np.clip(0.0, lower_z[own], upper_z[own]), None, 0)
@@ -75,7 +76,7 @@ def solve_level(level, above, settings):
         return LevelStep(above, np.zeros(r + m_in), 0, False, 0)
     w_found, _, iterations = found
     x_below = x + Z @ w_found[:r]
-    norms = row_norms(A)
+    norms = np.linalg.norm(A, axis=1)
     moving = norms > 0.0
     Z_null, rank = null_space_basis(AZ[moving] / norms[moving, None], settings.rank_tol)
     C_held = np.vstack([above.C_held, C])
