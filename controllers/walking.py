@@ -93,6 +93,7 @@ class ControlOutput:
     p_feet_world: dict[str, np.ndarray]
     hid: HidResult
     timing: TickTiming
+    v_com_world: np.ndarray | None = None  # (3,): x' of Eq. 2
 
     @property
     def dcm_error_m(self) -> float:
@@ -236,4 +237,5 @@ class WalkingController:
             p_feet_world=p_feet,
             hid=result,
             timing=timing,
+            v_com_world=v_com,
         )

@@ -158,6 +158,7 @@ class Snapshot:
     counters: Counters
     events: tuple[SimEvent, ...]  # the most recent events, oldest first
     exercise: ExerciseStatus | None = None  # the student's functions the robot runs, if any
+    equations: object = None  # demo.lessons.equations.LiveEquations of the last tick, or None
 
 
 def plot_row(output, t_s: float) -> tuple[float, ...]:

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from dcm_stepping.demo.exercise.status import ExerciseStatus
+from dcm_stepping.demo.lessons.equations import live_equations
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
     BodyPoses,
@@ -134,4 +135,7 @@ def build_snapshot(
         counters=counters,
         events=events,
         exercise=exercise,
+        equations=None
+        if output is None or output.v_com_world is None
+        else live_equations(output, controller.omega, controller.parameters.dcm_gain_per_s),
     )
