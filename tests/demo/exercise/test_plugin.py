@@ -98,3 +98,24 @@ def test_walk_push_on_a_correct_file_gives_the_same_metrics_and_a_wrong_eq7_fall
     wrong_args = ["--out", str(tmp_path / "wrong"), "--exercise", str(tmp_path / "wrong.py")]
     assert main([*args, *wrong_args]) == 0
     assert _metrics(tmp_path / "wrong")["fell"]
+
+
+def test_a_twin_in_a_process_of_its_own_runs_the_projects_functions(tmp_path):
+    """The Compare tab's robot B (demo.compare.twin) is a SimProcess: beside a robot A on a
+    student's file that raises, B walks on the project's functions."""
+    from dcm_stepping.demo.sim.process import SimProcess
+    from dcm_stepping.demo.sim.thread import SimThread
+
+    write(tmp_path / "s.py", "    raise RuntimeError('not yet')\n")
+    a = SimThread("active", "walk", exercise=ExercisePlugin(tmp_path / "s.py"))
+    b = SimProcess("active", "walk")
+    try:
+        a.start()
+        b.start()
+        assert a.wait_for(lambda s: s.paused and s.exercise.error is not None, 30.0) is not None
+        walked = b.wait_for(lambda s: s.t_s > 1.0, 60.0)
+        assert walked is not None and walked.exercise is None and walked.counters.errors == 0
+    finally:
+        a.stop()
+        b.stop()
+    assert dcm_control.desired_cop.__module__ == dcm_control.__name__  # the project's, back
