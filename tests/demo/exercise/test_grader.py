@@ -115,3 +115,18 @@ def test_a_file_that_does_not_load_or_has_the_wrong_signature_says_where(tmp_pat
     broken.write_text("def something_else():\n    pass\n")
     (result,) = grade_file(broken).results
     assert "defines none of the exercise functions" in result.detail
+
+
+def test_the_skeletons_and_logged_states_are_installed_with_the_package():
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    setup = tomllib.loads((HERE.parents[2] / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert {"dcm_stepping.exercises", "dcm_stepping.demo.exercise"} <= set(setup["packages"])
+    data = setup["package-data"]
+    assert (
+        "*.py" in data["dcm_stepping.exercises"] and "README.md" in data["dcm_stepping.exercises"]
+    )
+    assert "*.npz" in data["dcm_stepping.demo.exercise"]
+    assert all(e.skeleton_path.is_file() for e in EXERCISES)
