@@ -13,6 +13,7 @@ import numpy as np
 
 from dcm_stepping.controllers.hid.hierarchy import Hierarchy
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.demo.exercise.status import ExerciseStatus
 
 PLOT_WINDOW_S = 10.0
 PLOT_SAMPLE_PERIOD_S = 0.02  # 50 Hz in simulated time
@@ -161,6 +162,7 @@ class Snapshot:
     # distance to the reachable region (0: they meet; > 0: a fall is expected)
     capture_region_world: np.ndarray | None = None
     capture_gap_m: float = 0.0
+    exercise: ExerciseStatus | None = None  # the student's functions the robot runs, if any
     equations: object = None  # demo.lessons.equations.LiveEquations of the last tick, or None
 
     @property

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from dcm_stepping.controllers.capture.capture_check import check_capture
+from dcm_stepping.demo.exercise.status import ExerciseStatus
 from dcm_stepping.demo.lessons.equations import live_equations
 from dcm_stepping.demo.sim.simulation import Simulation
 from dcm_stepping.demo.sim.snapshot import (
@@ -61,6 +62,7 @@ def build_snapshot(
     series: PlotSeries,
     counters: Counters,
     events: tuple[SimEvent, ...],
+    exercise: ExerciseStatus | None = None,
 ) -> Snapshot:
     """The published state; `output` is the last `ControlOutput` (None right after a reset)."""
     data, spec = sim.data, sim.models.spec
@@ -136,6 +138,7 @@ def build_snapshot(
         events=events,
         capture_region_world=None if capture is None else frozen(capture.region.vertices_world),
         capture_gap_m=0.0 if capture is None else capture.gap_m,
+        exercise=exercise,
         equations=None
         if output is None or output.v_com_world is None
         else live_equations(output, controller.omega, controller.parameters.dcm_gain_per_s),
