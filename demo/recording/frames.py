@@ -46,6 +46,12 @@ class SceneFrame:
     reachable_region_world: np.ndarray | None  # (k, 2)
     push_force_world: np.ndarray  # (3,)
     push_point_world: np.ndarray  # (3,)
+    capture_region_world: np.ndarray | None = None  # (k, 2), `Snapshot.capture_region_world`
+    capture_gap_m: float = 0.0
+
+    @property
+    def fall_expected(self) -> bool:
+        return self.capture_gap_m > 0.0
 
 
 def scene_frame(snapshot: Snapshot) -> SceneFrame:
@@ -63,6 +69,8 @@ def scene_frame(snapshot: Snapshot) -> SceneFrame:
         reachable_region_world=snapshot.reachable_region_world,
         push_force_world=snapshot.push_force_world,
         push_point_world=snapshot.push_point_world,
+        capture_region_world=snapshot.capture_region_world,
+        capture_gap_m=snapshot.capture_gap_m,
     )
 
 
