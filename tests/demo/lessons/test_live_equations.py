@@ -11,10 +11,14 @@ from dcm_stepping.demo.lessons.equations import live_equations
 TOLERANCE = 1e-9
 
 
+# timing: a push strong enough for a bound to bind (with T-RO 2020's weights T moves only then)
+PUSH_FRACTION = {"location": 0.1, "off": 0.1, "timing": 0.15}
+
+
 def _pushed_run(mode: str, duration_s: float = 2.6):
     """Ticks of a walk pushed early (in the second step), the equations of each."""
     config = scenario_config(
-        "walk-push", step_adjustment=mode, push_step=1, push_force_fraction=0.1
+        "walk-push", step_adjustment=mode, push_step=1, push_force_fraction=PUSH_FRACTION[mode]
     )
     sim = build_simulation(config)
     sim.push(config.push())
