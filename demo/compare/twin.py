@@ -137,22 +137,27 @@ class TwinView:
 
     def _restart_both(self, preset) -> None:
         self._stop_driver()
-        sims = (self.sim_a, self.sim_b)
-        for sim in sims:
+        sim_a, sim_b = self.sim_a, self.sim_b  # B may be closed meanwhile (another thread)
+        if sim_b is None:
+            return
+        for sim in (sim_a, sim_b):
             sim.submit(cmd.SetPaused(True))
-        self.sim_a.submit(cmd.LoadScenario(preset.preset_a))
-        self.sim_b.submit(cmd.LoadScenario(preset.preset_b))
+        sim_a.submit(cmd.LoadScenario(preset.preset_a))
+        sim_b.submit(cmd.LoadScenario(preset.preset_b))
         if preset.b_value is not None:
-            self.sim_b.submit(setting_command(preset.setting, preset.b_value))
+            sim_b.submit(setting_command(preset.setting, preset.b_value))
         self._unpause_together(preset.push)
 
     def _unpause_together(self, push=None) -> None:
-        for sim in (self.sim_a, self.sim_b):
+        sims = (self.sim_a, self.sim_b)
+        if sims[1] is None:  # "Stop comparing" came first
+            return
+        for sim in sims:
             sim.wait_for(lambda s: s.paused and s.t_s < 0.05, 10.0)
         if push is not None:
             fraction, direction, start_s = push
             weight = self.sim_a.latest().body_weight_n
-            for sim in (self.sim_a, self.sim_b):
+            for sim in sims:
                 sim.submit(cmd.ApplyPush(fraction * weight, direction, 0.3, start_s))
         if self._driver is None or not self._driver.is_alive():
             self._driver = threading.Thread(target=self._drive, name="dcm-twin", daemon=True)
@@ -201,23 +206,30 @@ class TwinView:
             self._idle.wait(12.0)
 
     def _reset_both(self) -> None:
-        if self.sim_b is None:
+        sim_b = self.sim_b  # one read: "Stop comparing" may run meanwhile
+        if sim_b is None:
             self.sim_a.submit(cmd.Reset())
             return
         self._stop_driver()
-        for sim in (self.sim_a, self.sim_b):
+        for sim in (self.sim_a, sim_b):
             sim.submit(cmd.SetPaused(True))
             sim.submit(cmd.Reset())
-        threading.Thread(target=self._unpause_together, daemon=True).start()
+        threading.Thread(target=self._unpause_logged, daemon=True).start()
+
+    def _unpause_logged(self) -> None:
+        try:
+            self._unpause_together()
+        except Exception:  # B stopped under it: A runs on
+            log.exception("twin view: both robots did not restart")
 
     def close(self) -> None:
         """Stop B (the page left, or "Stop comparing"); A runs on by itself."""
         self._stop_driver()
         sim_b, self.sim_b = self.sim_b, None
-        if self.scene_b is not None and self.scene_b.robot is not None:
-            self.scene_b.robot.remove()
+        scene_b, self.scene_b = self.scene_b, None  # no frame draws it from now on
+        if scene_b is not None and scene_b.robot is not None:
+            scene_b.robot.remove()
             self.client.scene.remove_by_name("/twin_b")
-        self.scene_b = None
         self.label_a.visible = False
         self.status.content = "B: not started"
         if sim_b is not None:
@@ -258,7 +270,8 @@ class TwinView:
             self.push_both(event.client, push.force_n, push.direction_deg)
 
     def _apply(self, event) -> None:
-        if self.sim_b is None:
+        sim_b = self.sim_b  # one read: "Stop comparing" may run meanwhile
+        if sim_b is None:
             self._tell(event.client, "start a comparison first (Compare)")
             return
         try:
@@ -266,7 +279,7 @@ class TwinView:
         except ValueError as error:
             self._tell(event.client, str(error))
             return
-        receipt = self.sim_b.submit(command)
+        receipt = sim_b.submit(command)
         if not receipt.accepted:
             self._tell(event.client, receipt.message)
             return
@@ -278,13 +291,20 @@ class TwinView:
 
     # -- drawing ---------------------------------------------------------------------------
     def frame(self) -> None:
-        if self.scene_b is not None and self.sim_b is not None:
-            self.scene_b.update(self.sim_b.latest())
+        scene_b, sim_b = self.scene_b, self.sim_b  # one read: "Stop comparing" may run meanwhile
+        if scene_b is None or sim_b is None:
+            return
+        try:
+            scene_b.update(sim_b.latest())
+        except RuntimeError:  # its handles removed under this frame by close(): nothing to draw
+            if self.scene_b is scene_b:
+                raise
 
     def slow_update(self) -> None:
-        if self.sim_b is None:
+        sim_b = self.sim_b
+        if sim_b is None:
             return
-        a, b = self.sim_a.latest(), self.sim_b.latest()
+        a, b = self.sim_a.latest(), sim_b.latest()
         text_a = f"A: {setting_value(a, self.setting)}"
         text_b = f"B: {setting_value(b, self.setting)}"
         self.label_a.text, self.label_b.text = text_a, text_b

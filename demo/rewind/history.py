@@ -61,7 +61,7 @@ class SnapshotHistory:
             new = new[new[:, 0] > kept[-1, 0]]
             new = np.concatenate([kept, new])
         self._rows[run] = new[new[:, 0] >= new[-1, 0] - self._keep_s - PLOT_WINDOW_S]
-        runs = {_run(s) for s in self._kept} | {run}
+        runs = {_run(s) for s in tuple(self._kept)} | {run}
         for old in set(self._rows) - runs:  # a run no kept snapshot belongs to
             del self._rows[old]
 
@@ -89,7 +89,7 @@ class SnapshotHistory:
         """Simulated seconds between the oldest and the newest kept snapshot of the same run,
         summed over runs."""
         total, previous = 0.0, None
-        for s in self._kept:
+        for s in tuple(self._kept):  # a copy: the page's update thread appends meanwhile
             if previous is not None and _run(previous) == _run(s):
                 total += s.t_s - previous.t_s
             previous = s
@@ -97,7 +97,7 @@ class SnapshotHistory:
 
     def last_push_start(self) -> int | None:
         """The index of the first snapshot of the last push kept (None: no push kept)."""
-        pushed = [np.linalg.norm(s.push_force_world) > 1e-6 for s in self._kept]
+        pushed = [np.linalg.norm(s.push_force_world) > 1e-6 for s in tuple(self._kept)]
         last = None
         for k in range(len(pushed) - 1, -1, -1):
             if pushed[k]:
@@ -108,11 +108,12 @@ class SnapshotHistory:
 
     def index_before(self, seconds_back: float) -> int:
         """The index `seconds_back` of simulated time before the newest (clamped to the oldest)."""
-        if not self._kept:
+        kept = tuple(self._kept)
+        if not kept:
             raise IndexError("nothing kept yet")
-        newest = self._kept[-1]
-        for k in range(len(self._kept) - 1, -1, -1):
-            s = self._kept[k]
+        newest = kept[-1]
+        for k in range(len(kept) - 1, -1, -1):
+            s = kept[k]
             if _run(s) != _run(newest) or newest.t_s - s.t_s >= seconds_back:
                 return k
         return 0

@@ -8,6 +8,7 @@ simulation (`demo.sim.commands.TryAgainFrom`) with the settings as they are now,
 
 from __future__ import annotations
 
+import math
 import time
 
 import viser
@@ -100,9 +101,19 @@ class RewindPanel:
                 f"Showing **t = {s.t_s:.3f} s** (run {s.counters.resets}), kept {kept:.1f} s"
             )
 
+    def _in_range(self, handle, event: viser.GuiEvent) -> float | None:
+        """A slider's value within its range; None (and the page told) if it is not a number."""
+        value = float(handle.value)
+        if not math.isfinite(value):
+            self._tell(event, f"{handle.label}: {value} is not a number")
+            return None
+        return min(max(value, handle.min), handle.max)
+
     def _scrubbed(self, event: viser.GuiEvent) -> None:
         n = len(self.history)
-        seconds = float(self.back.value)
+        seconds = self._in_range(self.back, event)
+        if seconds is None:
+            return
         if seconds <= 0.0 or n == 0:
             self.go_live()
             return
@@ -130,9 +141,15 @@ class RewindPanel:
         if not len(self.history):
             self._tell(event, "nothing kept yet")
             return
+        seconds, speed = (
+            self._in_range(self.replay_s, event),
+            self._in_range(self.replay_speed, event),
+        )
+        if seconds is None or speed is None:
+            return
         self._pause()
-        first = self.history.index_before(float(self.replay_s.value))
-        self._replay = (time.monotonic(), float(self.replay_speed.value), first)
+        first = self.history.index_before(seconds)
+        self._replay = (time.monotonic(), speed, first)
         self.index = float(first)
 
     def _try_again(self, event: viser.GuiEvent) -> None:
