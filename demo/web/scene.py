@@ -262,7 +262,7 @@ class SceneView:
 
     def update(self, snapshot: Snapshot) -> None:
         """Move everything to `snapshot` (the caller batches this in `server.atomic()`)."""
-        if self.robot is not None:
+        if self.robot is not None and snapshot.robot == self.robot_name:  # not mid-switch
             self.robot.update(snapshot)
         footprints = snapshot.footprints_planned_world
         for k, box in enumerate(self.planned):

@@ -174,7 +174,8 @@ def finish_and_check(sim: SimThread, monitor: Monitor, seed: int) -> None:
     for command in (cmd.SetPaused(False), cmd.SetSpeed(1.0), cmd.LoadScenario("walk")):
         receipt = sim.submit(command)
         assert receipt.accepted, f"seed {seed}: {receipt.message}"
-    walking = sim.wait_for(lambda s: s.scenario == "walk" and not s.paused and s.speed == 1.0, 20)
+    # the clock, not the paused flag: with the twin view on, robot A is paused and stepped by it
+    walking = sim.wait_for(lambda s: s.scenario == "walk" and s.speed == 1.0, 20)
     assert walking is not None, f"seed {seed}: the demo no longer obeys"
     later = sim.wait_for(lambda s: s.t_s > walking.t_s + 0.3, 20)
     assert later is not None, f"seed {seed}: the clock stopped"
