@@ -146,9 +146,9 @@ class LevelSolver:
             (``try_least_squares``): where the rows can be met the slack is O(eps) and the
             point is the nearest one without slack; the multipliers are the QP's own, eps
             times the projection's, so rows that rank 0 has to move x far to meet pass the
-            cascade's dual tolerance and are pinned for the levels below. (The nearest point
-            without slack and y = 0, pinning nothing, lowered the push map: random pushes
-            survived 51 -> 40 %.) When the exact step gives up, the back end: first the
+            cascade's dual tolerance and are pinned for the levels below (docs/speed.md: the
+            nearest point without slack and y = 0, pinning nothing, lowered the push map). When
+            the exact step gives up, the back end: first the
             nearest point without slack (hard rows, y = 0), then the slack problem.
 
         The rows are scaled to unit norm before the back end sees them (the multipliers
