@@ -19,26 +19,26 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg.lapack as lapack
 
+from dcm_stepping.controllers.qp.jit import compiled
+
 RESCUED_STATUSES = ("maximum iterations reached", "solved inaccurate")
 """OSQP statuses after which its last iterate's active set is tried (`active_set_rescue`)."""
 
 
+@compiled
 def stacked_problem(H, g, slack_weights, G, slack_coefficients):
     """The level's QP over w = [z, s] as (P, f, A): cost 1/2 w'Pw + f'w, rows A w. The last
-    n_slack rows of G each own one slack, with coefficient ``slack_coefficients``. Without
-    slack, (H, g, G) themselves (not to be written to)."""
+    n_slack rows of G each own one slack, with coefficient ``slack_coefficients``."""
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
-    if not n_slack:
-        return H, g, G
     n_w = n_z + n_slack
     P = np.zeros((n_w, n_w))
     P[:n_z, :n_z] = H
-    P[np.arange(n_z, n_w), np.arange(n_z, n_w)] = slack_weights
+    P[n_z:, n_z:] = np.diag(slack_weights)
     f = np.zeros(n_w)
     f[:n_z] = g
     A = np.zeros((n_rows, n_w))
     A[:, :n_z] = G
-    A[np.arange(n_rows - n_slack, n_rows), np.arange(n_z, n_w)] = slack_coefficients
+    A[n_rows - n_slack :, n_z:] = np.diag(slack_coefficients)
     return P, f, A
 
 
@@ -91,91 +91,103 @@ def active_set_rescue(H, g, slack_weights, G, lower, upper, slack_coefficients, 
     return None
 
 
-def _solve_kkt(K: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+@compiled
+def _solve_kkt(K, rhs):
     """K^-1 rhs by LU (least squares when K is singular: a dependent active row), or None
     when the result is not finite."""
-    _, _, sol, info = lapack.dgesv(K, rhs)
-    if info != 0:
-        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+    try:
+        sol = np.linalg.solve(K, rhs)
+    except Exception:  # singular
+        sol = np.linalg.lstsq(K, rhs)[0]
     return sol if np.isfinite(sol).all() else None
 
 
-def _decrease(P, f, w, p) -> float:
+@compiled
+def _largest(values, empty):
+    """The largest entry of `values`, `empty` when it has none."""
+    return values.max() if values.size else empty
+
+
+@compiled
+def _decrease(P, f, w, p):
     """How much the step p lowers the cost 1/2 w'Pw + f'w, relative to 1 + |cost|."""
-    cost = float(f @ w) + 0.5 * float(w @ P @ w)
-    return (-float((P @ w + f) @ p) - 0.5 * float(p @ P @ p)) / (1.0 + abs(cost))
+    cost = f @ w + 0.5 * (w @ P @ w)
+    return (-((P @ w + f) @ p) - 0.5 * (p @ P @ p)) / (1.0 + abs(cost))
 
 
+@compiled
 def primal_active_set(
-    H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=None, decrease_tol=None
+    H, g, slack_weights, G, lower, upper, slack_coefficients, max_steps=0, decrease_tol=-np.inf
 ):
     """The QP's optimum by a primal active-set method from a feasible point, or None.
 
-    The last resort of an unfinished OSQP solve whose iterate names no usable active set. The
-    level's QP always has a feasible point: z = 0 (the held rows contain it) with each slack
+    The level's QP always has a feasible point: z = 0 (the held rows contain it) with each slack
     at the nearest value that meets its own row. From there, each step solves the equality
     QP on the working set; a step that would leave a row stops at it and adds it, a zero step
     drops the row whose multiplier has the wrong sign, and when none has, the KKT conditions
     hold: that is the optimum (convex QP, H positive definite). Returns (w, y, steps).
-    decrease_tol: a step that lowers the cost by less (relative) counts as zero too (an
-    eps-regularised QP's flat directions, where the step is rounding).
+    max_steps: 0 for 4 (rows + variables). decrease_tol: a step that lowers the cost by less
+    (relative) counts as zero too (an eps-regularised QP's flat directions, where the step is
+    rounding).
     """
     n_z, n_slack, n_rows = H.shape[0], slack_weights.shape[0], G.shape[0]
     n_w = n_z + n_slack
     P, f, A = stacked_problem(H, g, slack_weights, G, slack_coefficients)
-    own = np.arange(n_rows - n_slack, n_rows)
+    own = slice(n_rows - n_slack, n_rows)
     w = np.zeros(n_w)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = np.asarray(slack_coefficients, dtype=float)
-        s_lo = np.where(c > 0, lower[own] / c, -np.inf)
-        s_hi = np.where(c > 0, upper[own] / c, np.inf)
-    w[n_z:] = np.clip(0.0, s_lo, s_hi)
+    c = slack_coefficients
+    s_lo = np.where(c > 0, lower[own] / c, -np.inf)
+    s_hi = np.where(c > 0, upper[own] / c, np.inf)
+    w[n_z:] = np.minimum(np.maximum(0.0, s_lo), s_hi)
     v = A @ w
     tol = 1e-9 * (1.0 + np.abs(v))
     if np.any(v < lower - tol) or np.any(v > upper + tol):
         return None
-    y_tol = 1e-9 * max(1.0, float(np.abs(f).max(initial=0.0)))
-    side = np.zeros(n_rows, dtype=int)  # +1 at the upper bound, -1 at the lower
+    y_tol = 1e-9 * max(1.0, _largest(np.abs(f), 0.0))
+    side = np.zeros(n_rows, dtype=np.int64)  # +1 at the upper bound, -1 at the lower
     equal = (lower == upper) & np.isfinite(lower)
+    if not equal.any() and not (P @ w + f).any():
+        return w, np.zeros(n_rows), 0  # a feasible start with zero gradient is the optimum
     side[equal] = 1
-    for step in range(1, (max_steps or 4 * (n_rows + n_w)) + 1):
+    for step in range(1, (max_steps if max_steps > 0 else 4 * (n_rows + n_w)) + 1):
         active = np.flatnonzero(side)
         m = active.size
+        A_active = A[active]
         K = np.zeros((n_w + m, n_w + m))
         K[:n_w, :n_w] = P
-        K[:n_w, n_w:] = A[active].T
-        K[n_w:, :n_w] = A[active]
+        K[:n_w, n_w:] = A_active.T
+        K[n_w:, :n_w] = A_active
         rhs = np.zeros(n_w + m)
         rhs[:n_w] = -(P @ w + f)
         target = np.where(side[active] > 0, upper[active], lower[active])
-        rhs[n_w:] = target - A[active] @ w  # 0 on the working set, but keeps it exact
+        rhs[n_w:] = target - A_active @ w  # 0 on the working set, but keeps it exact
         sol = _solve_kkt(K, rhs)
         if sol is None:
             return None
         p, nu = sol[:n_w], sol[n_w:]
-        if np.abs(p).max(initial=0.0) <= 1e-12 * (1.0 + np.abs(w).max(initial=0.0)) or (
-            decrease_tol is not None and _decrease(P, f, w, p) <= decrease_tol
+        if np.abs(p).max() <= 1e-12 * (1.0 + np.abs(w).max()) or (
+            _decrease(P, f, w, p) <= decrease_tol
         ):
             wrong = np.where(equal[active], 0.0, -nu * side[active])
-            if wrong.max(initial=0.0) <= y_tol:
+            if _largest(wrong, 0.0) <= y_tol:
                 y = np.zeros(n_rows)
                 y[active] = nu
                 return w + p, y, step
-            side[active[int(np.argmax(wrong))]] = 0
+            side[active[np.argmax(wrong)]] = 0
             continue
         # the longest step along p that keeps every other row within its bounds
         Ap = A @ p
         v = A @ w
         alpha, blocking, block_side = 1.0, -1, 0
         free = side == 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = np.where(free & (Ap > 1e-14), (upper - v) / Ap, np.inf)
-            down = np.where(free & (Ap < -1e-14), (lower - v) / Ap, np.inf)
-        j_up, j_down = (int(np.argmin(up)), int(np.argmin(down))) if n_rows else (0, 0)
-        if n_rows and up[j_up] < alpha:
-            alpha, blocking, block_side = max(up[j_up], 0.0), j_up, 1
-        if n_rows and down[j_down] < alpha:
-            alpha, blocking, block_side = max(down[j_down], 0.0), j_down, -1
+        up = np.where(free & (Ap > 1e-14), (upper - v) / Ap, np.inf)
+        down = np.where(free & (Ap < -1e-14), (lower - v) / Ap, np.inf)
+        if n_rows:
+            j_up, j_down = np.argmin(up), np.argmin(down)
+            if up[j_up] < alpha:
+                alpha, blocking, block_side = max(up[j_up], 0.0), j_up, 1
+            if down[j_down] < alpha:
+                alpha, blocking, block_side = max(down[j_down], 0.0), j_down, -1
         w = w + alpha * p
         if blocking >= 0:
             side[blocking] = block_side

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcm_stepping.controllers.qp.active_set import primal_active_set
+from dcm_stepping.controllers.qp.jit import compiled
 from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
 from dcm_stepping.controllers.qp.problem import Level, check_levels
 from dcm_stepping.controllers.qp.results import (
@@ -32,7 +33,13 @@ from dcm_stepping.controllers.qp.results import (
 )
 from dcm_stepping.controllers.qp.settings import CascadeSettings
 
-__all__ = ["AboveLevel", "StrictPriorityCascade", "solve_level", "strict_priority_cascade"]
+__all__ = [
+    "AboveLevel",
+    "StrictPriorityCascade",
+    "level_qp",
+    "solve_level",
+    "strict_priority_cascade",
+]
 
 
 @dataclass
@@ -63,57 +70,79 @@ class LevelStep:
     iterations: int
 
 
-def null_space_basis(rows: np.ndarray, rank_tol: float) -> tuple[np.ndarray, int]:
+@compiled
+def null_space_basis(rows, rank_tol):
     """An orthonormal basis of {z : rows z = 0} and the rank of rows (its singular values above
     rank_tol; the caller scales the rows to unit norm in x)."""
     if not rows.shape[0] or not rows.shape[1]:
         return np.eye(rows.shape[1]), 0
-    _, sigma, vt = np.linalg.svd(rows)
-    rank = int(np.count_nonzero(sigma > rank_tol))
-    return vt[rank:].T, rank
+    if rows.shape[0] > rows.shape[1]:  # rows = Q R: R has the same singular values and vectors
+        rows = np.linalg.qr(rows)[1]
+    _, singular_values, vt = np.linalg.svd(rows)
+    rank = np.count_nonzero(singular_values > rank_tol)
+    return np.ascontiguousarray(vt[rank:].T), rank
 
 
 def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> LevelStep:
     """Level k of the cascade, the module docstring's QP, solved exactly (primal active set)."""
-    A, b, weight, C, lower, upper, slack_weight = level.stacked
-    x, Z = above.x, above.Z
+    rows = (*level.stacked, above.x, above.Z, above.C_held, above.held_lower, above.held_upper)
+    x, Z, C_held, held_lower, held_upper, w, rank, solved, iterations = level_qp(
+        *(np.asarray(a, dtype=float) for a in rows),
+        settings.regularization,
+        settings.rank_tol,
+        settings.hold_tol,
+    )
+    below = AboveLevel(x, Z, C_held, held_lower, held_upper) if solved else above
+    return LevelStep(below, w, rank, solved, iterations)
+
+
+@compiled
+def level_qp(
+    A, b, weight, C, lower, upper, slack_weight,  # level k's rows (Level.stacked)
+    x, Z, C_held, held_lower, held_upper,  # what the levels above hand on (AboveLevel)
+    regularization, rank_tol, hold_tol,  # CascadeSettings
+):  # fmt: skip
+    """:func:`solve_level` on arrays: (x, Z, C_held, held_lower, held_upper) handed on, the
+    solution w = [z, s], the consumed rank, solved, the active set's iterations."""
     r, m_in = Z.shape[1], C.shape[0]
     # The cost over w = [z, s]: H = (A Z)^T W (A Z) + eps I, g = -(A Z)^T W (b - A x).
     AZ = A @ Z
-    H = AZ.T @ (weight[:, None] * AZ) + settings.regularization * np.eye(r)
+    H = AZ.T @ (weight[:, None] * AZ) + regularization * np.eye(r)
     g = -AZ.T @ (weight * (b - A @ x))
     # The rows in z, relative to x: the held ones hard, then the level's own with their slack.
-    G = np.vstack([above.C_held @ Z, C @ Z])
-    v = np.concatenate([above.C_held @ x, C @ x])
-    lower_z = np.concatenate([above.held_lower, lower]) - v
-    upper_z = np.concatenate([above.held_upper, upper]) - v
+    G = np.vstack((C_held @ Z, C @ Z))
+    v = np.concatenate((C_held @ x, C @ x))
+    lower_z = np.concatenate((held_lower, lower)) - v
+    upper_z = np.concatenate((held_upper, upper)) - v
     if r:
-        found = primal_active_set(
-            H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in), decrease_tol=1e-13
-        )
+        found = primal_active_set(H, g, slack_weight, G, lower_z, upper_z, np.ones(m_in), 0, 1e-13)
     else:  # the levels above fixed x: only the own rows' slacks are left to choose
-        found = (np.clip(0.0, lower_z[G.shape[0] - m_in :], upper_z[G.shape[0] - m_in :]), None, 0)
+        own = slice(G.shape[0] - m_in, G.shape[0])
+        found = (np.minimum(np.maximum(0.0, lower_z[own]), upper_z[own]), np.zeros(0), 0)
     if found is None:
-        return LevelStep(above, np.zeros(r + m_in), 0, False, 0)
+        return x, Z, C_held, held_lower, held_upper, np.zeros(r + m_in), 0, False, 0
     w_found, _, iterations = found
     x_below = x + Z @ w_found[:r]
     # Consume the equality rows (unit norm in x, zero rows skipped), hold the inequalities.
-    norms = np.linalg.norm(A, axis=1)
+    norms = np.sqrt((A * A).sum(axis=1))
     moving = norms > 0.0
-    Z_null, rank = null_space_basis(AZ[moving] / norms[moving, None], settings.rank_tol)
+    Z_null, rank = null_space_basis(AZ[moving] / norms[moving][:, None], rank_tol)
     # Every row held with what it needed at x_below (the held ones met to rounding).
-    C_held = np.vstack([above.C_held, C])
-    v_held = C_held @ x_below
-    held_lower = np.concatenate([above.held_lower, lower - settings.hold_tol])
-    held_upper = np.concatenate([above.held_upper, upper + settings.hold_tol])
-    below = AboveLevel(
-        x=x_below,
-        Z=Z @ Z_null,
-        C_held=C_held,
-        held_lower=np.minimum(held_lower, v_held),
-        held_upper=np.maximum(held_upper, v_held),
+    C_held_below = np.vstack((C_held, C))
+    v_held = C_held_below @ x_below
+    held_lower_below = np.concatenate((held_lower, lower - hold_tol))
+    held_upper_below = np.concatenate((held_upper, upper + hold_tol))
+    return (
+        x_below,
+        Z @ Z_null,
+        C_held_below,
+        np.minimum(held_lower_below, v_held),
+        np.maximum(held_upper_below, v_held),
+        w_found,
+        rank,
+        True,
+        iterations,
     )
-    return LevelStep(below, w_found, rank, True, iterations)
 
 
 def strict_priority_cascade(
@@ -154,11 +183,11 @@ def strict_priority_cascade(
         if not step.solved:
             failed_level = k
             break
-        _, _, _, C, lower, upper, _ = level.stacked
-        violation = interval_violation(C @ step.below.x, lower, upper)
-        physical = k < settings.physical_levels and infeasible_level is None
-        if physical and violation.max(initial=0.0) > settings.infeasible_slack_tol:
-            infeasible_level = k
+        if k < settings.physical_levels and infeasible_level is None:
+            _, _, _, C, lower, upper, _ = level.stacked
+            violation = interval_violation(C @ step.below.x, lower, upper)
+            if violation.max(initial=0.0) > settings.infeasible_slack_tol:
+                infeasible_level = k
         above = step.below
         x_after.append(above.x)
     return CascadeResult.of_levels(
