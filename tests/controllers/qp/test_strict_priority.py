@@ -107,3 +107,28 @@ def test_an_infeasible_physical_level_is_reported_and_the_levels_below_still_sol
     assert not result.solved and result.infeasible_level == 0 and result.failed_level is None
     assert "infeasible" in result.status
     assert result.x[1] == pytest.approx(2.0, abs=1e-6)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_levels_equal_their_python_source(seed):
+    # level_qp runs compiled (numba); `py_func` is the same source run by the interpreter
+    from dcm_stepping.controllers.qp.strict_priority import level_qp
+
+    rng = np.random.default_rng(400 + seed)
+    n, settings = 10, CascadeSettings()
+    above = AboveLevel.start(n)
+    for level in random_hierarchy(rng, n) + [regularization(n)]:
+        arrays = (*level.stacked, above.x, above.Z, above.C_held, above.held_lower)
+        arrays = tuple(np.asarray(a, dtype=float) for a in (*arrays, above.held_upper))
+        tolerances = (settings.regularization, settings.rank_tol, settings.hold_tol)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            python = level_qp.py_func(*arrays, *tolerances)
+        compiled = level_qp(*arrays, *tolerances)
+        assert compiled[6:] == python[6:]  # rank, solved, iterations
+        np.testing.assert_allclose(compiled[5], python[5], atol=1e-9)  # w = [z, s]
+        x, Z, C_held, held_lower, held_upper = compiled[:5]
+        np.testing.assert_allclose(x, python[0], atol=1e-9)
+        np.testing.assert_allclose(Z @ Z.T, python[1] @ python[1].T, atol=1e-9)  # the same span
+        for ours, theirs in zip((C_held, held_lower, held_upper), python[2:5], strict=True):
+            np.testing.assert_allclose(ours, theirs, atol=1e-9)
+        above = solve_level(level, above, settings).below
