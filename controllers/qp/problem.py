@@ -155,13 +155,8 @@ class Level:
         equalities: Sequence[tuple[str, int, float | np.ndarray]] = (),
         inequalities: Sequence[tuple[str, int, float | np.ndarray]] = (),
     ) -> Level:
-        """A persistent level over x in R^n whose tasks are views into stacked buffers.
-
-        ``equalities`` and ``inequalities`` list (name, rows, weight) in order; the buffers
-        start at A = 0, b = 0, C = 0, lower = -inf, upper = +inf and are meant to be
-        overwritten in place (``level.buffers`` or each task's arrays) before every solve.
-        Shapes and weights are checked here, once; values by the cascade at each solve.
-        """
+        """A persistent level over x in R^n: (name, rows, weight) per task, its arrays views
+        into buffers (A, b, C = 0, bounds infinite) to overwrite before every solve."""
         return cls.group_from_buffers(n, [(equalities, inequalities)])[0]
 
     @classmethod
@@ -258,14 +253,8 @@ class Level:
         return frozenset(counts) if len(counts) == 1 else frozenset()
 
     def check_finite(self, index: int) -> None:
-        """For a persistent level (values written after construction): raise a ValueError
-        naming the task when A, b or C hold NaN or inf, a bound is NaN or lower > upper.
-        Constructed levels were checked when their tasks were built; this returns at once.
-
-        The fast test is that of the level's buffer group (:meth:`BufferGroup.finite`);
-        lower <= upper is the writer's duty: it is only checked, with everything else, once
-        the fast test has failed.
-        """
+        """A ValueError naming the task when a persistent level's A, b or C hold NaN or inf
+        or a bound is NaN (lower > upper too, once the group's fast test has failed)."""
         if self.persistent is not None and not self.persistent.group.finite():
             self._check_values(index)
 
@@ -363,10 +352,8 @@ class BufferGroup:
         self.generation = 0  # solves over these levels so far (:func:`check_levels` counts)
 
     def finite(self) -> bool:
-        """Whether A, b, C and the bounds of every level of the group may all be valid: one sum
-        over the values (NaN or inf anywhere makes it non-finite; a finite sum that overflows
-        only sends the caller to the exact test) and a count of NaN among the bounds (they may
-        be infinite)."""
+        """Whether every value of the group may be valid: one sum over A, b and C (NaN or inf
+        makes it non-finite) and no NaN among the bounds (which may be infinite)."""
         if not math.isfinite(self.values.dot(self.ones)):
             return False
         return not self.bounds.shape[0] or not np.count_nonzero(np.isnan(self.bounds))

@@ -71,10 +71,8 @@ NO_FALL = FallCheck(False, "")
 
 
 def check_state(data: mujoco.MjData) -> FallCheck:
-    """A non-finite position or velocity (checked before the controller sees the state).
-
-    One sum: a NaN or inf anywhere makes it non-finite (a finite state whose sum overflows,
-    above 1e308, has blown up anyway)."""
+    """A non-finite position or velocity, before the controller sees the state (one sum: a
+    NaN or inf anywhere makes it non-finite)."""
     if not math.isfinite(sum(data.qpos.tolist()) + sum(data.qvel.tolist())):
         return FallCheck(True, "non-finite state", unstable=True)
     return NO_FALL
