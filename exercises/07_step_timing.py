@@ -15,14 +15,16 @@ controllers/planning/step_timing.py) only these attributes are used:
     problem.stance_world         u_0, world frame, m, shape (2,)
     problem.omega_per_s          w0, 1/s
     problem.time_in_step_s       t, s
-tau: e^(w0 T), dimensionless (> 1).
+tau: e^(w0 T), dimensionless (>= 1).
 Returns xi_T, world frame, m, shape (2,).
 
 Check by hand: xi_mea = (0.05, 0.12) m, u_0 = (0, 0.1) m, w0 = 3.5, t = 0.2 s and
 tau = e^(3.5 * 0.5) = 5.75460 (T = 0.5 s) give xi_T = (0.14288, 0.15715) m: Eq. 6's answer.
 
-The robot uses it in the ``timing`` mode of step adjustment (the QP's predicted end-of-step
-DCM and DCM offset b; controllers/planning/step_timing.py).
+The robot uses it in the ``timing`` mode of step adjustment: the QP reads its equality row from
+this function (xi_T = k tau + u_0: k and u_0 from its values at tau = 1 and tau = 2, so it must
+be linear in tau), and the predicted end-of-step DCM and DCM offset b it reports come from it
+too (controllers/planning/step_timing.py). A wrong one moves the feet.
 """
 
 import numpy as np

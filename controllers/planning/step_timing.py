@@ -13,6 +13,10 @@ at touch-down and its slack psi. The definition of b is the QP's one equality,
 
     u_T + b - (xi_mea - u_0) e^(-w0 t) tau = u_0
 
+whose row is read from :func:`end_of_step_dcm` itself (xi_T is affine in tau: its slope and its
+value at tau = 0), so that the function the step-timing exercise replaces is the one the
+QP's equality comes from.
+
 and the cost is
 
     alpha_u ||u_T - u_nom||^2 + alpha_tau (tau - tau_nom)^2 + alpha_b ||b - b_nom(u_T)||^2
@@ -167,6 +171,15 @@ def end_of_step_dcm(problem: StepTimingProblem, tau: float) -> np.ndarray:
     return (problem.dcm_measured_world - problem.stance_world) * decay * tau + problem.stance_world
 
 
+def end_of_step_dcm_affine_in_tau(problem: StepTimingProblem) -> tuple[np.ndarray, np.ndarray]:
+    """(k, xi_c) of xi_T = k tau + xi_c, read from :func:`end_of_step_dcm` at tau = 1 and 2
+    (world frame, m; tau >= 1 is where it is defined): the coefficients of the QP's equality
+    u_T + b - k tau = xi_c. From Eq. 3, k = (xi_mea - u_0) e^(-w0 t) and xi_c = u_0."""
+    at_one = end_of_step_dcm(problem, 1.0)
+    k = end_of_step_dcm(problem, 2.0) - at_one
+    return k, at_one - k
+
+
 def cost_residuals(
     problem: StepTimingProblem, weights: StepTimingWeights
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -226,14 +239,14 @@ def constraints(
     """C, lower, upper of lower <= C z <= upper: the equality of b, tau's bounds, b's soft
     bounds (``b_bounds``, computed if None), the region."""
     w = problem.omega_per_s
-    k = (problem.dcm_measured_world - problem.stance_world) * math.exp(-w * problem.time_in_step_s)
+    k, xi_c = end_of_step_dcm_affine_in_tau(problem)
     t_low, t_high = duration_bounds_s(problem, limits)
     if b_bounds is None:
         b_bounds = dcm_offset_bounds(problem, limits)
     region = problem.region
     n_region = len(region.offsets_world_m)
     C = np.zeros((5 + n_region, N_Z))
-    C[:2, :2] = np.eye(2)  # u_T + b - k tau = u_0
+    C[:2, :2] = np.eye(2)  # u_T + b - k tau = xi_c (= u_0)
     C[:2, 2] = -k
     C[:2, 3:5] = np.eye(2)
     C[2, 2] = 1.0  # tau_min <= tau <= tau_max
@@ -241,11 +254,9 @@ def constraints(
     C[3:5, 5:7] = np.eye(2)
     C[5:, :2] = region.normals_world  # N u_T <= offsets
     lower = np.concatenate(
-        (problem.stance_world, [math.exp(w * t_low)], b_bounds.lower_m, np.full(n_region, -np.inf))
+        (xi_c, [math.exp(w * t_low)], b_bounds.lower_m, np.full(n_region, -np.inf))
     )
-    upper = np.concatenate(
-        (problem.stance_world, [math.exp(w * t_high)], b_bounds.upper_m, region.offsets_world_m)
-    )
+    upper = np.concatenate((xi_c, [math.exp(w * t_high)], b_bounds.upper_m, region.offsets_world_m))
     return C, lower, upper, (t_low, t_high)
 
 

@@ -182,9 +182,15 @@ def _timing(rng) -> list[Check]:
         omega, t, _ = _step_times(rng)
         edges.append(_timing_args(_xy(rng), _xy(rng), omega, t, math.exp(omega * t)))  # T = t
         edges.append(_timing_args(_xy(rng), _xy(rng), omega, 0.0, math.exp(omega * 0.5)))
+        for tau in (1.0, 2.0):  # where the QP reads its equality row
+            edges.append(_timing_args(_xy(rng), _xy(rng), omega, t, tau))
     return [
         Check("random states and step times", tuple(rand), "xi_T = (xi - u_0) e^(-w0 t) tau + u_0"),
-        Check("T = t (xi_T = xi_mea) and t = 0", tuple(edges), "at T = t, tau e^(-w0 t) = 1"),
+        Check(
+            "T = t (xi_T = xi_mea), t = 0, tau = 1 and 2 (the QP's row)",
+            tuple(edges),
+            "at T = t, tau e^(-w0 t) = 1",
+        ),
     ]
 
 

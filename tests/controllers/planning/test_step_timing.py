@@ -195,3 +195,24 @@ def test_a_failed_qp_falls_back_to_the_papers_landing_point_at_the_current_time(
     assert not timing.solved
     np.testing.assert_allclose(adj.landing_world, paper.landing_world, atol=1e-12)
     assert adj.step_duration_s == 0.55 and adj.mode == "timing"
+
+
+def test_the_equality_row_is_read_from_end_of_step_dcm(monkeypatch):
+    """u_T + b - k tau = u_0 with k = (xi_mea - u_0) e^(-w0 t), read from end_of_step_dcm (the
+    function the step-timing exercise replaces): another function gives another row."""
+    import dcm_stepping.controllers.planning.step_timing as step_timing
+
+    plan = plan_at(1)
+    problem = problem_for(plan, plan.footprints_world[0] + [0.03, -0.02], 0.2)
+    C, lower, upper, _ = constraints(problem, StepTimingLimits())
+    k = (problem.dcm_measured_world - problem.stance_world) * math.exp(-OMEGA * 0.2)
+    np.testing.assert_allclose(C[:2, 2], -k, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(lower[:2], problem.stance_world, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(lower[:2], upper[:2])
+    flipped = k * math.exp(2 * OMEGA * 0.2)  # e^(+w0 t): a student's flipped exponent
+    monkeypatch.setattr(
+        step_timing, "end_of_step_dcm", lambda p, tau: flipped * tau + p.stance_world
+    )
+    C_flipped, lower_flipped, _, _ = constraints(problem, StepTimingLimits())
+    np.testing.assert_allclose(C_flipped[:2, 2], -flipped, rtol=1e-12)
+    np.testing.assert_allclose(lower_flipped[:2], problem.stance_world, rtol=0, atol=1e-15)
