@@ -9,7 +9,10 @@ A failed or inaccurate solve is never used silently; `failures` counts every one
 result says which fallback acted: when a task level (rank 1 or lower) fails, the solution of
 the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
-applied.
+applied. A robot with joint limits in the QP has them as rank 0's soft level
+(`controllers.hid.physics`); a tick whose solution misses rank 0's hard rows after that level
+(its solver at a large slack) is solved again without the limits, and counted
+(`joint_limits_dropped`).
 
 `build` writes this tick's rows into the cascade's levels and returns them: the problem that
 `solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
@@ -42,8 +45,9 @@ from dcm_stepping.controllers.qp import (
     hierarchy_solver,
 )
 from dcm_stepping.controllers.qp.backends.registry import QPProblemError
+from dcm_stepping.controllers.qp.results import interval_violation
 
-PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
+PHYSICAL_LEVELS = 2  # rank 0's hard levels: equations, then inequalities (then soft joint limits)
 TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)
 REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
@@ -51,7 +55,7 @@ REGULARIZATION_WEIGHT_FORCE = 1e-4
 
 @dataclass(frozen=True)
 class HidProblem:
-    """One tick's cascade: rank 0's two levels, one level per rank, the regularisation.
+    """One tick's cascade: rank 0's levels, one level per rank, the regularisation.
 
     `labels[k]` names `levels[k]` for a student ("rank 0: equations", "rank 1", ...). The
     levels are the HID's persistent ones: read them before the next `build`.
@@ -93,12 +97,21 @@ class TaskLevels:
         ]
         self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
         labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
-        # the whole cascade, under rank 0's two levels and over `last` (the regularisation):
+        # the whole cascade, under rank 0's levels and over `last` (the regularisation):
         # persistent levels, the same objects every tick
+        physical = ("rank 0: equations", "rank 0: inequalities", "rank 0: joint limits (soft)")
         self.problem = HidProblem(
-            (physics.equations, physics.inequalities, *self.levels, last),
-            ("rank 0: equations", "rank 0: inequalities", *labels, "regularization"),
+            (*physics.levels, *self.levels, last),
+            (*physical[: len(physics.levels)], *labels, "regularization"),
         )
+        # the same without the joint limits' soft level: a tick whose soft level moved rank 0's
+        # hard rows is solved again on it (HierarchicalInverseDynamics.solve)
+        self.without_joint_limits = None
+        if physics.joint_limits is not None:
+            self.without_joint_limits = HidProblem(
+                (physics.equations, physics.inequalities, *self.levels, last),
+                (*physical[:2], *labels, "regularization"),
+            )
         self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
             (entry.task, row.A, row.b)
             for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
@@ -154,7 +167,9 @@ class HierarchicalInverseDynamics:
                 physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-2, copy_rows=False
             )
         self.cascade = QPCascade(model.n_variables, cascade_settings)
+        self._cascade_without_joint_limits = None  # made at its first use
         self.failures = 0
+        self.joint_limits_dropped = 0  # ticks solved without the joint limits (solve)
         self._last_tau = np.zeros(len(model.v_index_actuated))
         n = model.n_variables
         weights = np.full(n, REGULARIZATION_WEIGHT_ACCELERATION)
@@ -172,6 +187,7 @@ class HierarchicalInverseDynamics:
     def set_qp_solver(self, name: str) -> None:
         """A fresh cascade (nothing warm started) by `name`: see :func:`hierarchy_solver`."""
         self.cascade = hierarchy_solver(name, self.model.n_variables, self.cascade.settings)
+        self._cascade_without_joint_limits = None
 
     def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:
         """The persistent levels of `hierarchy` (kept for the last few hierarchies in use)."""
@@ -207,6 +223,13 @@ class HierarchicalInverseDynamics:
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
         try:
             result = self.cascade.solve(problem.levels, eliminate)
+            without = self._last_tasks[1].without_joint_limits
+            if without is not None and self._moved_rank0_rows(result):
+                # the joint limits' soft level, solved at a large slack, moved rank 0's hard
+                # rows (docs/qp-failures.md): this tick without the limits
+                self.joint_limits_dropped += 1
+                problem = without
+                result = self._without_joint_limits().solve(problem.levels, eliminate)
         except QPProblemError as error:
             # a solver refusing its problem (e.g. a lower bound above an upper one, from an
             # impossible torque limit) is a failed QP like any other: the fallback acts
@@ -246,6 +269,26 @@ class HierarchicalInverseDynamics:
             )
         self.failures += 1
         return self._fallback(result.status, result, problem, t1 - t0, t2 - t1)
+
+    def _moved_rank0_rows(self, result: CascadeResult) -> bool:
+        """Whether x misses rank 0's hard inequalities by more than the cascade lets a feasible
+        level miss them (its infeasibility test), when rank 0 itself was feasible."""
+        if result.infeasible_level is not None or not math.isfinite(sum(result.x.tolist())):
+            return False
+        settings = self.cascade.settings
+        _, _, _, C, lower, upper, _ = self._physics.inequalities.stacked
+        v = C.dot(result.x)
+        tol = settings.infeasible_slack_tol + settings.osqp.eps_abs
+        tol += settings.osqp.eps_rel * float(np.abs(v).max(initial=0.0))
+        return float(interval_violation(v, lower, upper).max(initial=0.0)) > tol
+
+    def _without_joint_limits(self):
+        """The cascade of the ticks solved without the joint limits (its own warm starts)."""
+        if self._cascade_without_joint_limits is None:
+            cascade = type(self.cascade)  # the back end in use: QPCascade or the textbook's
+            n, settings = self.model.n_variables, self.cascade.settings
+            self._cascade_without_joint_limits = cascade(n, settings)
+        return self._cascade_without_joint_limits
 
     def _fallback(self, why: str, result, problem, assembly_s: float, solve_s: float) -> HidResult:
         """The previous tick's torques, for a tick whose QP gave nothing physical."""

@@ -23,6 +23,7 @@ from dcm_stepping.controllers.qp.problem import InequalityTask
 JOINT_LIMIT_KP = 400.0
 JOINT_LIMIT_KD = 40.0
 JOINT_LIMIT_ACTIVE_RAD = 0.1  # a bound exists only this close to its limit
+JOINT_LIMIT_SLACK_WEIGHT = 1.0
 
 
 def fill_joint_limit_rows(c, model) -> None:
@@ -50,4 +51,4 @@ def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> Inequ
     c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
     fill_joint_limit_rows(c, model)
     fill_joint_limit_bounds(lo, hi, model, terms)
-    return InequalityTask("joint_limits", c, lo, hi)
+    return InequalityTask("joint_limits", c, lo, hi, JOINT_LIMIT_SLACK_WEIGHT)

@@ -121,6 +121,15 @@ def test_a_twin_in_a_process_of_its_own_runs_the_projects_functions(tmp_path):
     assert dcm_control.desired_cop.__module__ == dcm_control.__name__  # the project's, back
 
 
+WRONG_TIMING = """import math
+
+
+def end_of_step_dcm(problem, tau):
+    decay = math.exp(problem.omega_per_s * problem.time_in_step_s)  # the sign flipped
+    return (problem.dcm_measured_world - problem.stance_world) * decay * tau + problem.stance_world
+"""
+
+
 def test_the_timing_qps_equality_is_the_students_end_of_step_dcm(tmp_path):
     """In the timing mode the QP's equality row comes from end_of_step_dcm: the student's
     correct one walks as the project does, to the last digit; one with the exponent's sign
@@ -133,14 +142,9 @@ def test_the_timing_qps_equality_is_the_students_end_of_step_dcm(tmp_path):
     assert not project["fell"] and project["steps_taken"] >= 3
     for key in set(project) - WALL_CLOCK_KEYS:
         assert json.dumps(student[key]) == json.dumps(project[key]), key
-    wrong = (HERE / "written_solution.py").read_text()
-    right = "decay = math.exp(-problem.omega_per_s * problem.time_in_step_s)  # MARK timing"
-    assert right in wrong
-    (tmp_path / "wrong.py").write_text(wrong.replace(right, right.replace("exp(-", "exp(")))
-    assert (
-        main([*args, "--out", str(tmp_path / "wrong"), "--exercise", str(tmp_path / "wrong.py")])
-        == 0
-    )
+    (tmp_path / "wrong.py").write_text(WRONG_TIMING)  # only this function: the rest are ours
+    wrong_args = ["--out", str(tmp_path / "wrong"), "--exercise", str(tmp_path / "wrong.py")]
+    assert main([*args, *wrong_args]) == 0
     moved = _metrics(tmp_path / "wrong")
     assert moved["fell"] or (
         abs(moved["max_step_modification_m"] - project["max_step_modification_m"]) > 0.01
