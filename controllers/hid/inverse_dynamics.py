@@ -10,9 +10,8 @@ result says which fallback acted: when a task level (rank 1 or lower) fails, the
 the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
 applied. A robot with joint limits in the QP has them as rank 0's soft level
-(`controllers.hid.physics`); a tick whose solution misses rank 0's hard rows after that level
-(its solver at a large slack) is solved again without the limits, and counted
-(`joint_limits_dropped`).
+(`controllers.hid.physics`): a tick on which rank 0 cannot meet them (or their level's solve
+moved rank 0's hard rows) is solved again without them, and counted (`joint_limits_dropped`).
 
 `build` writes this tick's rows into the cascade's levels and returns them: the problem that
 `solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
@@ -224,9 +223,9 @@ class HierarchicalInverseDynamics:
         try:
             result = self.cascade.solve(problem.levels, eliminate)
             without = self._last_tasks[1].without_joint_limits
-            if without is not None and self._moved_rank0_rows(result):
-                # the joint limits' soft level, solved at a large slack, moved rank 0's hard
-                # rows (docs/qp-failures.md): this tick without the limits
+            if without is not None and self._joint_limits_unmet(result):
+                # rank 0 cannot meet the joint limits this tick (or their level, solved at a
+                # large slack, moved its hard rows): the tick without them (docs/qp-failures.md)
                 self.joint_limits_dropped += 1
                 problem = without
                 result = self._without_joint_limits().solve(problem.levels, eliminate)
@@ -270,14 +269,20 @@ class HierarchicalInverseDynamics:
         self.failures += 1
         return self._fallback(result.status, result, problem, t1 - t0, t2 - t1)
 
-    def _moved_rank0_rows(self, result: CascadeResult) -> bool:
-        """Whether x misses rank 0's hard inequalities by more than the cascade lets a feasible
-        level miss them (its infeasibility test), when rank 0 itself was feasible."""
+    def _joint_limits_unmet(self, result: CascadeResult) -> bool:
+        """Whether x, with rank 0 feasible, misses the joint limits or rank 0's hard rows by
+        more than the cascade lets a feasible level miss its rows (its infeasibility test)."""
         if result.infeasible_level is not None or not math.isfinite(sum(result.x.tolist())):
             return False
+        physics = self._physics
+        return self._misses(physics.joint_limits, result.x) or self._misses(
+            physics.inequalities, result.x
+        )
+
+    def _misses(self, level: Level, x: np.ndarray) -> bool:
         settings = self.cascade.settings
-        _, _, _, C, lower, upper, _ = self._physics.inequalities.stacked
-        v = C.dot(result.x)
+        _, _, _, C, lower, upper, _ = level.stacked
+        v = C.dot(x)
         tol = settings.infeasible_slack_tol + settings.osqp.eps_abs
         tol += settings.osqp.eps_rel * float(np.abs(v).max(initial=0.0))
         return float(interval_violation(v, lower, upper).max(initial=0.0)) > tol

@@ -1,4 +1,4 @@
-"""Joint-position limits in rank 0 (Sec. IV's physical consistency, beside Eq. 9's torque limits).
+"""Joint-position limits, rank 0's soft level (below Eq. 9's torque limits and the contact).
 
 Each actuated joint's acceleration is bounded so that its position approaches a limit like a
 critically damped second-order system and never overshoots it by much:
@@ -9,7 +9,10 @@ with Kp = 400 /s^2 and Kd = 40 /s (20 rad/s), each bound only within 0.1 rad of 
 damped only for motion towards it: a joint closing on its limit is braked before it gets there; one
 past it is pushed back. Bounds everywhere, damped both ways, would ask for more braking than the
 torque limits give after hard landings (joint velocities of several rad/s far from any limit) and
-make rank 0 infeasible. The rows are q'' of the actuated joints, the same every tick; only the
+make rank 0 infeasible. Even so, a hard landing near a tight limit can ask for more braking
+than the torques give: the bounds are therefore a level of their own below rank 0's hard rows
+(:mod:`controllers.hid.physics`), met where the torques and the contact allow and missed by
+what they cannot give. The rows are q'' of the actuated joints, the same every tick; only the
 bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
 """
 
@@ -23,7 +26,6 @@ from dcm_stepping.controllers.qp.problem import InequalityTask
 JOINT_LIMIT_KP = 400.0
 JOINT_LIMIT_KD = 40.0
 JOINT_LIMIT_ACTIVE_RAD = 0.1  # a bound exists only this close to its limit
-JOINT_LIMIT_SLACK_WEIGHT = 1.0
 
 
 def fill_joint_limit_rows(c, model) -> None:
@@ -43,6 +45,13 @@ def fill_joint_limit_bounds(lo, hi, model, terms) -> None:
     lo[near] = -JOINT_LIMIT_KP * to_lower[near] - JOINT_LIMIT_KD * np.minimum(v[near], 0.0)
     near = to_upper < JOINT_LIMIT_ACTIVE_RAD
     hi[near] = JOINT_LIMIT_KP * to_upper[near] - JOINT_LIMIT_KD * np.maximum(v[near], 0.0)
+    # the bounds cross where the range is shorter than Kd |q'| / Kp: the limit it moves to wins
+    crossed = lo > hi
+    if crossed.any():
+        towards_upper = crossed & (v > 0.0)
+        lo[towards_upper] = hi[towards_upper]
+        towards_lower = crossed & ~(v > 0.0)
+        hi[towards_lower] = lo[towards_lower]
 
 
 def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:
@@ -51,4 +60,4 @@ def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> Inequ
     c, lo, hi = np.zeros((rows, model.n_variables)), np.zeros(rows), np.zeros(rows)
     fill_joint_limit_rows(c, model)
     fill_joint_limit_bounds(lo, hi, model, terms)
-    return InequalityTask("joint_limits", c, lo, hi, JOINT_LIMIT_SLACK_WEIGHT)
+    return InequalityTask("joint_limits", c, lo, hi)

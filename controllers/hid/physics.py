@@ -27,7 +27,6 @@ from dcm_stepping.controllers.hid.contact_wrench_cone import (
     fill_cones,
 )
 from dcm_stepping.controllers.hid.joint_limits import (
-    JOINT_LIMIT_SLACK_WEIGHT,
     fill_joint_limit_bounds,
     fill_joint_limit_rows,
     joint_position_limits,
@@ -227,7 +226,7 @@ class PhysicsLevels:
         inequalities = [("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
         groups = [(equalities,), ((), inequalities)]
         if model.joint_limits:
-            groups.append(((), [("joint_limits", n_act, JOINT_LIMIT_SLACK_WEIGHT)]))
+            groups.append(((), [("joint_limits", n_act, 1.0)]))
         self.levels = Level.group_from_buffers(n, groups)
         self.equations, self.inequalities = self.levels[:2]
         self.joint_limits = self.levels[2] if model.joint_limits else None
