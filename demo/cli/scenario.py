@@ -118,6 +118,9 @@ def run(args: argparse.Namespace) -> int:
     )
     if metrics["first_qp_failure"]:
         print(f"first QP failure: {metrics['first_qp_failure']}")
+    if metrics["joint_limit_ticks_dropped"]:
+        dropped = metrics["joint_limit_ticks_dropped"]
+        print(f"joint limits dropped on {dropped} ticks (rank 0 could not meet them)")
     print(f"wrote {args.out / 'metrics.json'} and {', '.join(str(f) for f in figures)}")
     return 0
 

@@ -74,6 +74,7 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         "max_step_modification_m": float(mod.max()) if len(mod) else 0.0,
         "real_time_factor": float(result.real_time_factor),
         "qp_failures": int(result.qp_failures),
+        "joint_limit_ticks_dropped": int(result.joint_limits_dropped),
         "step_duration_s": c.gait_parameters.step_duration_s,
         **_step_durations(s),
         "step_length_m": c.gait_parameters.step_length_m,

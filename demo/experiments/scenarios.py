@@ -162,6 +162,9 @@ class ScenarioResult:
     base_start_world: np.ndarray | None = None  # (3,) the base's position at the start, m
     base_end_world: np.ndarray | None = None  # and at the end (or the fall)
     max_base_yaw_rad: float = 0.0  # the largest |yaw| of the base: how well it kept its heading
+    joint_limits_dropped: int = (
+        0  # ticks solved without the joint limits (rank 0 could not meet them)
+    )
 
     @property
     def real_time_factor(self) -> float:
@@ -227,6 +230,7 @@ def run_scenario(
         base_start_world=base_start,
         base_end_world=sim.data.qpos[:3].copy(),
         max_base_yaw_rad=max_yaw,
+        joint_limits_dropped=sim.controller.hid.joint_limits_dropped,
     )
 
 
