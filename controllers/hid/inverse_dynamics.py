@@ -9,9 +9,9 @@ A failed or inaccurate solve is never used silently; `failures` counts every one
 result says which fallback acted: when a task level (rank 1 or lower) fails, the solution of
 the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
-applied. A robot with joint limits in the QP has them as rank 0's soft level
-(`controllers.hid.physics`): a tick on which rank 0 cannot meet them (or their level's solve
-moved rank 0's hard rows) is solved again without them, and counted (`joint_limits_dropped`).
+applied. A robot with joint limits in the QP has them in rank 0 as a soft part: a tick on
+which rank 0 is infeasible with them and feasible without them is solved without them, and
+counted (`joint_limits_dropped`).
 
 `build` writes this tick's rows into the cascade's levels and returns them: the problem that
 `solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
@@ -44,9 +44,8 @@ from dcm_stepping.controllers.qp import (
     hierarchy_solver,
 )
 from dcm_stepping.controllers.qp.backends.registry import QPProblemError
-from dcm_stepping.controllers.qp.results import interval_violation
 
-PHYSICAL_LEVELS = 2  # rank 0's hard levels: equations, then inequalities (then soft joint limits)
+PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
 TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)
 REGULARIZATION_WEIGHT_ACCELERATION = 1e-4
 REGULARIZATION_WEIGHT_FORCE = 1e-4
@@ -54,7 +53,7 @@ REGULARIZATION_WEIGHT_FORCE = 1e-4
 
 @dataclass(frozen=True)
 class HidProblem:
-    """One tick's cascade: rank 0's levels, one level per rank, the regularisation.
+    """One tick's cascade: rank 0's two levels, one level per rank, the regularisation.
 
     `labels[k]` names `levels[k]` for a student ("rank 0: equations", "rank 1", ...). The
     levels are the HID's persistent ones: read them before the next `build`.
@@ -96,21 +95,12 @@ class TaskLevels:
         ]
         self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
         labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
-        # the whole cascade, under rank 0's levels and over `last` (the regularisation):
+        # the whole cascade, under rank 0's two levels and over `last` (the regularisation):
         # persistent levels, the same objects every tick
-        physical = ("rank 0: equations", "rank 0: inequalities", "rank 0: joint limits (soft)")
         self.problem = HidProblem(
-            (*physics.levels, *self.levels, last),
-            (*physical[: len(physics.levels)], *labels, "regularization"),
+            (physics.equations, physics.inequalities, *self.levels, last),
+            ("rank 0: equations", "rank 0: inequalities", *labels, "regularization"),
         )
-        # the same without the joint limits' soft level: a tick whose soft level moved rank 0's
-        # hard rows is solved again on it (HierarchicalInverseDynamics.solve)
-        self.without_joint_limits = None
-        if physics.joint_limits is not None:
-            self.without_joint_limits = HidProblem(
-                (physics.equations, physics.inequalities, *self.levels, last),
-                (*physical[:2], *labels, "regularization"),
-            )
         self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
             (entry.task, row.A, row.b)
             for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
@@ -222,13 +212,20 @@ class HierarchicalInverseDynamics:
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
         try:
             result = self.cascade.solve(problem.levels, eliminate)
-            without = self._last_tasks[1].without_joint_limits
-            if without is not None and self._joint_limits_unmet(result):
-                # rank 0 cannot meet the joint limits this tick (or their level, solved at a
-                # large slack, moved its hard rows): the tick without them (docs/qp-failures.md)
-                self.joint_limits_dropped += 1
-                problem = without
-                result = self._without_joint_limits().solve(problem.levels, eliminate)
+            if self.model.joint_limits and PHYSICAL_LEVELS - 1 in (
+                result.infeasible_level,
+                result.failed_level,
+            ):
+                # rank 0 cannot meet the joint limits this tick (a hard landing near one): the
+                # tick without them, if that is feasible (docs/qp-failures.md)
+                levels = problem.levels
+                without = HidProblem(
+                    (levels[0], self._physics.without_joint_limits(), *levels[2:]), problem.labels
+                )
+                retry = self._without_joint_limits().solve(without.levels, eliminate)
+                if retry.infeasible_level is None and retry.failed_level != PHYSICAL_LEVELS - 1:
+                    self.joint_limits_dropped += 1
+                    problem, result = without, retry
         except QPProblemError as error:
             # a solver refusing its problem (e.g. a lower bound above an upper one, from an
             # impossible torque limit) is a failed QP like any other: the fallback acts
@@ -268,24 +265,6 @@ class HierarchicalInverseDynamics:
             )
         self.failures += 1
         return self._fallback(result.status, result, problem, t1 - t0, t2 - t1)
-
-    def _joint_limits_unmet(self, result: CascadeResult) -> bool:
-        """Whether x, with rank 0 feasible, misses the joint limits or rank 0's hard rows by
-        more than the cascade lets a feasible level miss its rows (its infeasibility test)."""
-        if result.infeasible_level is not None or not math.isfinite(sum(result.x.tolist())):
-            return False
-        physics = self._physics
-        return self._misses(physics.joint_limits, result.x) or self._misses(
-            physics.inequalities, result.x
-        )
-
-    def _misses(self, level: Level, x: np.ndarray) -> bool:
-        settings = self.cascade.settings
-        _, _, _, C, lower, upper, _ = level.stacked
-        v = C.dot(x)
-        tol = settings.infeasible_slack_tol + settings.osqp.eps_abs
-        tol += settings.osqp.eps_rel * float(np.abs(v).max(initial=0.0))
-        return float(interval_violation(v, lower, upper).max(initial=0.0)) > tol
 
     def _without_joint_limits(self):
         """The cascade of the ticks solved without the joint limits (its own warm starts)."""

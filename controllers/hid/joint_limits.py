@@ -1,4 +1,4 @@
-"""Joint-position limits, rank 0's soft level (below Eq. 9's torque limits and the contact).
+"""Joint-position limits in rank 0 (Sec. IV's physical consistency, beside Eq. 9's torque limits).
 
 Each actuated joint's acceleration is bounded so that its position approaches a limit like a
 critically damped second-order system and never overshoots it by much:
@@ -10,10 +10,11 @@ damped only for motion towards it: a joint closing on its limit is braked before
 past it is pushed back. Bounds everywhere, damped both ways, would ask for more braking than the
 torque limits give after hard landings (joint velocities of several rad/s far from any limit) and
 make rank 0 infeasible. Even so, a hard landing near a tight limit can ask for more braking
-than the torques give: the bounds are therefore a level of their own below rank 0's hard rows
-(:mod:`controllers.hid.physics`), met where the torques and the contact allow and missed by
-what they cannot give. The rows are q'' of the actuated joints, the same every tick; only the
-bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
+than the torques give: such a tick is solved without the limits (they are rank 0's soft part,
+:mod:`controllers.hid.inverse_dynamics`), and where the range is so short that the two damped
+bounds cross, the bound of the limit the joint moves towards wins. The rows are q'' of the
+actuated joints, the same every tick; only the bounds change. Whether a robot uses them:
+`RobotSpec.joint_limits_in_qp` (the model's limits).
 """
 
 from __future__ import annotations

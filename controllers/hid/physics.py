@@ -6,14 +6,14 @@ its shapes from tick to tick.
 
 Two ways in, one set of row functions (``equation_9``, ``_fill_stance``, ...): the task
 builders (``floating_base_dynamics``, ``stance_contact``, ...) return checked task objects, one
-call each; :class:`PhysicsLevels` keeps the rank-0 levels as persistent buffers and has the
+call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent buffers and has the
 same row functions rewrite their values every tick. A test checks that they agree.
 
-Joint-position limits (:mod:`controllers.hid.joint_limits`), where a robot has them, are rank 0's
-soft part: a level of their own just below its hard inequalities, held as closely as the torque
-limits and the contact allow. On a hard landing near a tight limit the damped bound can ask for
-more braking than the torques give; as a row beside them it made rank 0 infeasible and the
-tick fell back to the previous torques, as a level below them it is missed by what it must be.
+Joint-position limits (:mod:`controllers.hid.joint_limits`), where a robot has them, sit in
+rank 0's inequality level beside the torque limits and the contact. On a hard landing near a
+tight limit their damped bound can ask for more braking than the torques give; the HID then
+solves that tick again on :meth:`PhysicsLevels.without_joint_limits` (rank 0 without them),
+instead of failing the tick (:mod:`controllers.hid.inverse_dynamics`).
 """
 
 from __future__ import annotations
@@ -174,15 +174,14 @@ def contact_wrench_cones(
 
 def physics_levels(
     model: WholeBodyModel, terms: WholeBodyTerms, refs: TaskReferences, gains: TaskGains
-) -> tuple[Level, ...]:
+) -> tuple[Level, Level]:
     """Rank 0: everything the motion must obey, whatever the hierarchy below.
 
     It is solved as two cascade levels: first the equations (Eq. 9's unactuated rows, Eq. 11,
     unloaded swing foot), which always have an exact solution, then the inequalities (torque
     limits, friction) in their null space. Mixing both in one least-squares level lets OSQP
     trade a little of each against the other and converge slowly; in this order the equations
-    hold exactly and only the inequalities can report infeasibility. A robot with joint limits
-    in the QP has a third, soft level: the joint-position limits (module notes).
+    hold exactly and only the inequalities can report infeasibility.
     """
     equalities = [
         floating_base_dynamics(model, terms),
@@ -190,25 +189,20 @@ def physics_levels(
         stance_contact(model, terms, refs, gains),
         swing_foot_unloaded(model, refs),
     ]
-    inequalities = (torque_limits(model, terms), contact_wrench_cones(model, terms, gains))
-    levels = (
-        Level(equalities=tuple(t for t in equalities if t is not None)),
-        Level(inequalities=inequalities),
-    )
+    inequalities = [torque_limits(model, terms), contact_wrench_cones(model, terms, gains)]
     if model.joint_limits:
-        levels += (
-            Level(
-                inequalities=(joint_position_limits(model, terms)),
-            ),
-        )
-    return levels
+        inequalities.append(joint_position_limits(model, terms))
+    return (
+        Level(equalities=tuple(t for t in equalities if t is not None)),
+        Level(inequalities=tuple(inequalities)),
+    )
 
 
 class PhysicsLevels:
-    """The levels of :func:`physics_levels` as persistent buffers, refilled every tick.
+    """The two levels of :func:`physics_levels` as persistent buffers, refilled every tick.
 
     Same tasks, same rows, same order; the shapes and weights are checked once here, the values
-    by the cascade at each solve. :meth:`update` returns the levels (valid until the next
+    by the cascade at each solve. :meth:`update` returns the two levels (valid until the next
     update) and keeps the torque rows for the torques of Eq. 9; :meth:`null_space_start` gives
     the first level's solution and null space from its known structure
     (:mod:`controllers.hid.rank0_nullspace`), so that the cascade need not solve it.
@@ -224,15 +218,14 @@ class PhysicsLevels:
         equalities += [("stance_contact", 12, 1.0), ("swing_foot_unloaded", 2 * WRENCH_SIZE, 1.0)]
         n_act = len(model.v_index_actuated)
         inequalities = [("torque_limits", n_act, 1.0), ("contact_wrench_cones", 22, 1.0)]
-        groups = [(equalities,), ((), inequalities)]
         if model.joint_limits:
-            groups.append(((), [("joint_limits", n_act, 1.0)]))
-        self.levels = Level.group_from_buffers(n, groups)
-        self.equations, self.inequalities = self.levels[:2]
-        self.joint_limits = self.levels[2] if model.joint_limits else None
+            inequalities.append(("joint_limits", n_act, 1.0))
+        self.equations, self.inequalities = Level.group_from_buffers(
+            n, [(equalities,), ((), inequalities)]
+        )
         self._cone_rows = cone_rows(model, gains)
-        if self.joint_limits is not None:
-            fill_joint_limit_rows(self.joint_limits.task("joint_limits").C, model)
+        if model.joint_limits:
+            fill_joint_limit_rows(self.inequalities.task("joint_limits").C, model)
         cones = self.inequalities.task("contact_wrench_cones")
         cones.upper[:] = 0.0  # lower stays -inf
         self._cones = cone_view(cones.C, nv)
@@ -256,8 +249,8 @@ class PhysicsLevels:
             for stance in (("left",), ("right",), ("left", "right"), ("right", "left"))
         }
 
-    def update(self, terms: WholeBodyTerms, refs: TaskReferences) -> tuple[Level, ...]:
-        """Rewrite the levels' rows for this tick with the row functions above."""
+    def update(self, terms: WholeBodyTerms, refs: TaskReferences) -> tuple[Level, Level]:
+        """Rewrite both levels' rows for this tick with the row functions above."""
         model, gains = self.model, self.gains
         eq9 = equation_9(model, terms, self._equation_9)
         eq = self.equations
@@ -276,11 +269,16 @@ class PhysicsLevels:
             self._stance = refs.stance_sides
         limits = self.inequalities.inequalities[0]
         _fill_torque_limits(limits.C, limits.lower, limits.upper, model, eq9)
-        if self.joint_limits is not None:
-            joints = self.joint_limits.inequalities[0]
+        if model.joint_limits:
+            joints = self.inequalities.inequalities[2]
             fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
         fill_cones(self._cones, terms, self._cone_rows, self._rotations_t)
-        return self.levels
+        return self.equations, self.inequalities
+
+    def without_joint_limits(self) -> Level:
+        """Rank 0's inequality level as last updated, without the joint limits (a copy)."""
+        torques, cones = self.inequalities.inequalities[:2]
+        return Level(inequalities=(torques, cones))
 
     def null_space_start(self) -> NullSpaceStart | None:
         """x0 and Z of the first level as last updated (None: let the cascade solve it)."""

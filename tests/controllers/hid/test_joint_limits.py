@@ -1,5 +1,6 @@
-"""Joint-position limits as rank 0's soft level (controllers.hid.physics): whatever braking
-they ask for, rank 0 stays feasible and its hard rows hold; where they can be met, they are."""
+"""Joint-position limits as rank 0's soft part (controllers.hid.inverse_dynamics): whatever
+braking they ask for, rank 0 stays feasible (a tick on which it cannot meet them is solved
+without them) and its torque and contact rows hold; where they can be met, they are."""
 
 import dataclasses
 from pathlib import Path
@@ -47,20 +48,20 @@ def violation(level: Level, x: np.ndarray) -> float:
 def test_an_ankle_racing_into_its_limit_keeps_rank_0_feasible(controller):
     """The ankle roll at its lower limit moving into it at 30 rad/s: the damped bound asks for
     q'' >= 1200 rad/s^2, more than the torques give. As rows beside the torque limits and the
-    cones (the former rank 0) that level is infeasible; as a level below them it is missed,
-    so the tick is solved without the limits: solved, the torque and cone rows held."""
+    cones that level is infeasible, so the tick is solved without the limits: solved, the
+    torque and cone rows held, the bound missed."""
     dropped = controller.hid.joint_limits_dropped
     hid, k, limits = tick_near_limit(controller, "left_ankle_roll", 0.0, -30.0)
     equations, hard = hid.problem.levels[:2]
     assert limits.inequalities[0].lower[k] == pytest.approx(1200.0)
     assert hid.solved, hid.status
     assert controller.hid.joint_limits_dropped == dropped + 1
-    assert "rank 0: joint limits (soft)" not in hid.problem.labels  # solved without them
+    assert [t.name for t in hard.inequalities] == ["torque_limits", "contact_wrench_cones"]
     x = hid.cascade.x
     assert violation(hard, x) < 1e-6 and violation(limits, x) > 1000.0
     together = Level(inequalities=hard.inequalities + limits.inequalities)
-    former = QPCascade(x.shape[0], controller.hid.cascade.settings).solve([equations, together])
-    assert former.infeasible_level == 1
+    with_limits = QPCascade(x.shape[0], controller.hid.cascade.settings)
+    assert with_limits.solve([equations, together]).infeasible_level == 1
 
 
 def test_a_bound_that_can_be_met_is_met(controller):
@@ -69,7 +70,7 @@ def test_a_bound_that_can_be_met_is_met(controller):
     dropped = controller.hid.joint_limits_dropped
     hid, k, limits = tick_near_limit(controller, "left_ankle_roll", 0.05, -0.8)
     assert limits.inequalities[0].lower[k] == pytest.approx(12.0)
-    assert hid.problem.labels[2] == "rank 0: joint limits (soft)"
+    assert "joint_limits" in [t.name for t in hid.problem.levels[1].inequalities]
     assert hid.solved and violation(limits, hid.cascade.x) < 1e-6
     assert controller.hid.joint_limits_dropped == dropped
 
@@ -95,8 +96,8 @@ def test_bounds_never_cross():
 
 def test_romeo_lands_near_its_hip_yaw_limits_without_a_qp_failure():
     """Romeo from its own files walking: at its landings rank 0 cannot meet its hip yaws' limit
-    bounds (with the limits beside the torque rows: 28 failed ticks in these 2.4 s, the first
-    at 2.087 s, docs/qp-failures.md). As a soft level those ticks are solved without the limits:
+    bounds (before, with no way out: 28 failed ticks in these 2.4 s, the first at 2.087 s,
+    docs/qp-failures.md). Now those ticks are solved without the limits:
     no QP failure, no fall, and the joints stay within 0.06 rad of the model's limits (MuJoCo
     holds them; 0.047 rad before, 0.049 rad now)."""
     from dcm_stepping.demo.experiments.scenarios import (
