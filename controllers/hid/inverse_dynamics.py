@@ -9,7 +9,9 @@ A failed or inaccurate solve is never used silently; `failures` counts every one
 result says which fallback acted: when a task level (rank 1 or lower) fails, the solution of
 the levels above it is applied (it still satisfies rank 0 and every higher priority); when rank
 0 fails or is infeasible, or the solution is not finite, the previous tick's torques are
-applied.
+applied. A robot with joint limits in the QP has them in rank 0 as a soft part: a tick on
+which rank 0 is infeasible with them and feasible without them is solved without them, and
+counted (`joint_limits_dropped`).
 
 `build` writes this tick's rows into the cascade's levels and returns them: the problem that
 `solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
@@ -154,7 +156,9 @@ class HierarchicalInverseDynamics:
                 physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-2, copy_rows=False
             )
         self.cascade = QPCascade(model.n_variables, cascade_settings)
+        self._cascade_without_joint_limits = None  # made at its first use
         self.failures = 0
+        self.joint_limits_dropped = 0  # ticks solved without the joint limits (solve)
         self._last_tau = np.zeros(len(model.v_index_actuated))
         n = model.n_variables
         weights = np.full(n, REGULARIZATION_WEIGHT_ACCELERATION)
@@ -172,6 +176,7 @@ class HierarchicalInverseDynamics:
     def set_qp_solver(self, name: str) -> None:
         """A fresh cascade (nothing warm started) by `name`: see :func:`hierarchy_solver`."""
         self.cascade = hierarchy_solver(name, self.model.n_variables, self.cascade.settings)
+        self._cascade_without_joint_limits = None
 
     def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:
         """The persistent levels of `hierarchy` (kept for the last few hierarchies in use)."""
@@ -207,6 +212,20 @@ class HierarchicalInverseDynamics:
         eliminate = self._physics.null_space_start if self.eliminate_rank0_equations else None
         try:
             result = self.cascade.solve(problem.levels, eliminate)
+            if self.model.joint_limits and PHYSICAL_LEVELS - 1 in (
+                result.infeasible_level,
+                result.failed_level,
+            ):
+                # rank 0 cannot meet the joint limits this tick (a hard landing near one): the
+                # tick without them, if that is feasible (docs/qp-failures.md)
+                levels = problem.levels
+                without = HidProblem(
+                    (levels[0], self._physics.without_joint_limits(), *levels[2:]), problem.labels
+                )
+                retry = self._without_joint_limits().solve(without.levels, eliminate)
+                if retry.infeasible_level is None and retry.failed_level != PHYSICAL_LEVELS - 1:
+                    self.joint_limits_dropped += 1
+                    problem, result = without, retry
         except QPProblemError as error:
             # a solver refusing its problem (e.g. a lower bound above an upper one, from an
             # impossible torque limit) is a failed QP like any other: the fallback acts
@@ -246,6 +265,14 @@ class HierarchicalInverseDynamics:
             )
         self.failures += 1
         return self._fallback(result.status, result, problem, t1 - t0, t2 - t1)
+
+    def _without_joint_limits(self):
+        """The cascade of the ticks solved without the joint limits (its own warm starts)."""
+        if self._cascade_without_joint_limits is None:
+            cascade = type(self.cascade)  # the back end in use: QPCascade or the textbook's
+            n, settings = self.model.n_variables, self.cascade.settings
+            self._cascade_without_joint_limits = cascade(n, settings)
+        return self._cascade_without_joint_limits
 
     def _fallback(self, why: str, result, problem, assembly_s: float, solve_s: float) -> HidResult:
         """The previous tick's torques, for a tick whose QP gave nothing physical."""

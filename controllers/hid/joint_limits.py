@@ -9,8 +9,12 @@ with Kp = 400 /s^2 and Kd = 40 /s (20 rad/s), each bound only within 0.1 rad of 
 damped only for motion towards it: a joint closing on its limit is braked before it gets there; one
 past it is pushed back. Bounds everywhere, damped both ways, would ask for more braking than the
 torque limits give after hard landings (joint velocities of several rad/s far from any limit) and
-make rank 0 infeasible. The rows are q'' of the actuated joints, the same every tick; only the
-bounds change. Whether a robot uses them: `RobotSpec.joint_limits_in_qp` (the model's limits).
+make rank 0 infeasible. Even so, a hard landing near a tight limit can ask for more braking
+than the torques give: such a tick is solved without the limits (they are rank 0's soft part,
+:mod:`controllers.hid.inverse_dynamics`), and where the range is so short that the two damped
+bounds cross, the bound of the limit the joint moves towards wins. The rows are q'' of the
+actuated joints, the same every tick; only the bounds change. Whether a robot uses them:
+`RobotSpec.joint_limits_in_qp` (the model's limits).
 """
 
 from __future__ import annotations
@@ -42,6 +46,13 @@ def fill_joint_limit_bounds(lo, hi, model, terms) -> None:
     lo[near] = -JOINT_LIMIT_KP * to_lower[near] - JOINT_LIMIT_KD * np.minimum(v[near], 0.0)
     near = to_upper < JOINT_LIMIT_ACTIVE_RAD
     hi[near] = JOINT_LIMIT_KP * to_upper[near] - JOINT_LIMIT_KD * np.maximum(v[near], 0.0)
+    # the bounds cross where the range is shorter than Kd |q'| / Kp: the limit it moves to wins
+    crossed = lo > hi
+    if crossed.any():
+        towards_upper = crossed & (v > 0.0)
+        lo[towards_upper] = hi[towards_upper]
+        towards_lower = crossed & ~(v > 0.0)
+        hi[towards_lower] = lo[towards_lower]
 
 
 def joint_position_limits(model: WholeBodyModel, terms: WholeBodyTerms) -> InequalityTask:

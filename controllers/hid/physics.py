@@ -8,6 +8,12 @@ Two ways in, one set of row functions (``equation_9``, ``_fill_stance``, ...): t
 builders (``floating_base_dynamics``, ``stance_contact``, ...) return checked task objects, one
 call each; :class:`PhysicsLevels` keeps the two rank-0 levels as persistent buffers and has the
 same row functions rewrite their values every tick. A test checks that they agree.
+
+Joint-position limits (:mod:`controllers.hid.joint_limits`), where a robot has them, sit in
+rank 0's inequality level beside the torque limits and the contact. On a hard landing near a
+tight limit their damped bound can ask for more braking than the torques give; the HID then
+solves that tick again on :meth:`PhysicsLevels.without_joint_limits` (rank 0 without them),
+instead of failing the tick (:mod:`controllers.hid.inverse_dynamics`).
 """
 
 from __future__ import annotations
@@ -268,6 +274,11 @@ class PhysicsLevels:
             fill_joint_limit_bounds(joints.lower, joints.upper, model, terms)
         fill_cones(self._cones, terms, self._cone_rows, self._rotations_t)
         return self.equations, self.inequalities
+
+    def without_joint_limits(self) -> Level:
+        """Rank 0's inequality level as last updated, without the joint limits (a copy)."""
+        torques, cones = self.inequalities.inequalities[:2]
+        return Level(inequalities=(torques, cones))
 
     def null_space_start(self) -> NullSpaceStart | None:
         """x0 and Z of the first level as last updated (None: let the cascade solve it)."""

@@ -10,8 +10,10 @@ from dcm_stepping.robots.model import load_robot
 
 def test_a_joint_racing_into_its_limit_names_rank_0_the_torques_and_the_limit():
     """The hip roll at its lower limit moving towards it at 30 rad/s: its limit row asks for
-    more braking than the motors give; rank 0 is infeasible, and the report names the limit
-    and the torque rows that needed slack."""
+    more braking than the motors give, and with the feet held Eq. 9's velocity terms ask for
+    more torque than they have even without it (so the tick is not saved by dropping the
+    limits); rank 0 is infeasible, and the report names the limit and the torque rows that
+    needed slack."""
     models = load_robot("active")
     spec = dataclasses.replace(models.spec, joint_limits_in_qp=True)
     controller = WalkingController(models.pin_model, spec)
@@ -24,6 +26,7 @@ def test_a_joint_racing_into_its_limit_names_rank_0_the_torques_and_the_limit():
     v[model.v_index_actuated[k]] = -30.0
     out = controller.compute(0.25, q, v)
     assert not out.hid.solved and controller.qp_failures == 1
+    assert controller.hid.joint_limits_dropped == 0
     failure = controller.last_qp_failure
     assert failure is controller.qp_failure_reports[0]
     assert failure.t_s == 0.25 and failure.level == "rank 0: inequalities"
