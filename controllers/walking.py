@@ -63,6 +63,15 @@ from dcm_stepping.robots.spec import SIDES, RobotSpec
 MAX_FAILURE_REPORTS = 50  # failed ticks described in full; `qp_failures` counts them all
 
 
+def yaw_rotation_or_level(yaw_rad: float | None) -> np.ndarray | None:
+    """R_z(yaw), the desired orientation of a base or sole that follows the plan's heading;
+    None (the tasks' upright base, level sole) at yaw 0 or without one."""
+    if not yaw_rad:
+        return None
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def step_timing_qp(spec: RobotSpec) -> StepTimingQP:
     """The step timing QP with the weights and step-time bounds of robot ``spec`` (its spec's
     ``[step_timing]``; the QP's defaults for what it leaves out)."""
@@ -217,7 +226,7 @@ class WalkingController:
         p_com, v_com = terms.p_com_world, terms.v_com_world
         dcm = dcm_from_com(p_com[:2], v_com[:2], self.omega)  # Eq. 2: xi = x + x' / w0
         p_feet = {s: terms.feet[s].p_sole_world for s in SIDES}
-        heading = 0.0  # the plan's frame
+        heading = None  # the plan's heading
         if self.spec.reach.frame == "heading":
             r_base = terms.rotation_world_base
             heading = math.atan2(r_base[1, 0], r_base[0, 0])
@@ -240,8 +249,8 @@ class WalkingController:
             p_swing_world=None if swing is None else swing.position_world,
             v_swing_world=None if swing is None else swing.velocity_world,
             a_swing_world=None if swing is None else swing.acceleration_world,
-            rotation_world_base=None,
-            rotation_world_swing=None,
+            rotation_world_base=yaw_rotation_or_level(gait.base_yaw_desired_rad),
+            rotation_world_swing=yaw_rotation_or_level(gait.swing_yaw_desired_rad),
         )
         self.hid.hierarchy = (
             self._hierarchy if swing is not None else self._double_support_hierarchy

@@ -8,11 +8,17 @@ A plan is immutable. :meth:`FootstepPlan.replaced` returns a new plan with one f
 (the adjusted landing point of step adjustment, Eq. 8). A plan built with ``n_steps=None`` is
 indefinite: footprints past the stored ones come from its :class:`GaitPattern`, so the walking
 controller can keep asking "the next n + 1 footprints from step i on" (:meth:`window`).
-Plans go straight along world x; the lateral direction is world y (left positive).
+
+A plan has a heading (yaw, from world x; left positive) that may turn by the same angle every
+step: the centre line is then a chain of equal chords (one step length each) turning by that
+angle, a regular polygon on a circle, and each footprint lies half the step width to its side of
+the centre line, across the footprint's own heading. The DCM recursion (Eq. 3-8) is planar and
+frame free, so nothing else changes. With no turn a plan goes straight along its first heading.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -35,16 +41,26 @@ def _check_side(side: str) -> None:
         raise ValueError(f"side must be one of {SIDES}, got {side!r}")
 
 
+def rotated_by_yaw(vector_xy, yaw_rad: float) -> np.ndarray:
+    """R(yaw) v for a horizontal vector: a vector of the heading frame ``yaw_rad`` in world
+    axes (written out so that yaw 0 returns v exactly)."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    x, y = vector_xy
+    return np.array([c * x - s * y, s * x + c * y])
+
+
 @dataclass(frozen=True, eq=False)
 class Footprint:
     """One footprint: where a foot stands (its ankle / nominal CoP) while it is the stance foot.
 
-    ``step_index`` is the step during which it is the stance foot (-1: the initial swing foot).
+    ``step_index`` is the step during which it is the stance foot (-1: the initial swing foot);
+    ``yaw_rad`` the heading of the foot (from world x, left positive).
     """
 
     position_world: np.ndarray
     side: Side
     step_index: int
+    yaw_rad: float = 0.0
 
     def __post_init__(self) -> None:
         pos = as_vector2(self.position_world, "position_world").copy()
@@ -54,27 +70,58 @@ class Footprint:
 
     def moved_to(self, position_world) -> Footprint:
         """The same footprint (side, index) at another position."""
-        return Footprint(position_world, self.side, self.step_index)
+        return Footprint(position_world, self.side, self.step_index, self.yaw_rad)
 
 
 @dataclass(frozen=True)
 class GaitPattern:
-    """A regular gait, defined for every step index: footprint i of a straight walk.
+    """A regular gait, defined for every step index: footprint i of a walk that turns by
+    ``yaw_per_step_rad`` every step (0: straight).
 
-    Footprint i stands at ``origin_world + (i * step_length_m, +-step_width_m / 2)``, on side
-    ``first_stance_side`` for even i. ``step_length_m = 0`` is stepping in place.
+    Footprint i has the heading ``origin_yaw_rad + i * yaw_per_step_rad`` and stands half the
+    step width to its side of the centre line's point i (:meth:`centre_world`), on side
+    ``first_stance_side`` for even i. Without a turn and at heading 0 it stands at
+    ``origin_world + (i * step_length_m, +-step_width_m / 2)``. ``step_length_m = 0`` is
+    stepping in place (turning on the spot if the gait turns).
     """
 
     step_length_m: float
     step_width_m: float
     first_stance_side: Side = "left"
     origin_world: tuple[float, float] = (0.0, 0.0)
+    origin_yaw_rad: float = 0.0
+    yaw_per_step_rad: float = 0.0
 
     def __post_init__(self) -> None:
         if not self.step_width_m > 0.0:
             raise ValueError(f"step_width_m must be > 0 m, got {self.step_width_m}")
         _check_side(self.first_stance_side)
         as_vector2(self.origin_world, "origin_world")
+        for name in ("origin_yaw_rad", "yaw_per_step_rad"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be finite, got {getattr(self, name)}")
+        if abs(self.yaw_per_step_rad) >= math.pi / 2:
+            raise ValueError(
+                f"yaw_per_step_rad must be within +-pi/2 rad, got {self.yaw_per_step_rad}"
+            )
+
+    def heading_rad(self, steps: int) -> float:
+        """The heading of the centre line's point ``steps`` (and of its footprint)."""
+        return self.origin_yaw_rad + steps * self.yaw_per_step_rad
+
+    def centre_world(self, steps: int) -> np.ndarray:
+        """Point ``steps`` of the centre line: ``steps`` chords of one step length, chord j
+        along the heading half way between points j and j + 1 (their sum in closed form)."""
+        half_turn = 0.5 * self.yaw_per_step_rad
+        if half_turn == 0.0:
+            ahead_origin = (steps * self.step_length_m, 0.0)
+        else:
+            chord_sum = self.step_length_m * math.sin(steps * half_turn) / math.sin(half_turn)
+            turned = steps * half_turn
+            ahead_origin = (chord_sum * math.cos(turned), chord_sum * math.sin(turned))
+        return np.asarray(self.origin_world, dtype=float) + rotated_by_yaw(
+            ahead_origin, self.origin_yaw_rad
+        )
 
     def side(self, i: int) -> str:
         """The stance side during step ``i``."""
@@ -85,8 +132,9 @@ class GaitPattern:
         side = self.side(i)
         lateral = 0.5 * self.step_width_m * (1.0 if side == "left" else -1.0)
         steps = max(i if x_index is None else x_index, 0)
-        x0, y0 = self.origin_world
-        return Footprint((x0 + steps * self.step_length_m, y0 + lateral), side, i)
+        yaw = self.heading_rad(steps)
+        position = self.centre_world(steps) + rotated_by_yaw((0.0, lateral), yaw)
+        return Footprint(position, side, i, yaw)
 
     def preview_world(self, stance_world, n: int, stopping: bool = False) -> np.ndarray:
         """u_0 .. u_n, shape (n + 1, 2): the stance foot where it stands, then footprints 1..n
@@ -180,18 +228,25 @@ def walking_plan(
     first_swing_side: Side = "right",
     start=(0.0, 0.0),
     closing_step: bool = True,
+    yaw_per_step_rad: float = 0.0,
 ) -> FootstepPlan:
-    """A straight walk along world x from feet side by side around ``start``.
+    """A walk from feet side by side around ``start``, heading along world x, turning by
+    ``yaw_per_step_rad`` every step (0: straight along world x).
 
     Footprints 0 .. n_steps (n_steps + 1 stance footprints): footprint i is ``i`` step lengths
-    ahead of footprint 0; with ``closing_step`` the last footprint is placed beside the previous
-    one, so the robot ends with its feet side by side. ``n_steps=None``: walk indefinitely.
+    ahead of footprint 0 along the centre line; with ``closing_step`` the last footprint is
+    placed beside the previous one, so the robot ends with its feet side by side.
+    ``n_steps=None``: walk indefinitely.
     """
     if n_steps is not None and n_steps < 1:
         raise ValueError(f"n_steps must be >= 1 (or None for an indefinite plan), got {n_steps}")
     _check_side(first_swing_side)
     pattern = GaitPattern(
-        float(step_length_m), float(step_width_m), other_side(first_swing_side), tuple(start)
+        float(step_length_m),
+        float(step_width_m),
+        other_side(first_swing_side),
+        tuple(start),
+        yaw_per_step_rad=float(yaw_per_step_rad),
     )
     initial = pattern.footprint(-1, x_index=0)
     if n_steps is None:

@@ -19,6 +19,11 @@ Phases:
   part of the swing (the swing's freeze) the timing mode's landing point and T are frozen: the
   step ends when the recorded T says.
 
+Turning (`GaitParameters.turn_rate_deg_per_s`): the plan's heading turns by rate x T every
+step (controllers.planning.footsteps); the stance footprint, the swing foot's landing and the
+base follow it: the base's and the swing foot's desired yaw go linearly over the step from their
+footprints' headings at its start to those at its end.
+
 Parameter changes (`GaitParameters`): timing and geometry at the next step start, the DCM gain
 and step adjustment at once (the next tick).
 """
@@ -38,7 +43,7 @@ from dcm_stepping.controllers.planning.dcm_control import (
 )
 from dcm_stepping.controllers.planning.dcm_move import DcmMove
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
-from dcm_stepping.controllers.planning.footsteps import GaitPattern, other_side
+from dcm_stepping.controllers.planning.footsteps import GaitPattern, other_side, rotated_by_yaw
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
 from dcm_stepping.controllers.planning.step_adjustment import (
@@ -80,6 +85,9 @@ class GaitReference:
     footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
     adjustment: StepAdjustmentResult | None = None
     region: WorldRegion | None = None  # where the swing foot may land (single support)
+    base_yaw_desired_rad: float = 0.0  # the heading the base follows (from world x)
+    swing_yaw_desired_rad: float | None = None  # the swing foot's (single support)
+    plan_yaw_rad: float = 0.0  # the heading of the stance footprint (the plan's, this step)
 
 
 class GaitScheduler:
@@ -130,7 +138,6 @@ class GaitScheduler:
         self.phase = "stand"
         self.phase_start_s = t_s
         self.steps_completed = 0
-        self.line_y = float(middle[1])
         self._move = DcmMove.between(
             t_s, 1e-3, middle, np.zeros(2), middle, np.zeros(2), np.zeros(2)
         )
@@ -138,23 +145,29 @@ class GaitScheduler:
         self._stance_support: SupportRegion | None = None  # the plan's stance footprint
         self._swing: SwingTrajectory | None = None
         self._stance_side = FIRST_STANCE_SIDE
-        self._anchor_x = float(middle[0])  # nominal x of the current stance footprint
+        # the centre-line point of the current stance footprint, and the plan's heading there
+        self._anchor_world = np.array([float(middle[0]), float(middle[1])])
+        self._plan_yaw_rad = 0.0
+        self._step_yaws_rad = (0.0, 0.0, 0.0)  # footprints i - 1, i and i + 1 of this step
         self._stopping = False
         self._last_adjustment: StepAdjustmentResult | None = None
         self._step_duration_s = self.parameters.step_duration_s  # T of the current step
         self._region_world: WorldRegion | None = None
         self._heading_rad = 0.0
-        self._hull: tuple[np.ndarray, PolygonSupport] | None = None  # feet xy (4,), their hull
+        self._swing_start_yaw_rad = 0.0  # the heading of the foot that swings next
+        # feet xy (4,), the plan's heading, their hull
+        self._hull: tuple[np.ndarray, float, PolygonSupport] | None = None
 
     def update(
         self,
         t_s: float,
         dcm_world: np.ndarray,
         p_feet_world: dict[str, np.ndarray],
-        heading_rad: float = 0.0,
+        heading_rad: float | None = None,
     ) -> GaitReference:
         """Advance the schedule to `t_s` and return this tick's references. ``heading_rad``:
-        the robot's yaw, which orients the reachable region of the next step."""
+        the robot's yaw, which orients the reachable region of the next step (None: the
+        plan's heading)."""
         self._heading_rad = heading_rad
         if self.phase == "stand" and self.parameters.walking:
             if t_s - self.phase_start_s >= self.parameters.stand_before_walk_s and self._move.done(
@@ -186,19 +199,35 @@ class GaitScheduler:
             return t_s
         return None
 
+    def _pattern(self, stance_side: str) -> GaitPattern:
+        """The nominal gait from the current stance footprint on (footprint 0 of it)."""
+        p = self.parameters
+        return GaitPattern(
+            p.step_length_m,
+            p.step_width_m,
+            stance_side,
+            (float(self._anchor_world[0]), float(self._anchor_world[1])),
+            self._plan_yaw_rad,
+            p.yaw_per_step_rad,
+        )
+
     def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
         """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""
-        p = self.parameters
-        pattern = GaitPattern(
-            p.step_length_m, p.step_width_m, stance_side, (self._anchor_x, self.line_y)
-        )
+        pattern = self._pattern(stance_side)
         return pattern.preview_world(stance_xy, self.n_preview_steps, self._stopping)
+
+    def _region_heading_rad(self) -> float:
+        return self._plan_yaw_rad if self._heading_rad is None else self._heading_rad
 
     def _start_transfer(self, t_s: float, p_feet_world) -> None:
         self._stopping = False
         self._stance_side = FIRST_STANCE_SIDE
         stance_xy = p_feet_world[self._stance_side][:2]
-        self._anchor_x = float(stance_xy[0])
+        # the anchor: the stance foot's forward position on the plan's centre line (heading frame)
+        forward = rotated_by_yaw(stance_xy, -self._plan_yaw_rad)[0]
+        lateral = rotated_by_yaw(self._anchor_world, -self._plan_yaw_rad)[1]
+        self._anchor_world = rotated_by_yaw((forward, lateral), self._plan_yaw_rad)
+        self._swing_start_yaw_rad = self._plan_yaw_rad
         plan = plan_dcm(
             self._nominal_footprints(stance_xy, self._stance_side),
             self.parameters.step_duration_s,
@@ -223,7 +252,10 @@ class GaitScheduler:
         stance_xy = p_feet_world[self._stance_side][:2]
         footprints = self._nominal_footprints(stance_xy, self._stance_side)
         self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
-        self._stance_support = self._foot_support(self._plan.footprints_world[0])
+        yaw = self._plan_yaw_rad
+        landing_yaw = yaw if self._stopping else yaw + p.yaw_per_step_rad
+        self._step_yaws_rad = (self._swing_start_yaw_rad, yaw, landing_yaw)
+        self._stance_support = self._foot_support(self._plan.footprints_world[0], yaw)
         swing_side = other_side(self._stance_side)
         start = np.asarray(p_feet_world[swing_side], dtype=float)
         target = np.array([footprints[1][0], footprints[1][1], 0.0])
@@ -238,7 +270,9 @@ class GaitScheduler:
         self._region_world = (
             None
             if self.region is None
-            else self.region.in_world(self._plan.footprints_world[0], self._heading_rad, swing_side)
+            else self.region.in_world(
+                self._plan.footprints_world[0], self._region_heading_rad(), swing_side
+            )
         )
         self.phase, self.phase_start_s = "single_support", t_s
 
@@ -250,7 +284,10 @@ class GaitScheduler:
             self._stopping = False
             self._enter_stand(t_s, p_feet_world)
             return
-        self._anchor_x += self.parameters.step_length_m
+        self._swing_start_yaw_rad = self._step_yaws_rad[1]  # the old stance foot swings next
+        pattern = self._pattern(self._stance_side)
+        self._anchor_world = pattern.centre_world(1)
+        self._plan_yaw_rad = pattern.heading_rad(1)
         self._stopping = not self.parameters.walking  # asked to stop: one closing step
         self._start_step(t_s, p_feet_world)
 
@@ -286,17 +323,23 @@ class GaitScheduler:
             footprints_world=None,
             adjustment=None,
             region=None,
+            base_yaw_desired_rad=self._plan_yaw_rad,
+            swing_yaw_desired_rad=None,
+            plan_yaw_rad=self._plan_yaw_rad,
         )
 
     def _double_support(self, p_feet_world) -> PolygonSupport:
         """The hull of both soles, rebuilt only when a sole moved by more than
         HULL_REUSE_M since it was last built (standing feet barely move)."""
         feet = np.concatenate((p_feet_world["left"][:2], p_feet_world["right"][:2]))
-        cached = self._hull
-        if cached is not None and np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
-            return cached[1]
-        hull = PolygonSupport.hull_of(self._foot_support(feet[:2]), self._foot_support(feet[2:]))
-        self._hull = (feet, hull)
+        cached, yaw = self._hull, self._plan_yaw_rad
+        if cached is not None and cached[1] == yaw:
+            if np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
+                return cached[2]
+        hull = PolygonSupport.hull_of(
+            self._foot_support(feet[:2], yaw), self._foot_support(feet[2:], yaw)
+        )
+        self._hull = (feet, yaw, hull)
         return hull
 
     def _single_support_reference(self, t_s: float, dcm_world: np.ndarray) -> GaitReference:
@@ -322,6 +365,8 @@ class GaitScheduler:
                 self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
+        swing_start_yaw, stance_yaw, landing_yaw = self._step_yaws_rad
+        progress = min(max(t_step / self._step_duration_s, 0.0), 1.0)
         return GaitReference(
             phase=self.phase,
             step_index=self.steps_completed,
@@ -335,6 +380,9 @@ class GaitScheduler:
             footprints_world=plan.footprints_world,
             adjustment=adjustment,
             region=self._region_world,
+            base_yaw_desired_rad=stance_yaw + progress * (landing_yaw - stance_yaw),
+            swing_yaw_desired_rad=swing_start_yaw + progress * (landing_yaw - swing_start_yaw),
+            plan_yaw_rad=stance_yaw,
         )
 
     def _adjust_step_and_timing(
@@ -351,7 +399,9 @@ class GaitScheduler:
         region = self._region_world
         if region is None:
             region = ReachableRegion.unlimited().in_world(
-                self._plan.footprints_world[0], self._heading_rad, other_side(self._stance_side)
+                self._plan.footprints_world[0],
+                self._region_heading_rad(),
+                other_side(self._stance_side),
             )
         adjustment, _ = adjust_step_and_timing(
             self._plan,
@@ -381,7 +431,9 @@ class GaitScheduler:
             cached = self._adjustment_parameters = StepAdjustmentParameters(mode, region)
         return cached
 
-    def _foot_support(self, center_xy: np.ndarray) -> SupportRegion:
+    def _foot_support(self, center_xy: np.ndarray, yaw_rad: float) -> SupportRegion:
         if self.cop_in_foot:
-            return RectangleSupport(np.asarray(center_xy, dtype=float), *self.foot_half_sizes)
+            return RectangleSupport(
+                np.asarray(center_xy, dtype=float), *self.foot_half_sizes, yaw_rad=yaw_rad
+            )
         return PointSupport(np.asarray(center_xy, dtype=float))

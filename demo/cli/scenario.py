@@ -4,10 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 
 from dcm_stepping.controllers.hid.hierarchy import PRESETS
+from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.demo.cli.paths import writable_dir
 from dcm_stepping.demo.exercise.cli import add_exercise_argument
@@ -61,6 +63,28 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
         help="push force as a fraction of body weight",
     )
     p.add_argument("--duration-s", type=float, metavar="D", help="simulated time in seconds")
+    low, high, _, _ = PARAMETER_RANGES["turn_rate_deg_per_s"]
+    p.add_argument(
+        "--turn-rate-deg-per-s",
+        type=turn_rate_deg_per_s,
+        metavar="R",
+        help=f"turn the plan's heading at R deg/s, left positive, within [{low:g}, {high:g}] "
+        "(default 0: straight)",
+    )
+
+
+def turn_rate_deg_per_s(value: str) -> float:
+    """argparse type of --turn-rate-deg-per-s: a number within the gait parameter's range."""
+    low, high, unit, _ = PARAMETER_RANGES["turn_rate_deg_per_s"]
+    try:
+        rate = float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {value!r}") from None
+    if not (math.isfinite(rate) and low <= rate <= high):
+        raise argparse.ArgumentTypeError(
+            f"the turn rate must be within [{low:g}, {high:g}] {unit}, got {value}"
+        )
+    return rate
 
 
 def scenario_config_from(args: argparse.Namespace):
@@ -75,6 +99,7 @@ def scenario_config_from(args: argparse.Namespace):
         step_duration_scale=args.step_duration_scale,
         push_force_fraction=args.push_force_fraction,
         duration_s=args.duration_s,
+        turn_rate_deg_per_s=args.turn_rate_deg_per_s,
     )
 
 
@@ -114,6 +139,9 @@ def run(args: argparse.Namespace) -> int:
         f"step time {metrics['min_step_duration_s'] or 0:.3f}-"
         f"{metrics['max_step_duration_s'] or 0:.3f} s, "
         f"walked {metrics['distance_walked_m']:.2f} m, "
+        f"heading {metrics['final_base_yaw_deg']:.1f} deg (plan "
+        f"{metrics['final_plan_yaw_deg']:.1f}, "
+        f"error up to {metrics['max_heading_error_deg']:.1f}), "
         f"real-time factor {metrics['real_time_factor']:.2f}, QP failures {metrics['qp_failures']}"
     )
     if metrics["first_qp_failure"]:

@@ -7,7 +7,14 @@ import numpy as np
 from dcm_stepping.demo.experiments.scenarios import ScenarioResult
 
 SETTLING_STEPS = 2  # the DCM error bound of `walk` is checked after the first two steps
-PLAN_FORWARD_WORLD = np.array([1.0, 0.0])  # plans walk along world +x (planning.footsteps)
+WALKED_KEYS = (
+    "distance_walked_m",
+    "max_base_yaw_deg",
+    "max_heading_error_deg",
+    "final_heading_error_deg",
+    "final_base_yaw_deg",
+    "final_plan_yaw_deg",
+)
 FAILURES_IN_METRICS = 10  # failed ticks described in metrics.json
 
 
@@ -93,13 +100,18 @@ def scenario_metrics(result: ScenarioResult) -> dict:
 
 
 def _walked(result: ScenarioResult) -> dict:
-    """The base's displacement along the plan's forward axis, and its largest yaw."""
-    if result.base_start_world is None or result.base_end_world is None:
-        return {"distance_walked_m": None, "max_base_yaw_deg": None}
-    moved = (result.base_end_world - result.base_start_world)[:2]
+    """The base's displacement along the plan's heading (scenarios.HeadingRecord), its largest
+    yaw, and how well it followed the plan's heading."""
+    heading = result.heading
+    if heading is None:
+        return dict.fromkeys(WALKED_KEYS)
     return {
-        "distance_walked_m": float(moved @ PLAN_FORWARD_WORLD),
+        "distance_walked_m": heading.distance_walked_m,
         "max_base_yaw_deg": float(np.degrees(result.max_base_yaw_rad)),
+        "max_heading_error_deg": float(np.degrees(heading.max_heading_error_rad)),
+        "final_heading_error_deg": float(np.degrees(heading.final_heading_error_rad)),
+        "final_base_yaw_deg": float(np.degrees(heading.final_base_yaw_rad)),
+        "final_plan_yaw_deg": float(np.degrees(heading.final_plan_yaw_rad)),
     }
 
 

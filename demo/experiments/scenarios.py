@@ -22,7 +22,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dcm_stepping.controllers.hid.hierarchy import get_preset
-from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.gait_parameters import PARAMETER_RANGES, GaitParameters
 from dcm_stepping.controllers.planning.step_adjustment import StepAdjustmentMode
 from dcm_stepping.controllers.walking import WalkingController, default_gait_parameters
 from dcm_stepping.demo.sim.recorder import Recorder, Series
@@ -56,6 +56,7 @@ class ScenarioConfig:
     step_duration_s: float | None = None
     step_duration_scale: float = 1.0
     step_length_m: float | None = 0.0  # None: the robot's walking step length
+    turn_rate_deg_per_s: float = 0.0  # the plan's heading turns at this rate (left positive)
     dcm_gain_per_s: float | None = None
     push_force_fraction: float = 0.0
     push_direction_deg: float = 90.0
@@ -82,6 +83,11 @@ class ScenarioConfig:
             )
         if not 0 <= self.push_phase < 1:
             raise ValueError(f"push phase must be in [0, 1), got {self.push_phase}")
+        low, high, unit, _ = PARAMETER_RANGES["turn_rate_deg_per_s"]
+        if not (np.isfinite(self.turn_rate_deg_per_s) and low <= self.turn_rate_deg_per_s <= high):
+            raise ValueError(
+                f"turn rate must be in [{low:g}, {high:g}] {unit}, got {self.turn_rate_deg_per_s}"
+            )
 
     @property
     def gait_parameters(self) -> GaitParameters:
@@ -93,6 +99,7 @@ class ScenarioConfig:
             step_length_m=gait.walk_step_length_m
             if self.step_length_m is None
             else self.step_length_m,
+            turn_rate_deg_per_s=self.turn_rate_deg_per_s,
             dcm_gain_per_s=self.dcm_gain_per_s or gait.dcm_gain_per_s,
             step_adjustment=self.step_adjustment,
             walking=self.walking,
@@ -147,6 +154,60 @@ def scenario_config(name: str, **overrides) -> ScenarioConfig:
     return replace(base, **{k: v for k, v in overrides.items() if v is not None})
 
 
+@dataclass
+class HeadingRecord:
+    """How the base followed the plan's heading, and how far it walked along the plan.
+
+    The distance walked is the base's displacement along the plan's heading, summed over the
+    stretches in which that heading stays the same: the whole run of a straight plan (its
+    displacement along world x), one step each of a turning plan (the stance footprint's
+    heading), so that the lateral sway of each step does not count.
+    """
+
+    distance_walked_m: float = 0.0
+    max_heading_error_rad: float = 0.0  # the largest |base yaw - desired yaw| (single support)
+    final_heading_error_rad: float = 0.0  # at the end (or the fall)
+    final_base_yaw_rad: float = 0.0  # unwrapped: a base that turned 360 deg ends at 2 pi
+    final_plan_yaw_rad: float = 0.0
+    _stretch_start_world: np.ndarray | None = None
+    _stretch_yaw_rad: float = 0.0
+
+    @classmethod
+    def starting_at(cls, base_world: np.ndarray, base_yaw_rad: float) -> HeadingRecord:
+        """A record from the base's position and yaw at the start."""
+        return cls(final_base_yaw_rad=base_yaw_rad, _stretch_start_world=base_world.copy())
+
+    def record(self, base_world: np.ndarray, base_yaw_rad: float, gait) -> None:
+        """One tick: the base's position and yaw, and the gait's reference (GaitReference)."""
+        if gait.plan_yaw_rad != self._stretch_yaw_rad:
+            self._end_stretch(base_world)
+            self._stretch_yaw_rad = gait.plan_yaw_rad
+        turned = wrapped_angle_rad(base_yaw_rad - self.final_base_yaw_rad)
+        self.final_base_yaw_rad += turned
+        self.final_plan_yaw_rad = gait.plan_yaw_rad
+        self.final_heading_error_rad = self.final_base_yaw_rad - gait.base_yaw_desired_rad
+        if gait.swing is not None:
+            self.max_heading_error_rad = max(
+                self.max_heading_error_rad, abs(self.final_heading_error_rad)
+            )
+
+    def finish(self, base_world: np.ndarray) -> HeadingRecord:
+        """The record with the last stretch ended at ``base_world``."""
+        self._end_stretch(base_world)
+        return self
+
+    def _end_stretch(self, base_world: np.ndarray) -> None:
+        moved = (base_world - self._stretch_start_world)[:2]
+        heading = np.array([math.cos(self._stretch_yaw_rad), math.sin(self._stretch_yaw_rad)])
+        self.distance_walked_m += float(moved @ heading)
+        self._stretch_start_world = base_world.copy()
+
+
+def wrapped_angle_rad(angle_rad: float) -> float:
+    """``angle_rad`` in [-pi, pi)."""
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
+
+
 @dataclass(frozen=True)
 class ScenarioResult:
     config: ScenarioConfig
@@ -162,6 +223,7 @@ class ScenarioResult:
     base_start_world: np.ndarray | None = None  # (3,) the base's position at the start, m
     base_end_world: np.ndarray | None = None  # and at the end (or the fall)
     max_base_yaw_rad: float = 0.0  # the largest |yaw| of the base: how well it kept its heading
+    heading: HeadingRecord | None = None  # the base's heading against the plan's, the distance
 
     @property
     def real_time_factor(self) -> float:
@@ -200,11 +262,14 @@ def run_scenario(
     n_ticks = int(round(config.duration_s / sim.dt_s))
     fell, reason, t_fall = False, "", None
     base_start, max_yaw = sim.data.qpos[:3].copy(), 0.0
+    heading = HeadingRecord.starting_at(base_start, base_yaw_rad(sim.data.qpos[3:7]))
     wall_start = time.perf_counter()
     for k in range(n_ticks):
         report = sim.step()
         recorder.record(report)
-        max_yaw = max(max_yaw, abs(base_yaw_rad(sim.data.qpos[3:7])))
+        yaw = base_yaw_rad(sim.data.qpos[3:7])
+        max_yaw = max(max_yaw, abs(yaw))
+        heading.record(sim.data.qpos[:3], yaw, report.output.gait)
         if on_step is not None:
             on_step(sim, report)
         if report.fall.fell:
@@ -227,6 +292,7 @@ def run_scenario(
         base_start_world=base_start,
         base_end_world=sim.data.qpos[:3].copy(),
         max_base_yaw_rad=max_yaw,
+        heading=heading.finish(sim.data.qpos[:3]),
     )
 
 

@@ -40,6 +40,7 @@ SLIDERS = {  # gait parameter -> (label, step, hint)
     "step_duration_s": ("Step duration T (s)", 0.01, "T of Eq. 3-7; takes effect at the next step"),
     "step_length_m": ("Step length (m)", 0.01, "forward distance between footprints (Eq. 4-5)"),
     "step_width_m": ("Step width (m)", 0.01, "lateral distance between the footprints (Eq. 4-5)"),
+    "turn_rate_deg_per_s": ("Turn rate (deg/s)", 1.0, "the plan turns, left positive; next step"),
     "dcm_gain_per_s": ("DCM gain K_xi (1/s)", 0.1, "K_xi of Eq. 12-13; takes effect at once"),
 }
 STEP_ADJUSTMENT_MODES = tuple(mode.value for mode in StepAdjustmentMode)
