@@ -71,6 +71,7 @@ def test_page_loads_with_its_controls(app, page):
         "Step duration T (s)",
         "Step length (m)",
         "Step width (m)",
+        "Turn rate (deg/s)",
         "DCM gain K_xi (1/s)",
     ):
         assert p.get_by_text(label, exact=True).count() == 1, label  # sliders
