@@ -250,10 +250,13 @@ class GaitScheduler:
     def _start_step(self, t_s: float, p_feet_world) -> None:
         p = self.parameters
         stance_xy = p_feet_world[self._stance_side][:2]
-        footprints = self._nominal_footprints(stance_xy, self._stance_side)
+        self._step_pattern = self._pattern(self._stance_side)  # the centre line advances on it
+        footprints = self._step_pattern.preview_world(
+            stance_xy, self.n_preview_steps, self._stopping
+        )
         self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
         yaw = self._plan_yaw_rad
-        landing_yaw = yaw if self._stopping else yaw + p.yaw_per_step_rad
+        landing_yaw = self._step_pattern.heading_rad(0 if self._stopping else 1)
         self._step_yaws_rad = (self._swing_start_yaw_rad, yaw, landing_yaw)
         self._stance_support = self._foot_support(self._plan.footprints_world[0], yaw)
         swing_side = other_side(self._stance_side)
@@ -285,9 +288,9 @@ class GaitScheduler:
             self._enter_stand(t_s, p_feet_world)
             return
         self._swing_start_yaw_rad = self._step_yaws_rad[1]  # the old stance foot swings next
-        pattern = self._pattern(self._stance_side)
-        self._anchor_world = pattern.centre_world(1)
-        self._plan_yaw_rad = pattern.heading_rad(1)
+        # the step just taken: its landing footprint's centre point and heading, as planned
+        self._anchor_world = self._step_pattern.centre_world(1)
+        self._plan_yaw_rad = self._step_pattern.heading_rad(1)
         self._stopping = not self.parameters.walking  # asked to stop: one closing step
         self._start_step(t_s, p_feet_world)
 
