@@ -155,6 +155,38 @@ class PolygonSupport:
 
 
 # a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
+HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
+
+
+def foot_support(center_xy, yaw_rad: float, half_sizes_m: tuple[float, float] | None):
+    """Where a stance foot can put the CoP: its sole rectangle (half sizes along and across the
+    foot) at heading ``yaw_rad``; a point for a foot without ankle torque (None)."""
+    center = np.asarray(center_xy, dtype=float)
+    if half_sizes_m is None:
+        return PointSupport(center)
+    return RectangleSupport(center, *half_sizes_m, yaw_rad=yaw_rad)
+
+
+class DoubleSupportHull:
+    """The hull of both soles, rebuilt only when a sole moved by more than HULL_REUSE_M or the
+    heading changed since it was last built (standing feet barely move)."""
+
+    def __init__(self, half_sizes_m: tuple[float, float] | None) -> None:
+        self.half_sizes_m = half_sizes_m
+        self._cached: tuple[np.ndarray, float, PolygonSupport] | None = None
+
+    def of(self, p_feet_world: dict[str, np.ndarray], yaw_rad: float) -> PolygonSupport:
+        feet = np.concatenate((p_feet_world["left"][:2], p_feet_world["right"][:2]))
+        cached = self._cached
+        if cached is not None and cached[1] == yaw_rad:
+            if np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
+                return cached[2]
+        left, right = (foot_support(xy, yaw_rad, self.half_sizes_m) for xy in (feet[:2], feet[2:]))
+        hull = PolygonSupport.hull_of(left, right)
+        self._cached = (feet, yaw_rad, hull)
+        return hull
+
+
 @dataclass(eq=False)
 class CopCommand:
     """The CoP of Eq. 13 before and after projection onto the support (world frame, m)."""

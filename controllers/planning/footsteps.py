@@ -149,6 +149,41 @@ class GaitPattern:
 
 
 @dataclass(frozen=True)
+class CentreLinePoint:
+    """Where a walk is on its plan: the centre-line point of the current stance footprint and
+    the plan's heading there (the origin of the gait from that step on)."""
+
+    point_world: tuple[float, float]
+    yaw_rad: float = 0.0
+
+    def pattern(
+        self, step_length_m: float, step_width_m: float, stance_side: str, yaw_per_step_rad: float
+    ) -> GaitPattern:
+        """The regular gait from here, footprint 0 on ``stance_side``."""
+        return GaitPattern(
+            step_length_m,
+            step_width_m,
+            stance_side,
+            self.point_world,
+            self.yaw_rad,
+            yaw_per_step_rad,
+        )
+
+    def beside(self, point_xy) -> CentreLinePoint:
+        """The centre line's point level with ``point_xy`` along the heading (a new start)."""
+        forward = rotated_by_yaw(point_xy, -self.yaw_rad)[0]
+        lateral = rotated_by_yaw(self.point_world, -self.yaw_rad)[1]
+        x, y = rotated_by_yaw((forward, lateral), self.yaw_rad)
+        return CentreLinePoint((float(x), float(y)), self.yaw_rad)
+
+    @staticmethod
+    def after_one_step(pattern: GaitPattern) -> CentreLinePoint:
+        """Point 1 of ``pattern``: where the plan is after its step 0."""
+        x, y = pattern.centre_world(1)
+        return CentreLinePoint((float(x), float(y)), pattern.heading_rad(1))
+
+
+@dataclass(frozen=True)
 class FootstepPlan:
     """An immutable sequence of stance footprints, optionally continued by a gait pattern."""
 

@@ -36,14 +36,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from dcm_stepping.controllers.planning.dcm_control import (
-    PointSupport,
-    PolygonSupport,
-    RectangleSupport,
+    DoubleSupportHull,
     SupportRegion,
+    foot_support,
 )
 from dcm_stepping.controllers.planning.dcm_move import DcmMove
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
-from dcm_stepping.controllers.planning.footsteps import GaitPattern, other_side, rotated_by_yaw
+from dcm_stepping.controllers.planning.footsteps import CentreLinePoint, GaitPattern, other_side
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
 from dcm_stepping.controllers.planning.step_adjustment import (
@@ -64,7 +63,6 @@ SUPPORT_SWITCHES = ("clock", "touchdown")
 TOUCHDOWN_HEIGHT_M = 0.002
 TOUCHDOWN_EARLIEST_FRACTION = 0.5
 TOUCHDOWN_LATEST_FRACTION = 1.5
-HULL_REUSE_M = 1e-5  # double support: the support hull is reused while the soles move less
 FIRST_STANCE_SIDE = "left"
 
 
@@ -145,9 +143,7 @@ class GaitScheduler:
         self._stance_support: SupportRegion | None = None  # the plan's stance footprint
         self._swing: SwingTrajectory | None = None
         self._stance_side = FIRST_STANCE_SIDE
-        # the centre-line point of the current stance footprint, and the plan's heading there
-        self._anchor_world = np.array([float(middle[0]), float(middle[1])])
-        self._plan_yaw_rad = 0.0
+        self._line = CentreLinePoint((float(middle[0]), float(middle[1])))
         self._step_yaws_rad = (0.0, 0.0, 0.0)  # footprints i - 1, i and i + 1 of this step
         self._stopping = False
         self._last_adjustment: StepAdjustmentResult | None = None
@@ -155,8 +151,7 @@ class GaitScheduler:
         self._region_world: WorldRegion | None = None
         self._heading_rad = 0.0
         self._swing_start_yaw_rad = 0.0  # the heading of the foot that swings next
-        # feet xy (4,), the plan's heading, their hull
-        self._hull: tuple[np.ndarray, float, PolygonSupport] | None = None
+        self._hull = DoubleSupportHull(self.foot_half_sizes if self.cop_in_foot else None)
 
     def update(
         self,
@@ -202,14 +197,7 @@ class GaitScheduler:
     def _pattern(self, stance_side: str) -> GaitPattern:
         """The nominal gait from the current stance footprint on (footprint 0 of it)."""
         p = self.parameters
-        return GaitPattern(
-            p.step_length_m,
-            p.step_width_m,
-            stance_side,
-            (float(self._anchor_world[0]), float(self._anchor_world[1])),
-            self._plan_yaw_rad,
-            p.yaw_per_step_rad,
-        )
+        return self._line.pattern(p.step_length_m, p.step_width_m, stance_side, p.yaw_per_step_rad)
 
     def _nominal_footprints(self, stance_xy: np.ndarray, stance_side: str) -> np.ndarray:
         """u_0 (measured stance) and the next n nominal footprints (or a closing step)."""
@@ -217,17 +205,14 @@ class GaitScheduler:
         return pattern.preview_world(stance_xy, self.n_preview_steps, self._stopping)
 
     def _region_heading_rad(self) -> float:
-        return self._plan_yaw_rad if self._heading_rad is None else self._heading_rad
+        return self._line.yaw_rad if self._heading_rad is None else self._heading_rad
 
     def _start_transfer(self, t_s: float, p_feet_world) -> None:
         self._stopping = False
         self._stance_side = FIRST_STANCE_SIDE
         stance_xy = p_feet_world[self._stance_side][:2]
-        # the anchor: the stance foot's forward position on the plan's centre line (heading frame)
-        forward = rotated_by_yaw(stance_xy, -self._plan_yaw_rad)[0]
-        lateral = rotated_by_yaw(self._anchor_world, -self._plan_yaw_rad)[1]
-        self._anchor_world = rotated_by_yaw((forward, lateral), self._plan_yaw_rad)
-        self._swing_start_yaw_rad = self._plan_yaw_rad
+        self._line = self._line.beside(stance_xy)
+        self._swing_start_yaw_rad = self._line.yaw_rad
         plan = plan_dcm(
             self._nominal_footprints(stance_xy, self._stance_side),
             self.parameters.step_duration_s,
@@ -255,10 +240,12 @@ class GaitScheduler:
             stance_xy, self.n_preview_steps, self._stopping
         )
         self._plan = plan_dcm(footprints, p.step_duration_s, self.omega)
-        yaw = self._plan_yaw_rad
+        yaw = self._line.yaw_rad
         landing_yaw = self._step_pattern.heading_rad(0 if self._stopping else 1)
         self._step_yaws_rad = (self._swing_start_yaw_rad, yaw, landing_yaw)
-        self._stance_support = self._foot_support(self._plan.footprints_world[0], yaw)
+        self._stance_support = foot_support(
+            self._plan.footprints_world[0], yaw, self._hull.half_sizes_m
+        )
         swing_side = other_side(self._stance_side)
         start = np.asarray(p_feet_world[swing_side], dtype=float)
         target = np.array([footprints[1][0], footprints[1][1], 0.0])
@@ -288,9 +275,7 @@ class GaitScheduler:
             self._enter_stand(t_s, p_feet_world)
             return
         self._swing_start_yaw_rad = self._step_yaws_rad[1]  # the old stance foot swings next
-        # the step just taken: its landing footprint's centre point and heading, as planned
-        self._anchor_world = self._step_pattern.centre_world(1)
-        self._plan_yaw_rad = self._step_pattern.heading_rad(1)
+        self._line = CentreLinePoint.after_one_step(self._step_pattern)  # the step as planned
         self._stopping = not self.parameters.walking  # asked to stop: one closing step
         self._start_step(t_s, p_feet_world)
 
@@ -320,30 +305,10 @@ class GaitScheduler:
             stance_sides=("left", "right"),
             dcm_desired_world=xi_d,
             dcm_desired_velocity_world=xi_d_dot,
-            support=self._double_support(p_feet_world),
-            swing_side=None,
-            swing=None,
-            footprints_world=None,
-            adjustment=None,
-            region=None,
-            base_yaw_desired_rad=self._plan_yaw_rad,
-            swing_yaw_desired_rad=None,
-            plan_yaw_rad=self._plan_yaw_rad,
+            support=self._hull.of(p_feet_world, self._line.yaw_rad),
+            base_yaw_desired_rad=self._line.yaw_rad,
+            plan_yaw_rad=self._line.yaw_rad,
         )
-
-    def _double_support(self, p_feet_world) -> PolygonSupport:
-        """The hull of both soles, rebuilt only when a sole moved by more than
-        HULL_REUSE_M since it was last built (standing feet barely move)."""
-        feet = np.concatenate((p_feet_world["left"][:2], p_feet_world["right"][:2]))
-        cached, yaw = self._hull, self._plan_yaw_rad
-        if cached is not None and cached[1] == yaw:
-            if np.abs(cached[0] - feet).max() <= HULL_REUSE_M:
-                return cached[2]
-        hull = PolygonSupport.hull_of(
-            self._foot_support(feet[:2], yaw), self._foot_support(feet[2:], yaw)
-        )
-        self._hull = (feet, yaw, hull)
-        return hull
 
     def _single_support_reference(self, t_s: float, dcm_world: np.ndarray) -> GaitReference:
         t_step = t_s - self.phase_start_s
@@ -433,10 +398,3 @@ class GaitScheduler:
         if cached is None or cached.mode is not mode or cached.region is not region:
             cached = self._adjustment_parameters = StepAdjustmentParameters(mode, region)
         return cached
-
-    def _foot_support(self, center_xy: np.ndarray, yaw_rad: float) -> SupportRegion:
-        if self.cop_in_foot:
-            return RectangleSupport(
-                np.asarray(center_xy, dtype=float), *self.foot_half_sizes, yaw_rad=yaw_rad
-            )
-        return PointSupport(np.asarray(center_xy, dtype=float))

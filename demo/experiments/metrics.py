@@ -84,6 +84,7 @@ def scenario_metrics(result: ScenarioResult) -> dict:
         "step_duration_s": c.gait_parameters.step_duration_s,
         **_step_durations(s),
         "step_length_m": c.gait_parameters.step_length_m,
+        "turn_rate_deg_per_s": c.gait_parameters.turn_rate_deg_per_s,
         "dcm_gain_per_s": c.gait_parameters.dcm_gain_per_s,
         "com_drift_m": float(np.linalg.norm(com_end - com_start)),
         "controller_tick_median_ms": float(1e3 * np.median(s["controller_s"])) if len(s) else None,
