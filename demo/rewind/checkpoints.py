@@ -4,9 +4,10 @@
 actuator activations, warm starts, the clock) and a deep copy of the controller's own state:
 its gait (phase, plan, swing trajectory, step adjustment, the timing QP's iterates), hierarchy
 and the whole-body QP's fallback torques and failure count. The whole-body QP itself is shared,
-not copied: its levels write into views of shared buffers, which a deep copy would cut apart,
-so after a restore it goes on warm started from its last solve (its torques agree to OSQP's
-tolerance). Compiled solvers are never copied: the timing QP sets its solver up again.
+not copied (its levels write into views of shared buffers, which a deep copy would cut apart):
+its cascade's state (warm starts, working sets) is kept by value and written back in place
+(`demo.rewind.solver_state`), so a restored instant runs on as it ran the first time. Compiled
+solvers are never copied: the timing QP sets its solver up again.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import mujoco
 import numpy as np
 
 from dcm_stepping.controllers.walking import WalkingController
+from dcm_stepping.demo.rewind.solver_state import KeptState, keep_state, restore_in_place
 from dcm_stepping.demo.sim.simulation import Push, Simulation
 
 CHECKPOINT_PERIOD_S = 0.1  # simulated time between two checkpoints
@@ -82,6 +84,8 @@ class Checkpoint:
     warnings: np.ndarray
     fallback_tau: np.ndarray  # the whole-body QP's last torques (its fallback)
     qp_failures: int
+    qp_cascade: object  # the whole-body QP's cascade the state below was kept from
+    qp_state: KeptState  # its warm starts and working sets, by value
 
 
 def take_checkpoint(sim: Simulation, run: int = 0) -> Checkpoint:
@@ -96,6 +100,8 @@ def take_checkpoint(sim: Simulation, run: int = 0) -> Checkpoint:
         warnings=np.array(sim._warnings),
         fallback_tau=np.array(sim.controller.hid._last_tau),
         qp_failures=sim.controller.hid.failures,
+        qp_cascade=sim.controller.hid.cascade,
+        qp_state=keep_state(sim.controller.hid.cascade, {id(sim.controller.hid.model)}),
     )
 
 
@@ -110,6 +116,8 @@ def restore_checkpoint(sim: Simulation, checkpoint: Checkpoint) -> None:
     controller = sim.controller = copy_controller(checkpoint.controller)
     controller.hid._last_tau[:] = checkpoint.fallback_tau
     controller.hid.failures = checkpoint.qp_failures
+    if controller.hid.cascade is checkpoint.qp_cascade:  # not replaced since (set_qp_solver)
+        restore_in_place(checkpoint.qp_state)
     sim.pushes = list(checkpoint.pushes)
     sim._warnings = np.array(checkpoint.warnings)
 
@@ -189,7 +197,12 @@ class CheckpointRing:
         if not self._ring:
             return 0
         last = self._ring[-1]
-        return last.mujoco_state.nbytes + _deep_size(last.controller, set(_shared(last.controller)))
+        shared = set(_shared(last.controller))
+        return (
+            last.mujoco_state.nbytes
+            + _deep_size(last.controller, shared)
+            + _deep_size(last.qp_state.entries, {id(o) for o, _ in last.qp_state.entries})
+        )
 
 
 def _deep_size(obj, seen: set[int]) -> int:

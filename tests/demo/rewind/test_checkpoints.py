@@ -12,6 +12,7 @@ from dcm_stepping.demo.rewind.checkpoints import (
     RewindRefused,
     restore_checkpoint,
     rewind_to,
+    take_checkpoint,
 )
 
 
@@ -26,6 +27,30 @@ def _run(sim, ticks: int):
     return np.array(rows), False
 
 
+def _torques(sim, ticks: int) -> np.ndarray:
+    return np.array([sim.step().output.tau for _ in range(ticks)])
+
+
+@pytest.mark.parametrize("mode", ["location", "timing"])
+def test_restored_instant_runs_on_bit_for_bit(mode):
+    """Restore a checkpoint after the run went on (the QP's warm starts moved on with it):
+    the torques of the next 500 ticks are the first run's, bit for bit, and so is the pose."""
+    config = scenario_config("walk-push", push_step=1, step_adjustment=mode)  # pushed at 1.9 s
+    sim = build_simulation(config)
+    sim.push(config.push())
+    for _ in range(1850):
+        sim.step()
+    checkpoint = take_checkpoint(sim)
+    first = _torques(sim, 500)  # the first run, on through the push
+    qpos_first = np.array(sim.data.qpos)
+    _torques(sim, 200)
+    restore_checkpoint(sim, checkpoint)
+    again = _torques(sim, 500)
+    np.testing.assert_array_equal(first, again)
+    np.testing.assert_array_equal(sim.data.qpos, qpos_first)
+    assert np.abs(first).max() > 1.0  # torques that carry the robot
+
+
 def test_restored_instant_runs_on_as_it_ran():
     config = scenario_config("walk-push", push_step=1)  # pushed at 1.9 s, in single support
     sim = build_simulation(config)
@@ -38,18 +63,16 @@ def test_restored_instant_runs_on_as_it_ran():
         qpos_at[round(sim.t_s, 6)] = np.array(sim.data.qpos)
     checkpoint = ring.at_or_before(0, 1.93)
     assert 1.83 < checkpoint.t_s <= 1.93
-    # the whole-body QP goes on from its last solve (not the checkpoint's): the pose agrees
-    # with the first run's to a few millimetres, and a second restore with the first
     restore_checkpoint(sim, checkpoint)
     first, _ = _run(sim, 400)
     restore_checkpoint(sim, checkpoint)  # the checkpoint stays usable
     again, _ = _run(sim, 400)
-    np.testing.assert_allclose(first, again, atol=5e-3)
+    np.testing.assert_array_equal(first, again)
     assert np.abs(first[-1] - first[0]).max() > 0.1  # it walked on
-    # to an instant between two checkpoints: the state the run had then
+    # to an instant between two checkpoints: the state the run had then, exactly
     rewind_to(sim, checkpoint, 1.93)
     assert sim.t_s == pytest.approx(1.93, abs=1e-9)
-    np.testing.assert_allclose(sim.data.qpos, qpos_at[1.93], atol=5e-3)
+    np.testing.assert_array_equal(sim.data.qpos, qpos_at[1.93])
 
 
 def test_try_again_from_the_push_with_step_adjustment_recovers():
