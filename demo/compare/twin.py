@@ -6,7 +6,9 @@ driver thread steps both by the same `CHUNK_TICKS` (`SingleStep`), waits until b
 them and holds real time: one simulated clock for both. A push is sent to both with one start
 time in simulated seconds (`ApplyPush.start_s`) just after the clock, so it reaches both at the
 same tick. Each robot resets alone when it falls (its clock then starts again at 0); "Reset
-both" starts both again together.
+both" starts both again together. The Rewind tab acts on both (`demo.compare.twin_rewind`):
+scrubbing shows B at A's instant, "try again from here" restores both at it and the driver
+runs them on from there on one clock.
 """
 
 from __future__ import annotations
@@ -15,10 +17,10 @@ import logging
 import threading
 import time
 
-import numpy as np
 import viser
-import viser.uplot
 
+from dcm_stepping.demo.compare.twin_plots import TwinPlots
+from dcm_stepping.demo.compare.twin_rewind import TwinHistory, instant_of
 from dcm_stepping.demo.compare.twin_setups import (
     SETTINGS,
     TWIN_PRESETS,
@@ -27,6 +29,7 @@ from dcm_stepping.demo.compare.twin_setups import (
 )
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.process import SimProcess
+from dcm_stepping.demo.sim.snapshot import PlotSeries, Snapshot
 from dcm_stepping.demo.web.scene import SceneView
 
 log = logging.getLogger(__name__)
@@ -49,6 +52,8 @@ class TwinView:
         self._idle.set()
         self._driver: threading.Thread | None = None
         self.real_time_factor = float("nan")
+        self.kept = TwinHistory(CHUNK_TICKS * 1e-3)  # B's snapshots and the shared clock
+        self._trying = threading.Lock()  # one "try again from here" on both at a time
         gui.add_markdown("Robot **B** beside robot **A**, one setting apart, one push for both.")
         self.preset = gui.add_dropdown("Comparison", [p.title for p in TWIN_PRESETS])
         self.start = gui.add_button("Compare", hint="start B beside A with this comparison")
@@ -57,32 +62,23 @@ class TwinView:
         self.apply = gui.add_button("Apply to B")
         self.push = gui.add_button("Push both", hint="the Push folder's force and direction")
         self.reset = gui.add_button("Reset both")
+        self.pause_b = gui.add_button("Pause both", hint="stop the shared clock (Rewind scrubs)")
+        self.resume_b = gui.add_button("Resume both", hint="run both on from where they stand")
         self.stop_b = gui.add_button("Stop comparing")
         self.status = gui.add_markdown("B: not started")
-        self.plot = gui.add_uplot(
-            data=(np.array([0.0, 0.02]), *[np.zeros(2)] * 4),
-            series=(
-                viser.uplot.Series(label="t (s)"),
-                viser.uplot.Series(label="A: DCM y", stroke="#dc1e1e", width=2.0),
-                viser.uplot.Series(label="B: DCM y", stroke="#dc1e1e", width=2.0, dash=[6, 4]),
-                viser.uplot.Series(label="A: DCM x", stroke="#1f6fdc", width=2.0),
-                viser.uplot.Series(label="B: DCM x", stroke="#1f6fdc", width=2.0, dash=[6, 4]),
-            ),
-            title="A (solid) and B (dashed): measured DCM (m)",
-            scales={"x": viser.uplot.Scale(time=False, auto=True)},
-            legend=viser.uplot.Legend(show=True),
-            aspect=1.6,
-        )
+        self.plots = TwinPlots(gui)
         self.label_a = client.scene.add_label("/twin/label_a", "A", position=(0, 0.35, 0.02))
         self.label_a.visible = False
         self.start.on_click(lambda e: self._start(e, TWIN_PRESETS[self._preset_index()]))
         self.apply.on_click(self._apply)
         self.push.on_click(lambda e: self.push_both(e.client, *self._push_folder()))
         self.reset.on_click(lambda e: self._reset_both())
+        self.pause_b.on_click(lambda e: self.pause())
+        self.resume_b.on_click(lambda e: self.resume(e.client))
         self.stop_b.on_click(lambda e: self.close())
         if read_only:  # a viewer's page: every control disabled, as the Controls tab's
             inputs = (self.preset, self.start, self.differs, self.value, self.apply, self.push)
-            for handle in (*inputs, self.reset, self.stop_b):
+            for handle in (*inputs, self.reset, self.pause_b, self.resume_b, self.stop_b):
                 handle.disabled = True
 
     @property
@@ -140,6 +136,7 @@ class TwinView:
         sim_a, sim_b = self.sim_a, self.sim_b  # B may be closed meanwhile (another thread)
         if sim_b is None:
             return
+        self.kept.clear()
         for sim in (sim_a, sim_b):
             sim.submit(cmd.SetPaused(True))
         sim_a.submit(cmd.LoadScenario(preset.preset_a))
@@ -148,12 +145,13 @@ class TwinView:
             sim_b.submit(setting_command(preset.setting, preset.b_value))
         self._unpause_together(preset.push)
 
-    def _unpause_together(self, push=None) -> None:
+    def _unpause_together(self, push=None, fresh: bool = True) -> None:
+        """Start the driver once both are paused (`fresh`: and at the start of a run)."""
         sims = (self.sim_a, self.sim_b)
         if sims[1] is None:  # "Stop comparing" came first
             return
         for sim in sims:
-            sim.wait_for(lambda s: s.paused and s.t_s < 0.05, 10.0)
+            sim.wait_for(lambda s: s.paused and (not fresh or s.t_s < 0.05), 10.0)
         if push is not None:
             fraction, direction, start_s = push
             weight = self.sim_a.latest().body_weight_n
@@ -188,8 +186,12 @@ class TwinView:
             before = [sim.latest() for sim in sims]
             for sim in sims:
                 sim.submit(cmd.SingleStep(CHUNK_TICKS))
-            for sim, b in zip(sims, before, strict=True):
+            after = [
                 sim.wait_for(lambda s, b=b: _advanced(s, b), 5.0)
+                for sim, b in zip(sims, before, strict=True)
+            ]
+            if all(s is not None and s.paused for s in after):  # both at the same instant
+                self.kept.clock.record(*after)
             simulated_s += CHUNK_TICKS * 1e-3
             elapsed = time.perf_counter() - wall_start
             if simulated_s > elapsed:
@@ -205,6 +207,56 @@ class TwinView:
         if self._driver is not None and self._driver is not threading.current_thread():
             self._idle.wait(12.0)
 
+    def pause(self) -> None:
+        """Stop the shared clock (both robots stay paused where they stand)."""
+        self._stop_driver()
+
+    def resume(self, client=None) -> None:
+        """Run both on from where they stand, on one clock."""
+        if self.sim_b is None:
+            self._tell(client, "start a comparison first (Compare)")
+            return
+        args = (self._unpause_together, None, False)
+        threading.Thread(target=self._logged, args=args, daemon=True).start()
+
+    def b_instant_text(self, a: Snapshot) -> str:
+        b = self.kept.b_at(a)
+        return "" if b is None else f"; B at t = {b.t_s:.3f} s (run {b.counters.resets})"
+
+    def try_again_from(self, client, a: Snapshot) -> bool:
+        """Restore A at kept instant `a` and B at the same instant of the shared clock, and run
+        both on from there; False (and the page told) when B has no such instant or a try is
+        under way."""
+        instant_b = self.kept.clock.b_instant(instant_of(a))
+        if self.sim_b is None or instant_b is None:
+            self._tell(client, f"B has no instant at A's t = {a.t_s:.2f} s kept", "Rewind")
+            return False
+        if not self._trying.acquire(blocking=False):
+            self._tell(client, "a try again on both is under way", "Rewind")
+            return False
+        args = (client, instant_of(a), instant_b)
+        threading.Thread(target=self._try_again_both, args=args, daemon=True).start()
+        return True
+
+    def _try_again_both(self, client, instant_a, instant_b) -> None:
+        try:
+            self._stop_driver()
+            sims = (self.sim_a, self.sim_b)
+            if sims[1] is None:
+                return
+            for sim, instant in zip(sims, (instant_a, instant_b), strict=True):
+                resets = sim.latest().counters.resets
+                receipt = sim.submit(cmd.TryAgainFrom(instant.run, instant.t_s))
+                if not receipt.accepted:
+                    self._tell(client, receipt.message, "Rewind")
+                    return
+                sim.wait_for(lambda s, r=resets: s.counters.resets != r, 10.0)
+            self._unpause_together(fresh=False)
+        except Exception:  # B stopped under it: A stays as it is
+            log.exception("twin view: try again on both failed")
+        finally:
+            self._trying.release()
+
     def _reset_both(self) -> None:
         sim_b = self.sim_b  # one read: "Stop comparing" may run meanwhile
         if sim_b is None:
@@ -214,11 +266,12 @@ class TwinView:
         for sim in (self.sim_a, sim_b):
             sim.submit(cmd.SetPaused(True))
             sim.submit(cmd.Reset())
-        threading.Thread(target=self._unpause_logged, daemon=True).start()
+        threading.Thread(target=self._logged, args=(self._unpause_together,), daemon=True).start()
 
-    def _unpause_logged(self) -> None:
+    @staticmethod
+    def _logged(function, *args) -> None:
         try:
-            self._unpause_together()
+            function(*args)
         except Exception:  # B stopped under it: A runs on
             log.exception("twin view: both robots did not restart")
 
@@ -290,21 +343,39 @@ class TwinView:
             client.add_notification(title, message, auto_close_seconds=6.0)
 
     # -- drawing ---------------------------------------------------------------------------
-    def frame(self) -> None:
+    def keep(self) -> None:
+        """Keep B's latest snapshot for rewinding (called at every frame of the page)."""
+        sim_b = self.sim_b
+        if sim_b is not None:
+            self.kept.snapshots.add(sim_b.latest())
+
+    def _shown_b(self, sim_b, shown_a: Snapshot | None) -> Snapshot | None:
+        """B live, or B at A's rewound instant `shown_a` (None: B has none kept)."""
+        return sim_b.latest() if shown_a is None else self.kept.b_at(shown_a)
+
+    def frame(self, shown_a: Snapshot | None = None) -> None:
         scene_b, sim_b = self.scene_b, self.sim_b  # one read: "Stop comparing" may run meanwhile
         if scene_b is None or sim_b is None:
             return
+        b = self._shown_b(sim_b, shown_a)
+        if b is None:
+            return
         try:
-            scene_b.update(sim_b.latest())
+            scene_b.update(b)
         except RuntimeError:  # its handles removed under this frame by close(): nothing to draw
             if self.scene_b is scene_b:
                 raise
 
-    def slow_update(self) -> None:
+    def slow_update(self, shown_a: Snapshot | None = None, series_a: PlotSeries | None = None):
+        """Labels, status and charts, live or at A's rewound instant `shown_a` (whose plot
+        window is `series_a`)."""
         sim_b = self.sim_b
         if sim_b is None:
             return
-        a, b = self.sim_a.latest(), sim_b.latest()
+        a = shown_a or self.sim_a.latest()
+        b = self._shown_b(sim_b, shown_a)
+        if b is None:
+            return
         text_a = f"A: {setting_value(a, self.setting)}"
         text_b = f"B: {setting_value(b, self.setting)}"
         self.label_a.text, self.label_b.text = text_a, text_b
@@ -316,15 +387,9 @@ class TwinView:
             f"{b.dcm_error_m:.3f} m, t = {b.t_s:.2f} s; one clock, real-time factor "
             f"{self.real_time_factor:.2f}"
         )
-        sa, sb = a.series, b.series
-        if len(sa) >= 2 and len(sb) >= 2:
-            t = np.asarray(sa["t_s"])
-            tb = np.asarray(sb["t_s"])
-
-            def on_a(column):
-                return np.interp(t, tb, np.asarray(sb[column]), left=np.nan, right=np.nan)
-
-            self.plot.data = (t, sa["dcm_y"], on_a("dcm_y"), sa["dcm_x"], on_a("dcm_x"))
+        series_b = b.series if shown_a is None else self.kept.snapshots.series_at(b)
+        offset = self.kept.clock.offset_s(a.counters.resets, b.counters.resets)
+        self.plots.update(a.series if series_a is None else series_a, series_b, offset)
 
 
 def _advanced(snapshot, before) -> bool:

@@ -118,6 +118,15 @@ class SnapshotHistory:
                 return k
         return 0
 
+    def nearest(self, run: int, t_s: float, within_s: float = 0.1) -> int | None:
+        """The index of the kept snapshot of `run` nearest `t_s` (None: none within
+        `within_s`)."""
+        best, best_dt = None, within_s
+        for k, s in enumerate(tuple(self._kept)):
+            if _run(s) == run and abs(s.t_s - t_s) <= best_dt:
+                best, best_dt = k, abs(s.t_s - t_s)
+        return best
+
     def bytes_per_snapshot(self) -> int:
         """The pickled size of the newest kept snapshot (what a kept instant costs the page)."""
         return len(pickle.dumps(self._kept[-1])) if self._kept else 0

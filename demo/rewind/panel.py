@@ -4,6 +4,8 @@ The slider counts seconds back from the newest kept instant (0: live). Moving it
 robot and shows that instant (3D scene, plots up to it, equation panel); "Replay" plays the
 last N seconds at a chosen speed; "Try again from here" restores the instant shown in the
 simulation (`demo.sim.commands.TryAgainFrom`) with the settings as they are now, and runs on.
+With the twin view's robot B beside A (`twin`), each acts on both: the shared clock stops, B
+is shown at A's instant, and both are restored at it and run on together.
 """
 
 from __future__ import annotations
@@ -21,8 +23,12 @@ from dcm_stepping.demo.sim.snapshot import Snapshot
 class RewindPanel:
     def __init__(self, gui: viser.GuiApi, sim, history: SnapshotHistory, read_only: bool) -> None:
         self.sim, self.history, self.read_only = sim, history, read_only
-        self.index: float | None = None  # the instant shown (None: live)
+        self.index: float | None = None  # the index of the instant shown (None: live)
+        # the instant shown, held (not its index: the kept window slides on until the
+        # pause reaches the robot, and a full window shifts every index at each new snapshot)
+        self._pinned: Snapshot | None = None
         self._replay: tuple[float, float, int] | None = None  # (wall start, speed, first index)
+        self.twin = None  # the page's TwinView (set by the page): B beside A when active
         self.status = gui.add_markdown("Showing: **live**")
         self.back = gui.add_slider(
             "Seconds back",
@@ -64,9 +70,7 @@ class RewindPanel:
     # -- what the view shows --------------------------------------------------------------
     def shown(self) -> Snapshot | None:
         """The kept snapshot to show, or None for live."""
-        if self.index is None or not len(self.history):
-            return None
-        return self.history.at(min(int(self.index), len(self.history) - 1))
+        return None if self.index is None else self._pinned
 
     def advance(self) -> None:
         """Move a replay on (called at every frame)."""
@@ -77,19 +81,27 @@ class RewindPanel:
         if index >= len(self.history) - 1:
             self._replay = None
             index = len(self.history) - 1
-        self.index = index
+        self.index, self._pinned = index, self.history.at(max(int(index), 0))
         self._label()
 
     def go_live(self) -> None:
-        self.index, self._replay = None, None
+        self.index, self._replay, self._pinned = None, None, None
         self.status.content = "Showing: **live**"
 
     # -- controls -------------------------------------------------------------------------
+    def _twin(self):
+        twin = self.twin
+        return twin if twin is not None and twin.active else None
+
     def _pause(self) -> None:
-        if not self.read_only and not self.sim.latest().paused:
+        twin = self._twin()
+        if twin is not None and not self.read_only:  # the shared clock stops: both paused
+            twin.pause()
+        elif not self.read_only and not self.sim.latest().paused:
             self.sim.submit(cmd.SetPaused(True))
 
     def _show(self, index: int) -> None:
+        self._pinned = self.history.at(index)
         self.index, self._replay = float(index), None
         self._label()
 
@@ -97,8 +109,10 @@ class RewindPanel:
         s = self.shown()
         if s is not None:
             kept = self.history.span_s()
+            twin = self._twin()
+            b = "" if twin is None else twin.b_instant_text(s)
             self.status.content = (
-                f"Showing **t = {s.t_s:.3f} s** (run {s.counters.resets}), kept {kept:.1f} s"
+                f"Showing **t = {s.t_s:.3f} s** (run {s.counters.resets}){b}, kept {kept:.1f} s"
             )
 
     def _in_range(self, handle, event: viser.GuiEvent) -> float | None:
@@ -126,16 +140,16 @@ class RewindPanel:
                 f"{kept_s:.1f} s of simulated time): showing the oldest",
             )
             index = max(index, 0)
+        self._show(index)  # held before the pause: the window moves on until it acts
         self._pause()
-        self._show(index)
 
     def _to_push(self, event: viser.GuiEvent) -> None:
         index = self.history.last_push_start()
         if index is None:
             self._tell(event, "no push in the kept window")
             return
+        self._show(index)  # held before the pause: the window moves on until it acts
         self._pause()
-        self._show(index)
 
     def _start_replay(self, event: viser.GuiEvent) -> None:
         if not len(self.history):
@@ -147,10 +161,11 @@ class RewindPanel:
         )
         if seconds is None or speed is None:
             return
-        self._pause()
         first = self.history.index_before(seconds)
         self._replay = (time.monotonic(), speed, first)
+        self._pinned = self.history.at(first)
         self.index = float(first)
+        self._pause()
 
     def _try_again(self, event: viser.GuiEvent) -> None:
         if self.read_only:
@@ -160,11 +175,16 @@ class RewindPanel:
         if s is None:
             self._tell(event, "scrub to an instant first (the slider, or To the push)")
             return
-        receipt = self.sim.submit(cmd.TryAgainFrom(s.counters.resets, s.t_s))
-        if not receipt.accepted:
-            self._tell(event, receipt.message)
-            return
-        self.sim.submit(cmd.SetPaused(False))
+        twin = self._twin()
+        if twin is not None:  # both, at the same instant, then on one clock
+            if not twin.try_again_from(event.client, s):
+                return
+        else:
+            receipt = self.sim.submit(cmd.TryAgainFrom(s.counters.resets, s.t_s))
+            if not receipt.accepted:
+                self._tell(event, receipt.message)
+                return
+            self.sim.submit(cmd.SetPaused(False))
         self.go_live()
         self.back.value = 0.0
 

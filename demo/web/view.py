@@ -176,6 +176,7 @@ class ClientView:
             self.equations = EquationPanel(gui)
         with tabs.add_tab("Compare"):
             self.twin = TwinView(gui, client, sim, models, self.controls, read_only)
+        self.rewind.twin = self.twin  # with B beside A, the Rewind tab acts on both
         # what a viewer may still change: its own page's topic, camera and downloads (viser's uuids)
         self.view_only_uuids = frozenset(
             handle._impl.uuid for handle in (topic, self.controls.follow, self.save.button)
@@ -202,6 +203,7 @@ class ClientView:
         it); True if sent."""
         latest = self.sim.latest()
         self.history.add(latest)
+        self.twin.keep()
         self.rewind.advance()
         snapshot = self.rewind.shown() or latest
         if snapshot.robot != self.scene.robot_name:
@@ -220,7 +222,7 @@ class ClientView:
             return False
         with self.client.atomic():
             self.scene.update(snapshot)
-            self.twin.frame()
+            self.twin.frame(self.rewind.shown())
         self.last_seq = snapshot.seq
         return True
 
@@ -228,11 +230,12 @@ class ClientView:
         snapshot = self.sim.latest()
         shown = self.rewind.shown()
         # rewound: the plot window up to that instant
-        self.plots.update(snapshot.series if shown is None else self.history.series_at(shown))
+        series = snapshot.series if shown is None else self.history.series_at(shown)
+        self.plots.update(series)
         label = "live" if shown is None else f"rewound to t = {shown.t_s:.3f} s"
         self.equations.update((shown or snapshot).equations, label)
         self.controls.sync(snapshot)
-        self.twin.slow_update()
+        self.twin.slow_update(shown, series)
         self.status.content = status_html(snapshot, self.who)
         for event in snapshot.events:
             if event.seq <= self._last_event_seq:

@@ -10,17 +10,11 @@ import time
 import numpy as np
 import pytest
 from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
-from viser_ws import page_view
+from viser_ws import ViserWsClient, page_view
 
+from dcm_stepping.demo.compare.twin_rewind import instant_of
 
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
 
 def _pushed(snapshot) -> bool:
@@ -84,3 +78,61 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
             ), side
             assert during and all(during), side
         page.page.close()
+
+
+def test_rewind_scrubs_both_robots_and_tries_again_on_both_from_one_instant(app):
+    """With B beside A, scrubbing stops the shared clock and shows B at A's instant; "try
+    again from here" restores both at that instant, and the driver runs them on together.
+    A page's websocket (no browser: the page's callbacks, cheaper under load)."""
+    with ViserWsClient(app.port).hello() as page:
+        _rewind_both(app, page)
+
+
+def _rewind_both(app, page: ViserWsClient) -> None:
+    sim_a = app.sim
+    view = page_view(app, newest=True)  # this page's (the test above closed its own)
+    twin = view.twin
+    page.click("Compare")
+    deadline = time.monotonic() + 180
+    while twin.sim_b is None or twin.scene_b is None:
+        assert time.monotonic() < deadline, "robot B did not start"
+        time.sleep(0.5)
+    sim_b = twin.sim_b
+    sim_b.wait_for(lambda s: s.t_s > 2.5, 120)
+    while len(twin.kept.snapshots) < 60:  # 2 s of B kept by this page
+        assert time.monotonic() < deadline, "the page kept nothing of B"
+        time.sleep(0.2)
+    page.set("Seconds back", 1.0)
+    while view.rewind.shown() is None:
+        assert time.monotonic() < deadline, "scrubbing showed no kept instant"
+        time.sleep(0.1)
+    shown_a = view.rewind.shown()
+    shown_b = twin.kept.b_at(shown_a)
+    assert shown_b is not None, "B has no kept instant at A's"
+    time.sleep(0.5)  # the chunk under way ends
+    t_a, t_b = sim_a.latest().t_s, sim_b.latest().t_s
+    time.sleep(1.0)  # the shared clock stopped: neither robot moves on
+    assert (sim_a.latest().t_s, sim_b.latest().t_s) == (t_a, t_b)
+    assert shown_b.t_s < t_b - 0.05  # 30 kept instants back: 1 s of wall time or less
+    pelvis = 1
+    deadline = time.monotonic() + 20  # B's scene shows B's kept instant, not B live
+    while not np.allclose(
+        twin.scene_b.robot.frames[pelvis].position, shown_b.bodies.positions_world[pelvis]
+    ):
+        assert time.monotonic() < deadline, "B's scene does not show B's kept instant"
+        time.sleep(0.1)
+    live_b = sim_b.latest().bodies.positions_world[pelvis]
+    assert not np.allclose(shown_b.bodies.positions_world[pelvis], live_b)
+    instant_b = twin.kept.clock.b_instant(instant_of(shown_a))
+    resets_a, resets_b = sim_a.latest().counters.resets, sim_b.latest().counters.resets
+    page.click("Try again from here")
+    a = sim_a.wait_for(lambda s: s.counters.resets > resets_a, 60)
+    b = sim_b.wait_for(lambda s: s.counters.resets > resets_b, 60)
+    assert a is not None and b is not None, "try again did not restore both"
+    assert a.t_s == pytest.approx(shown_a.t_s, abs=1e-9)
+    assert b.t_s == pytest.approx(instant_b.t_s, abs=1e-9)
+    # one clock after: both run on, at every chunk boundary B's clock is A's less one offset
+    b = sim_b.wait_for(lambda s: s.t_s > instant_b.t_s + 0.5, 120)
+    assert b is not None, "the robots did not run on after try again"
+    offset = twin.kept.clock.offset_s(sim_a.latest().counters.resets, b.counters.resets)
+    assert offset == pytest.approx(shown_a.t_s - instant_b.t_s, abs=1e-6)

@@ -12,15 +12,7 @@ from conftest import recorded_messages
 from dcm_stepping.demo.recording.frames import FRAME_RATE_HZ
 from dcm_stepping.demo.recording.page import kept_frames
 
-
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
 
 def _wait_until_the_page_has_shown(app, seconds: float, timeout_s: float = 120.0) -> None:

@@ -13,15 +13,7 @@ from viser_ws import page_view
 
 from dcm_stepping.demo.sim import commands as cmd
 
-
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
 
 @pytest.fixture(scope="module")

@@ -15,14 +15,7 @@ PUSH_DIRECTION_DEG = 90.0  # to the robot's left
 PUSH_S = 0.3
 
 
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
 
 @pytest.fixture(scope="module")
