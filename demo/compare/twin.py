@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
+from dataclasses import replace
 
 import viser
 
+from dcm_stepping.demo.compare.twin_driver import CHUNK_TICKS, OneClockDriver
 from dcm_stepping.demo.compare.twin_plots import TwinPlots
 from dcm_stepping.demo.compare.twin_rewind import TwinHistory, instant_of
 from dcm_stepping.demo.compare.twin_setups import (
@@ -27,6 +28,7 @@ from dcm_stepping.demo.compare.twin_setups import (
     setting_command,
     setting_value,
 )
+from dcm_stepping.demo.recording.page import TwinFrames, kept_frames
 from dcm_stepping.demo.sim import commands as cmd
 from dcm_stepping.demo.sim.process import SimProcess
 from dcm_stepping.demo.sim.snapshot import PlotSeries, Snapshot
@@ -34,7 +36,6 @@ from dcm_stepping.demo.web.scene import SceneView
 
 log = logging.getLogger(__name__)
 PUSH_LEAD_S = 0.05  # a push starts this far after the later clock of the two
-CHUNK_TICKS = 33  # both robots advance by this many 1 ms ticks, then wait for each other
 ROBOT_WIDTHS_APART = 1.5  # the gap between A and B
 
 
@@ -47,12 +48,8 @@ class TwinView:
         self.scene_b: SceneView | None = None
         self.setting = "step adjustment"
         self._starting = False
-        self._driving = threading.Event()  # the driver steps both robots while set
-        self._idle = threading.Event()  # the driver is between chunks, not stepping
-        self._idle.set()
-        self._driver: threading.Thread | None = None
-        self.real_time_factor = float("nan")
         self.kept = TwinHistory(CHUNK_TICKS * 1e-3)  # B's snapshots and the shared clock
+        self.driver = OneClockDriver(self._both, self.kept.clock.record)
         self._trying = threading.Lock()  # one "try again from here" on both at a time
         gui.add_markdown("Robot **B** beside robot **A**, one setting apart, one push for both.")
         self.preset = gui.add_dropdown("Comparison", [p.title for p in TWIN_PRESETS])
@@ -84,6 +81,10 @@ class TwinView:
     @property
     def active(self) -> bool:
         return self.sim_b is not None
+
+    def _both(self) -> tuple | None:
+        sim_b = self.sim_b  # one read: "Stop comparing" may run meanwhile
+        return None if sim_b is None else (self.sim_a, sim_b)
 
     # -- starting and stopping B -----------------------------------------------------------
     def _preset_index(self) -> int:
@@ -132,7 +133,7 @@ class TwinView:
         self.label_a.visible = True
 
     def _restart_both(self, preset) -> None:
-        self._stop_driver()
+        self.driver.stop()
         sim_a, sim_b = self.sim_a, self.sim_b  # B may be closed meanwhile (another thread)
         if sim_b is None:
             return
@@ -157,59 +158,11 @@ class TwinView:
             weight = self.sim_a.latest().body_weight_n
             for sim in sims:
                 sim.submit(cmd.ApplyPush(fraction * weight, direction, 0.3, start_s))
-        if self._driver is None or not self._driver.is_alive():
-            self._driver = threading.Thread(target=self._drive, name="dcm-twin", daemon=True)
-            self._driver.start()
-        self._driving.set()
-
-    def _drive(self) -> None:
-        """Both robots on one clock while `_driving`: `CHUNK_TICKS` each, wait for both, hold
-        real time; ends with B."""
-        try:
-            self._drive_chunks()
-        except Exception:  # the page's other robot goes on; say why this one stopped
-            log.exception("twin view: the driver stopped")
-            self._driving.clear()
-            self._idle.set()
-
-    def _drive_chunks(self) -> None:
-        wall_start, simulated_s = time.perf_counter(), 0.0
-        while self.sim_b is not None:
-            if not self._driving.wait(0.1):
-                self._idle.set()
-                wall_start, simulated_s = time.perf_counter(), 0.0
-                continue
-            self._idle.clear()
-            sims = (self.sim_a, self.sim_b)
-            if sims[1] is None:
-                break
-            before = [sim.latest() for sim in sims]
-            for sim in sims:
-                sim.submit(cmd.SingleStep(CHUNK_TICKS))
-            after = [
-                sim.wait_for(lambda s, b=b: _advanced(s, b), 5.0)
-                for sim, b in zip(sims, before, strict=True)
-            ]
-            if all(s is not None and s.paused for s in after):  # both at the same instant
-                self.kept.clock.record(*after)
-            simulated_s += CHUNK_TICKS * 1e-3
-            elapsed = time.perf_counter() - wall_start
-            if simulated_s > elapsed:
-                time.sleep(simulated_s - elapsed)
-            self.real_time_factor = simulated_s / max(time.perf_counter() - wall_start, 1e-9)
-            if simulated_s >= 2.0:  # the factor over the last ~2 s
-                wall_start, simulated_s = time.perf_counter(), 0.0
-        self._idle.set()
-
-    def _stop_driver(self) -> None:
-        """Stop stepping (both robots stay paused) and wait for the chunk under way."""
-        self._driving.clear()
-        if self._driver is not None and self._driver is not threading.current_thread():
-            self._idle.wait(12.0)
+        self.driver.start()
 
     def pause(self) -> None:
         """Stop the shared clock (both robots stay paused where they stand)."""
-        self._stop_driver()
+        self.driver.stop()
 
     def resume(self, client=None) -> None:
         """Run both on from where they stand, on one clock."""
@@ -240,7 +193,7 @@ class TwinView:
 
     def _try_again_both(self, client, instant_a, instant_b) -> None:
         try:
-            self._stop_driver()
+            self.driver.stop()
             sims = (self.sim_a, self.sim_b)
             if sims[1] is None:
                 return
@@ -262,7 +215,7 @@ class TwinView:
         if sim_b is None:
             self.sim_a.submit(cmd.Reset())
             return
-        self._stop_driver()
+        self.driver.stop()
         for sim in (self.sim_a, sim_b):
             sim.submit(cmd.SetPaused(True))
             sim.submit(cmd.Reset())
@@ -277,7 +230,7 @@ class TwinView:
 
     def close(self) -> None:
         """Stop B (the page left, or "Stop comparing"); A runs on by itself."""
-        self._stop_driver()
+        self.driver.stop()
         sim_b, self.sim_b = self.sim_b, None
         scene_b, self.scene_b = self.scene_b, None  # no frame draws it from now on
         if scene_b is not None and scene_b.robot is not None:
@@ -343,6 +296,25 @@ class TwinView:
             client.add_notification(title, message, auto_close_seconds=6.0)
 
     # -- drawing ---------------------------------------------------------------------------
+    def recording_frames(self, frames_a) -> TwinFrames | None:
+        """B's newest kept run as recording frames on A's clock, beside A's `frames_a` of A's
+        current run (None: no B, or B never ran beside that run of A)."""
+        sim_b = self.sim_b
+        if sim_b is None or not len(self.kept.snapshots):
+            return None
+        frames_b = kept_frames(self.kept.snapshots)
+        b = self.kept.snapshots.at(len(self.kept.snapshots) - 1)
+        a = self.sim_a.latest()
+        offset = self.kept.clock.offset_s(a.counters.resets, b.counters.resets)
+        if offset is None or not frames_b:
+            return None
+        on_a = tuple(replace(f, t_s=f.t_s + offset) for f in frames_b)
+        on_a = tuple(f for f in on_a if f.t_s >= frames_a[0].t_s - 1e-9)
+        if len(on_a) < 2:
+            return None
+        label = f"A: {setting_value(a, self.setting)}", f"B: {setting_value(b, self.setting)}"
+        return TwinFrames(*label, on_a)
+
     def keep(self) -> None:
         """Keep B's latest snapshot for rewinding (called at every frame of the page)."""
         sim_b = self.sim_b
@@ -385,15 +357,8 @@ class TwinView:
             f"**{text_a}**: falls {a.counters.falls}, DCM error {a.dcm_error_m:.3f} m, "
             f"t = {a.t_s:.2f} s  \n**{text_b}**: falls {b.counters.falls}, DCM error "
             f"{b.dcm_error_m:.3f} m, t = {b.t_s:.2f} s; one clock, real-time factor "
-            f"{self.real_time_factor:.2f}"
+            f"{self.driver.real_time_factor:.2f}"
         )
         series_b = b.series if shown_a is None else self.kept.snapshots.series_at(b)
         offset = self.kept.clock.offset_s(a.counters.resets, b.counters.resets)
         self.plots.update(a.series if series_a is None else series_a, series_b, offset)
-
-
-def _advanced(snapshot, before) -> bool:
-    """Whether `snapshot` is `CHUNK_TICKS` past `before`, or its run ended (a fall's reset)."""
-    if snapshot.counters.resets != before.counters.resets:
-        return True
-    return snapshot.t_s >= before.t_s + (CHUNK_TICKS - 0.5) * 1e-3

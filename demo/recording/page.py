@@ -5,7 +5,8 @@ the button takes the last `PAGE_WINDOW_S` of the newest run from them (`kept_fra
 them as one HTML page (`recording_html`) and hands it to the browser as a download, which the
 browser saves to its downloads folder. A viewer may save too: it changes nothing but its own
 downloads. The recording is built in viser's worker thread, so neither the simulation nor the
-other pages wait for it.
+other pages wait for it. With the twin view's robot B beside A, it saves both side by side
+(B's frames on A's clock, as `dcm-stepping record --compare` does).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 
 import viser
 
@@ -36,9 +38,18 @@ def kept_frames(history, window_s: float = PAGE_WINDOW_S) -> tuple[SceneFrame, .
     return frames.frames()
 
 
+@dataclass(frozen=True, eq=False)
+class TwinFrames:
+    """Robot B's frames beside A's in one recording (on A's clock), and both labels."""
+
+    label_a: str
+    label_b: str
+    frames_b: tuple[SceneFrame, ...]
+
+
 class SaveRecordingButton:
     """A button on `gui` that saves the frames `frames()` gives (of the robots `models(name)`
-    loads) for `client`."""
+    loads) for `client`; `twin(frames_a)` gives B's beside them (None: A alone)."""
 
     def __init__(
         self,
@@ -46,8 +57,9 @@ class SaveRecordingButton:
         client: viser.ClientHandle,
         frames: Callable[[], Sequence[SceneFrame]],
         models: Callable[[str], object],
+        twin: Callable[[Sequence[SceneFrame]], TwinFrames | None] = lambda _frames: None,
     ) -> None:
-        self.client, self.frames, self._models = client, frames, models
+        self.client, self.frames, self._models, self._twin = client, frames, models, twin
         self.button = gui.add_button(
             "Save recording",
             hint=(
@@ -65,16 +77,18 @@ class SaveRecordingButton:
         try:
             if not frames:
                 raise ValueError("nothing to record yet: let the simulation run a moment first")
-            models = self._models(frames[-1].robot)
-            foot = models.spec.feet[0]
-            track = RecordingTrack(
-                label=f"{models.spec.title}, t = {frames[0].t_s:.1f}-{frames[-1].t_s:.1f} s",
-                mj_model=models.mj_model,
-                foot_size_m=(2 * foot.half_length_m, 2 * foot.half_width_m),
-                base_height_m=models.spec.nominal_base_height_m,
-                frames=frames,
-            )
-            page = recording_html([track], f"dcm-stepping: {track.label}").encode("utf-8")
+            title = self._models(frames[-1].robot).spec.title
+            label = f"{title}, t = {frames[0].t_s:.1f}-{frames[-1].t_s:.1f} s"
+            twin = self._twin(frames)
+            if twin is None:
+                tracks = [self._track(label, frames)]
+            else:
+                label = f"{twin.label_a} and {twin.label_b}, t = {frames[0].t_s:.1f} s on"
+                tracks = [
+                    self._track(twin.label_a, frames),
+                    self._track(twin.label_b, twin.frames_b),
+                ]
+            page = recording_html(tracks, f"dcm-stepping: {label}").encode("utf-8")
         except ValueError as error:
             self.client.add_notification("Nothing to save", str(error), color="orange")
             return None
@@ -91,3 +105,14 @@ class SaveRecordingButton:
         )
         log.info("web: saved a recording of %d frames (%d bytes)", len(frames), len(page))
         return name
+
+    def _track(self, label: str, frames: Sequence[SceneFrame]) -> RecordingTrack:
+        models = self._models(frames[-1].robot)
+        foot = models.spec.feet[0]
+        return RecordingTrack(
+            label=label,
+            mj_model=models.mj_model,
+            foot_size_m=(2 * foot.half_length_m, 2 * foot.half_width_m),
+            base_height_m=models.spec.nominal_base_height_m,
+            frames=tuple(frames),
+        )

@@ -165,7 +165,11 @@ class ClientView:
             self.controls = Controls(client, sim, read_only)
             with gui.add_folder("Recording"):
                 self.save = SaveRecordingButton(
-                    gui, client, lambda: kept_frames(self.history), models
+                    gui,
+                    client,
+                    lambda: kept_frames(self.history),
+                    models,
+                    lambda frames_a: self.twin.recording_frames(frames_a),
                 )
         with tabs.add_tab("Plots"):
             self.plots = DcmPlots(gui)

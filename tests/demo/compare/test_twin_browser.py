@@ -13,6 +13,7 @@ from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
 from viser_ws import ViserWsClient, page_view
 
 from dcm_stepping.demo.compare.twin_rewind import instant_of
+from dcm_stepping.demo.recording.page import kept_frames
 
 DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
@@ -136,3 +137,14 @@ def _rewind_both(app, page: ViserWsClient) -> None:
     assert b is not None, "the robots did not run on after try again"
     offset = twin.kept.clock.offset_s(sim_a.latest().counters.resets, b.counters.resets)
     assert offset == pytest.approx(shown_a.t_s - instant_b.t_s, abs=1e-6)
+    # "Save recording" saves both: B's newest run on A's clock beside A's frames
+    frames_a = kept_frames(view.history)
+    both = twin.recording_frames(frames_a)
+    assert both is not None and both.label_b.startswith("B: ")
+    assert both.frames_b[0].t_s >= frames_a[0].t_s - 1e-9
+    assert abs(both.frames_b[-1].t_s - frames_a[-1].t_s) < 0.5
+    page.click("Save recording")
+    deadline = time.monotonic() + 120
+    while not any(title == "Recording saved" for title, _ in page.notes()):
+        assert time.monotonic() < deadline, "the recording of both was not saved"
+        time.sleep(0.5)

@@ -11,7 +11,7 @@ import viser
 from conftest import recorded_messages
 
 from dcm_stepping.demo.recording.frames import FrameBuffer
-from dcm_stepping.demo.recording.page import SaveRecordingButton, kept_frames
+from dcm_stepping.demo.recording.page import SaveRecordingButton, TwinFrames, kept_frames
 from dcm_stepping.robots.model import load_robot
 
 
@@ -63,6 +63,29 @@ def test_save_sends_the_kept_window_as_a_page_that_plays(gui, walk_recording):
         for _, message in recording["messages"]
     )
     assert np.linalg.norm(kept[-1].push_point_world - kept[0].push_point_world) > 0.01
+
+
+def test_with_the_twin_view_the_button_saves_both_robots(gui, walk_recording):
+    """B's frames (on A's clock) beside A's: one recording, two robots, each labelled."""
+    page, frames = _Page(), FrameBuffer(window_s=2.0)
+    for frame in walk_recording[0].track.frames:
+        frames.offer(frame)
+    kept = frames.frames()
+    frames_b = tuple(replace(f, bodies=walk_recording[0].track.frames[0].bodies) for f in kept)
+    asked = []
+
+    def twin(frames_a):
+        asked.append(frames_a)
+        return TwinFrames("A: location", "B: off", frames_b)
+
+    assert SaveRecordingButton(gui, page, frames.frames, load_robot, twin).save() is not None
+    assert asked == [kept]  # B's frames asked for beside exactly A's
+    [(_, content)] = page.downloads
+    recording = recorded_messages(content.decode("utf-8"))
+    names = {m.get("name") for _, m in recording["messages"]}
+    assert "/robot_active/pelvis" in names and "/track1/robot_active/pelvis" in names
+    texts = {m.get("props", {}).get("text") for _, m in recording["messages"]}
+    assert {"A: location", "B: off"} <= texts
 
 
 def test_a_robot_switch_starts_the_kept_window_anew(walk_recording):
