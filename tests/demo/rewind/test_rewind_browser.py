@@ -73,9 +73,10 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     run = start.counters.resets
     weight = start.body_weight_n
     # a lateral push of 0.15 body weights in single support: without step adjustment it falls
-    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 30)
+    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 60)
     assert sim.submit(cmd.ApplyPush(0.15 * weight, 90.0, 0.3)).accepted
-    fell = sim.wait_for(lambda s: s.counters.resets > run, 30)
+    # waits in wall time, sized for a real-time factor of 0.05 (a loaded 2-core machine)
+    fell = sim.wait_for(lambda s: s.counters.resets > run, 120)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
     view = page_view(app)
     assert view.history.last_push_start() is not None, "the push is not in the kept window"
@@ -94,7 +95,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     sim.wait_for(lambda s: s.parameters.step_adjustment == "location", 10)
     falls = sim.latest().counters.falls
     click(page.page.get_by_role("button", name="Try again from here", exact=True))
-    tried = sim.wait_for(lambda s: not s.paused and abs(s.t_s - shown.t_s) < 0.2, 20)
+    tried = sim.wait_for(lambda s: not s.paused and abs(s.t_s - shown.t_s) < 0.2, 60)
     assert tried is not None, "try again did not restore the instant"
-    after = sim.wait_for(lambda s: s.t_s > shown.t_s + 2.5, 60)
+    after = sim.wait_for(lambda s: s.t_s > shown.t_s + 2.5, 240)
     assert after is not None and after.counters.falls == falls, "it fell again"
