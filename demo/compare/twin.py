@@ -2,13 +2,13 @@
 
 B runs in a process of its own (`demo.sim.process.SimProcess`) and differs from A in one
 setting. Starting a comparison pauses both, loads both presets and sets B's difference; then a
-driver thread steps both by the same `CHUNK_TICKS` (`SingleStep`), waits until both have done
-them and holds real time: one simulated clock for both. A push is sent to both with one start
-time in simulated seconds (`ApplyPush.start_s`) just after the clock, so it reaches both at the
-same tick. Each robot resets alone when it falls (its clock then starts again at 0); "Reset
-both" starts both again together. The Rewind tab acts on both (`demo.compare.twin_rewind`):
-scrubbing shows B at A's instant, "try again from here" restores both at it and the driver
-runs them on from there on one clock.
+driver thread (`demo.compare.twin_driver`) steps both by the same chunk of ticks, waits until
+both have done them and holds real time: one simulated clock for both. A push is sent to both
+with one start time in simulated seconds (`ApplyPush.start_s`) just after the clock, so it
+reaches both at the same tick. Each robot resets alone when it falls (its clock then starts
+again at 0); "Reset both" starts both again together. The Rewind tab acts on both
+(`demo.compare.twin_rewind`): scrubbing shows B at A's instant, "try again from here" restores
+both at it and the driver runs them on from there on one clock.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import replace
 
 import viser
 
-from dcm_stepping.demo.compare.twin_driver import CHUNK_TICKS, OneClockDriver
+from dcm_stepping.demo.compare.twin_driver import CHUNK_TICKS, MAX_CHUNK_TICKS, OneClockDriver
 from dcm_stepping.demo.compare.twin_plots import TwinPlots
 from dcm_stepping.demo.compare.twin_rewind import TwinHistory, instant_of
 from dcm_stepping.demo.compare.twin_setups import (
@@ -35,7 +35,8 @@ from dcm_stepping.demo.sim.snapshot import PlotSeries, Snapshot
 from dcm_stepping.demo.web.scene import SceneView
 
 log = logging.getLogger(__name__)
-PUSH_LEAD_S = 0.05  # a push starts this far after the later clock of the two
+# a push starts this far after the later clock of the two: past the chunk under way
+PUSH_LEAD_S = MAX_CHUNK_TICKS * 1e-3 + 0.02
 ROBOT_WIDTHS_APART = 1.5  # the gap between A and B
 
 

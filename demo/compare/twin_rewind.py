@@ -18,7 +18,7 @@ from dcm_stepping.demo.rewind.checkpoints import KEEP_WINDOW_S
 from dcm_stepping.demo.rewind.history import SnapshotHistory
 from dcm_stepping.demo.sim.snapshot import Snapshot
 
-BOUNDARY_MAX_S = 0.1  # B's instant is given only this near a recorded boundary (a chunk is 33 ms)
+BOUNDARY_MAX_S = 0.2  # B's instant is given only this near a recorded boundary (a chunk: <0.14 s)
 
 
 @dataclass(frozen=True)
@@ -95,5 +95,5 @@ class TwinHistory:
         instant = self.clock.b_instant(instant_of(a))
         if instant is None:
             return None
-        index = self.snapshots.nearest(instant.run, instant.t_s)
+        index = self.snapshots.nearest(instant.run, instant.t_s, BOUNDARY_MAX_S)
         return None if index is None else self.snapshots.at(index)

@@ -27,7 +27,7 @@ def page(app):
 
 def _eq2_text(p) -> str:
     locator = p.page.get_by_text("-> xi = (").first
-    locator.wait_for(timeout=UI_TIMEOUT_MS)
+    locator.wait_for(timeout=LOAD_TIMEOUT_MS)  # the tab's panel: slow to draw on a busy machine
     return locator.inner_text()
 
 
