@@ -201,7 +201,7 @@ class CheckpointRing:
         return (
             last.mujoco_state.nbytes
             + _deep_size(last.controller, shared)
-            + _deep_size(last.qp_state.entries, {id(o) for o, _ in last.qp_state.entries})
+            + last.qp_state.nbytes()  # the QP's kept arrays (its dicts' shells aside)
         )
 
 
