@@ -198,13 +198,16 @@ class TwinView:
             sims = (self.sim_a, self.sim_b)
             if sims[1] is None:
                 return
-            for sim, instant in zip(sims, (instant_a, instant_b), strict=True):
+            for name, sim, instant in zip("AB", sims, (instant_a, instant_b), strict=True):
                 resets = sim.latest().counters.resets
                 receipt = sim.submit(cmd.TryAgainFrom(instant.run, instant.t_s))
-                if not receipt.accepted:
-                    self._tell(client, receipt.message, "Rewind")
+                restored = receipt.accepted and sim.wait_for(
+                    lambda s, r=resets: s.counters.resets != r, 30.0
+                )
+                if not restored:  # refused (its message says why): both stay paused
+                    why = receipt.message or "its instant is no longer kept"
+                    self._tell(client, f"{name} was not restored ({why}); Reset both", "Rewind")
                     return
-                sim.wait_for(lambda s, r=resets: s.counters.resets != r, 10.0)
             self._unpause_together(fresh=False)
         except Exception:  # B stopped under it: A stays as it is
             log.exception("twin view: try again on both failed")
