@@ -24,7 +24,7 @@ from dcm_stepping.demo.sim.snapshot import Snapshot
 log = logging.getLogger(__name__)
 CHUNK_TICKS = 33  # both robots advance by this many 1 ms ticks, then wait for each other
 MAX_CHUNK_TICKS = 132  # the most a chunk grows to when the two fall behind real time
-CHUNK_WAIT_S = 5.0  # a robot slower than this for one chunk: the driver goes on without it
+CHUNK_WAIT_S = 30.0  # a robot slower than this for one chunk: the driver goes on without it
 RTF_WINDOW_S = 2.0  # the real-time factor is that of the last ~2 s (simulated or wall)
 
 
@@ -49,8 +49,14 @@ class OneClockDriver:
             self._thread.start()
         self._driving.set()
 
+    @property
+    def stepping(self) -> bool:
+        """Whether a chunk is under way (False: both robots stand still)."""
+        return not self._idle.is_set()
+
     def stop(self) -> None:
-        """Stop stepping (both robots stay paused) and wait for the chunk under way."""
+        """Stop stepping and wait for the chunk under way: both robots then stand paused at
+        one instant."""
         self._driving.clear()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._idle.wait(2 * CHUNK_WAIT_S + 2.0)

@@ -110,7 +110,9 @@ def _rewind_both(app, page: ViserWsClient) -> None:
     shown_a = view.rewind.shown()
     shown_b = twin.kept.b_at(shown_a)
     assert shown_b is not None, "B has no kept instant at A's"
-    time.sleep(0.5)  # the chunk under way ends
+    while twin.driver.stepping:  # the chunk under way ends, then the shared clock stands
+        assert time.monotonic() < deadline, "the shared clock did not stop"
+        time.sleep(0.1)
     t_a, t_b = sim_a.latest().t_s, sim_b.latest().t_s
     time.sleep(1.0)  # the shared clock stopped: neither robot moves on
     assert (sim_a.latest().t_s, sim_b.latest().t_s) == (t_a, t_b)
