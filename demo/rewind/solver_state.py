@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-COMPILED_PACKAGES = ("osqp", "daqp", "proxsuite", "pinocchio", "mujoco", "scipy")
+COMPILED_PACKAGES = ("osqp", "daqp", "proxsuite", "pinocchio", "mujoco", "scipy", "numba")
 
 
 @dataclass(frozen=True, eq=False)
