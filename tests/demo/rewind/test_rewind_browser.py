@@ -80,6 +80,11 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
     view = page_view(app)
     assert view.history.last_push_start() is not None, "the push is not in the kept window"
+    deadline = time.monotonic() + 60  # live first: an instant left shown (a test above) is no push
+    while view.rewind.shown() is not None:
+        assert time.monotonic() < deadline, "Live did not go back to the live robot"
+        click(page.page.get_by_role("button", name="Live", exact=True))
+        time.sleep(1.0)
     shown = None
     for _ in range(3):  # a busy machine now and then loses a click
         click(page.page.get_by_role("button", name="To the push", exact=True))
