@@ -88,7 +88,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     shown = None
     for _ in range(3):  # a busy machine now and then loses a click
         click(page.page.get_by_role("button", name="To the push", exact=True))
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60  # a page under software WebGL sends its click late
         while shown is None and time.monotonic() < deadline:
             shown = view.rewind.shown()
             time.sleep(0.2)
