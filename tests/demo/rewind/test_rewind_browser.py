@@ -13,15 +13,7 @@ from viser_ws import page_view
 
 from dcm_stepping.demo.sim import commands as cmd
 
-
-@pytest.fixture(scope="module")
-def app():
-    from dcm_stepping.demo.web.app import DemoApp
-
-    demo = DemoApp(host="127.0.0.1", port=0, robot="active", preset="walk")
-    demo.start()
-    yield demo
-    demo.stop()
+DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftest's `app`
 
 
 @pytest.fixture(scope="module")
@@ -35,7 +27,7 @@ def page(app):
 
 def _eq2_text(p) -> str:
     locator = p.page.get_by_text("-> xi = (").first
-    locator.wait_for(timeout=UI_TIMEOUT_MS)
+    locator.wait_for(timeout=LOAD_TIMEOUT_MS)  # the tab's panel: slow to draw on a busy machine
     return locator.inner_text()
 
 
@@ -81,16 +73,22 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     run = start.counters.resets
     weight = start.body_weight_n
     # a lateral push of 0.15 body weights in single support: without step adjustment it falls
-    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 30)
+    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 60)
     assert sim.submit(cmd.ApplyPush(0.15 * weight, 90.0, 0.3)).accepted
-    fell = sim.wait_for(lambda s: s.counters.resets > run, 30)
+    # waits in wall time, sized for a real-time factor of 0.05 (a loaded 2-core machine)
+    fell = sim.wait_for(lambda s: s.counters.resets > run, 120)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
     view = page_view(app)
     assert view.history.last_push_start() is not None, "the push is not in the kept window"
+    deadline = time.monotonic() + 60  # live first: an instant left shown (a test above) is no push
+    while view.rewind.shown() is not None:
+        assert time.monotonic() < deadline, "Live did not go back to the live robot"
+        click(page.page.get_by_role("button", name="Live", exact=True))
+        time.sleep(1.0)
     shown = None
     for _ in range(3):  # a busy machine now and then loses a click
         click(page.page.get_by_role("button", name="To the push", exact=True))
-        deadline = time.monotonic() + 20
+        deadline = time.monotonic() + 60  # a page under software WebGL sends its click late
         while shown is None and time.monotonic() < deadline:
             shown = view.rewind.shown()
             time.sleep(0.2)
@@ -102,7 +100,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     sim.wait_for(lambda s: s.parameters.step_adjustment == "location", 10)
     falls = sim.latest().counters.falls
     click(page.page.get_by_role("button", name="Try again from here", exact=True))
-    tried = sim.wait_for(lambda s: not s.paused and abs(s.t_s - shown.t_s) < 0.2, 20)
+    tried = sim.wait_for(lambda s: not s.paused and abs(s.t_s - shown.t_s) < 0.2, 60)
     assert tried is not None, "try again did not restore the instant"
-    after = sim.wait_for(lambda s: s.t_s > shown.t_s + 2.5, 60)
+    after = sim.wait_for(lambda s: s.t_s > shown.t_s + 2.5, 240)
     assert after is not None and after.counters.falls == falls, "it fell again"
