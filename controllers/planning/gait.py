@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dcm_stepping.controllers.capture.two_step_capture import adjust_step_two_steps
 from dcm_stepping.controllers.planning.dcm_control import (
     PointSupport,
     PolygonSupport,
@@ -143,6 +144,7 @@ class GaitScheduler:
         self._last_adjustment: StepAdjustmentResult | None = None
         self._step_duration_s = self.parameters.step_duration_s  # T of the current step
         self._region_world: WorldRegion | None = None
+        self._second_region_world: WorldRegion | None = None
         self._heading_rad = 0.0
         self._hull: tuple[np.ndarray, PolygonSupport] | None = None  # feet xy (4,), their hull
 
@@ -240,6 +242,12 @@ class GaitScheduler:
             if self.region is None
             else self.region.in_world(self._plan.footprints_world[0], self._heading_rad, swing_side)
         )
+        # the next step's region at the origin: bounds u_{i+2} - u_{i+1} (two-step capture)
+        self._second_region_world = (
+            None
+            if self.region is None
+            else self.region.in_world(np.zeros(2), self._heading_rad, self._stance_side)
+        )
         self.phase, self.phase_start_s = "single_support", t_s
 
     def _finish_step(self, t_s: float, p_feet_world) -> None:
@@ -313,13 +321,22 @@ class GaitScheduler:
             and not self._swing.can_retarget(t_step)
         ):
             adjustment = last  # the swing's freeze: the landing point decided last is executed
+        elif self.parameters.two_step_capture and parameters.mode is StepAdjustmentMode.LOCATION:
+            adjustment = adjust_step_two_steps(
+                plan,
+                dcm_world,
+                t_step,
+                parameters,
+                swing_side,
+                self._region_world,
+                self._second_region_world,
+            )
+            self._retarget_swing(t_step, adjustment)
         else:
             adjustment = adjust_step(
                 plan, dcm_world, t_step, parameters, swing_side, self._region_world
             )
-            moved = math.dist(adjustment.landing_world, self._swing.target_world[:2])
-            if moved > RETARGET_THRESHOLD_M:
-                self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
+            self._retarget_swing(t_step, adjustment)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
         return GaitReference(
@@ -336,6 +353,12 @@ class GaitScheduler:
             adjustment=adjustment,
             region=self._region_world,
         )
+
+    def _retarget_swing(self, t_step: float, adjustment: StepAdjustmentResult) -> None:
+        """The swing re-planned to the adjusted landing point when it moved (Eq. 8)."""
+        moved = math.dist(adjustment.landing_world, self._swing.target_world[:2])
+        if moved > RETARGET_THRESHOLD_M:
+            self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
 
     def _adjust_step_and_timing(
         self, t_step: float, dcm_world, mode: StepAdjustmentMode

@@ -32,6 +32,8 @@ class GaitParameters:
     dcm_gain_per_s: K_xi of Eq. 12-13.
     step_adjustment: off, location (Eq. 6-8) or timing (location and step time); a bool or
         "on" is read as off/location.
+    two_step_capture: in the location mode, choose the landing point with the step after it
+        (controllers.capture.two_step_capture) instead of Eq. 7's one step.
     walking: False: stand (finish the current step, then double support).
     stand_before_walk_s: standing time before the initial DCM transfer starts.
     transfer_duration_s: the initial double-support shift of the DCM onto the first stance foot.
@@ -43,6 +45,7 @@ class GaitParameters:
     swing_apex_m: float = 0.05
     dcm_gain_per_s: float = 3.0
     step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    two_step_capture: bool = False
     walking: bool = True
     stand_before_walk_s: float = 0.5
     transfer_duration_s: float = 1.0

@@ -52,6 +52,7 @@ class ScenarioConfig:
     robot: str = "active"
     hierarchy: str | None = None  # None: the robot's default preset
     step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    two_step_capture: bool = False  # location mode: controllers.capture.two_step_capture
     walking: bool = True
     step_duration_s: float | None = None
     step_duration_scale: float = 1.0
@@ -95,6 +96,7 @@ class ScenarioConfig:
             else self.step_length_m,
             dcm_gain_per_s=self.dcm_gain_per_s or gait.dcm_gain_per_s,
             step_adjustment=self.step_adjustment,
+            two_step_capture=self.two_step_capture,
             walking=self.walking,
         )
 
