@@ -80,14 +80,16 @@ def two_step_capture(
     region_world: WorldRegion | None,
     second_region_world: WorldRegion | None,
     second_step_free: bool = True,
+    step_duration_s: float | None = None,
 ) -> TwoStepCapture | None:
     """The current swing foot's landing point chosen with the next footprint (module notes).
 
     ``region_world``: the reachable region at the stance foot; ``second_region_world``: the
     region of the next step placed at the origin (its rows then bound u_{i+2} - u_{i+1}); None:
     no bound. ``second_step_free`` False holds u_{i+2} on the plan (Eq. 7 with clipping).
-    None: the plan previews fewer than three steps, or the active-set solve failed (the caller
-    keeps Eq. 7).
+    ``step_duration_s``: T of the current step in Eq. 6 (the timing mode's; None: the plan's);
+    the two steps after it take the plan's T. None: the plan previews fewer than three steps,
+    or the active-set solve failed (the caller keeps Eq. 7).
 
     The equality gives u_{i+2} = c - E u_{i+1} with c = (xi_{0,i+3} - xi_{0,i+1,es} E^2) /
     (1 - E), so the cost is (1 + E^2) ||u_{i+1} - u*||^2 + const, u* = (u_{i+1,nom} +
@@ -99,7 +101,8 @@ def two_step_capture(
     omega, big_t = plan.omega_per_s, plan.step_duration_s
     grow = math.exp(omega * big_t)
     xi = np.asarray(dcm_measured_world, dtype=float)
-    predicted = predict_end_of_step_dcm(xi, plan.footprints_world[0], omega, time_in_step_s, big_t)
+    now_t = big_t if step_duration_s is None else step_duration_s
+    predicted = predict_end_of_step_dcm(xi, plan.footprints_world[0], omega, time_in_step_s, now_t)
     nominal_1, nominal_2 = plan.footprints_world[1], plan.footprints_world[2]
     target = plan.boundary_dcm_world[3]
     c = (target - predicted * grow**2) / (1.0 - grow)
@@ -162,10 +165,30 @@ def adjust_step_two_steps(
     eq7 = adjust_step(plan, xi, t, parameters, landing_side, region_world)
     if not parameters.enabled:
         return eq7
-    capture = two_step_capture(plan, xi, t, region_world, second_region_world)
+    return with_two_step_landing(eq7, plan, xi, t, region_world, second_region_world)
+
+
+def with_two_step_landing(
+    result: StepAdjustmentResult,
+    plan: DcmPlan,
+    dcm_measured_world,
+    time_in_step_s: float,
+    region_world: WorldRegion | None,
+    second_region_world: WorldRegion | None,
+) -> StepAdjustmentResult:
+    """``result`` (Eq. 7's, or the timing QP's) with the two-step capture's landing point for
+    the step time it stands for; unchanged where the two-step capture does not apply."""
+    capture = two_step_capture(
+        plan,
+        dcm_measured_world,
+        time_in_step_s,
+        region_world,
+        second_region_world,
+        step_duration_s=result.step_duration_s,
+    )
     if capture is None:
-        return eq7
+        return result
     landing = capture.landing_world
     return replace(
-        eq7, landing_world=landing, modification_world=landing - eq7.nominal_landing_world
+        result, landing_world=landing, modification_world=landing - result.nominal_landing_world
     )

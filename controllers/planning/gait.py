@@ -30,7 +30,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from dcm_stepping.controllers.capture.two_step_capture import adjust_step_two_steps
+from dcm_stepping.controllers.capture.two_step_capture import (
+    adjust_step_two_steps,
+    with_two_step_landing,
+)
 from dcm_stepping.controllers.planning.dcm_control import (
     PointSupport,
     PolygonSupport,
@@ -386,6 +389,11 @@ class GaitScheduler:
             current_step_duration_s=self._step_duration_s,
             duration_frozen=mode is StepAdjustmentMode.LOCATION_QP,
         )
+        if self.parameters.two_step_capture and mode is StepAdjustmentMode.TIMING:
+            # T from the QP, the landing point chosen with the next step for that T
+            adjustment = with_two_step_landing(
+                adjustment, self._plan, dcm_world, t_step, region, self._second_region_world
+            )
         big_t = adjustment.step_duration_s
         moved = math.dist(adjustment.landing_world, swing.target_world[:2])
         if big_t > t_step and abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:

@@ -61,6 +61,21 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
         help="push force as a fraction of body weight",
     )
     p.add_argument("--duration-s", type=float, metavar="D", help="simulated time in seconds")
+    p.add_argument(
+        "--push-step",
+        type=int,
+        metavar="K",
+        help="the push starts in step K (from the first lift-off)",
+    )
+    p.add_argument(
+        "--push-phase", type=float, metavar="P", help="... at this fraction of the step, in [0, 1)"
+    )
+    p.add_argument(
+        "--two-step-capture",
+        action="store_const",
+        const=True,
+        help="location mode: choose the landing point with the next step (docs/push-map.md)",
+    )
 
 
 def scenario_config_from(args: argparse.Namespace):
@@ -74,6 +89,9 @@ def scenario_config_from(args: argparse.Namespace):
         step_adjustment=args.step_adjustment,
         step_duration_scale=args.step_duration_scale,
         push_force_fraction=args.push_force_fraction,
+        push_step=args.push_step,
+        push_phase=args.push_phase,
+        two_step_capture=args.two_step_capture,
         duration_s=args.duration_s,
     )
 

@@ -83,6 +83,10 @@ class ScenarioConfig:
             )
         if not 0 <= self.push_phase < 1:
             raise ValueError(f"push phase must be in [0, 1), got {self.push_phase}")
+        if isinstance(self.push_step, bool) or not (
+            isinstance(self.push_step, int) and 0 <= self.push_step <= 1000
+        ):
+            raise ValueError(f"push step must be a whole number in [0, 1000], got {self.push_step}")
 
     @property
     def gait_parameters(self) -> GaitParameters:

@@ -50,6 +50,11 @@ STEP_ADJUSTMENT_HINT = (
 VIEW_ONLY = "this page only watches the shared robot: its controls change nothing"
 CHECKBOXES = {
     "walking": ("Walk", "off: finish the step, then stand on both feet"),
+    "two_step_capture": (
+        "Two-step capture",
+        "location mode: the landing point chosen with the next step, so that the DCM returns "
+        "to the plan in two steps instead of Eq. 7's one (beyond the paper)",
+    ),
 }
 
 
