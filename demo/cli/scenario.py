@@ -74,7 +74,7 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
         "--two-step-capture",
         action="store_const",
         const=True,
-        help="location mode: choose the landing point with the next step (docs/push-map.md)",
+        help="location/timing: the landing point chosen with the next step (docs/push-map.md)",
     )
 
 

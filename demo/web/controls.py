@@ -52,8 +52,8 @@ CHECKBOXES = {
     "walking": ("Walk", "off: finish the step, then stand on both feet"),
     "two_step_capture": (
         "Two-step capture",
-        "location mode: the landing point chosen with the next step, so that the DCM returns "
-        "to the plan in two steps instead of Eq. 7's one (beyond the paper)",
+        "location and timing modes: the landing point chosen with the next step, so that the "
+        "DCM returns to the plan in two steps instead of Eq. 7's one (beyond the paper)",
     ),
 }
 
