@@ -198,6 +198,12 @@ def add_parser(sub) -> None:
         metavar="S",
         help="survived = no fall this long after the push ends (%(default)s s)",
     )
+    p.add_argument(
+        "--two-step-capture",
+        action="store_true",
+        help="the location and timing modes choose the landing point with the next step "
+        "(docs/push-map.md)",
+    )
     p.add_argument("--out", type=Path, default=Path("out"), metavar="DIR", help="output folder")
     p.set_defaults(func=run)
 
@@ -262,6 +268,7 @@ def settings_from_args(args: argparse.Namespace) -> SweepSettings:
         push_steps=tuple(args.push_steps),
         force_fraction=args.force_fraction,
         post_push_s=args.post_push_s,
+        two_step_capture=args.two_step_capture,
     )
 
 

@@ -43,6 +43,7 @@ class PushCase:
     push_step: int = 2
     push_duration_s: float = 0.3
     post_push_s: float = 3.0
+    two_step_capture: bool = False  # controllers.capture.two_step_capture
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "step_adjustment", StepAdjustmentMode.parse(self.step_adjustment))
@@ -77,6 +78,7 @@ class PushCase:
             push_duration_s=self.push_duration_s,
             push_step=self.push_step,
             push_phase=float(self.phase),
+            two_step_capture=self.two_step_capture,
         )
 
     def config(self) -> ScenarioConfig:

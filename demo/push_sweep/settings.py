@@ -72,6 +72,7 @@ class SweepSettings:
     force_fraction: float | None = None
     push_duration_s: float = 0.3
     post_push_s: float = 3.0
+    two_step_capture: bool = False  # the location and timing modes choose it (docs/push-map.md)
 
     def __post_init__(self) -> None:
         from dcm_stepping.robots.registry import spec_path
@@ -152,4 +153,5 @@ class SweepSettings:
             push_step=self.push_steps[0] if push_step is None else push_step,
             push_duration_s=self.push_duration_s,
             post_push_s=self.post_push_s,
+            two_step_capture=self.two_step_capture,
         )

@@ -256,6 +256,11 @@ def test_push_timing_and_velocity_change():
     assert push.start_s == pytest.approx(2.725) and push.duration_s == 0.3
     assert push.force_n == pytest.approx(0.1 * 55 * 9.81)
     assert velocity_change_mps(0.1, 0.3) == pytest.approx(0.2943)  # the paper's ~0.29 m/s
+    assert not config.two_step_capture  # the paper's Eq. 7 unless asked
+    two_steps = SweepSettings(two_step_capture=True).case(90.0, 0.45, "timing", 0.1)
+    assert (
+        two_steps.config().two_step_capture and two_steps.config().gait_parameters.two_step_capture
+    )
 
 
 def test_bad_options_say_the_valid_range(capsys):
