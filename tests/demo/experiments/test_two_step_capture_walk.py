@@ -23,3 +23,14 @@ def test_the_two_step_capture_recovers_a_push_that_eq7_does_not():
     two_steps = _pushed(True)
     assert not two_steps.fell, two_steps.fall_reason
     assert two_steps.qp_failures == 0
+
+
+def test_the_scenario_command_line_sets_the_push_moment_and_the_option():
+    from dcm_stepping.demo.cli.main import build_parser
+    from dcm_stepping.demo.cli.scenario import scenario_config_from
+
+    argv = ["scenario", "walk-push", "--push-step", "6", "--push-phase", "0.75"]
+    config = scenario_config_from(build_parser().parse_args([*argv, "--two-step-capture"]))
+    assert (config.push_step, config.push_phase) == (6, 0.75)
+    assert config.gait_parameters.two_step_capture
+    assert not scenario_config_from(build_parser().parse_args(argv)).two_step_capture
