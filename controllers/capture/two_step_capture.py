@@ -13,14 +13,16 @@ step is
 and the footprints are the ones nearest to the plan's that bring it to the plan's xi_{0,i+3}:
 
     min ||u_{i+1} - u_{i+1,nom}||^2 + ||u_{i+2} - u_{i+2,nom}||^2
-    s.t. xi_{0,i+3,es} = xi_{0,i+3}   (soft: a tiny compliance, so that it never fails)
+    s.t. xi_{0,i+3,es} = xi_{0,i+3}
          u_{i+1} in the reachable region at the stance foot u_i
-         u_{i+2} in the reachable region at u_{i+1}, mirrored (the other foot swings)
+         u_{i+2} in the reachable region at u_{i+1}, mirrored (the other foot swings; this
+         bound gives way, at a tiny compliance, where no pair of footprints reaches)
 
 With u_{i+2} held at the plan's footprint the equality is Eq. 7 (the plan's own boundary values
 satisfy Eq. 5 from u_{i+2}): :func:`two_step_capture` with ``second_step_free=False`` and no
-bound active returns Eq. 7's point (tested). Solved exactly by the active-set projection of
-:func:`controllers.qp.active_set.nearest_point` (4 variables, the two regions' rows).
+bound active returns Eq. 7's point (tested). The equality eliminates u_{i+2}; what is left is the
+projection of one point onto the polygon where both steps reach, solved exactly by
+:func:`controllers.qp.active_set.nearest_point` (2 variables, the two regions' rows).
 """
 
 from __future__ import annotations
