@@ -35,6 +35,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dcm_stepping.controllers.capture.two_step_capture import (
+    adjust_step_two_steps,
+    with_two_step_landing,
+)
 from dcm_stepping.controllers.planning.dcm_control import (
     DoubleSupportHull,
     SupportRegion,
@@ -149,6 +153,7 @@ class GaitScheduler:
         self._last_adjustment: StepAdjustmentResult | None = None
         self._step_duration_s = self.parameters.step_duration_s  # T of the current step
         self._region_world: WorldRegion | None = None
+        self._second_region_world: WorldRegion | None = None
         self._heading_rad = 0.0
         self._swing_start_yaw_rad = 0.0  # the heading of the foot that swings next
         self._hull = DoubleSupportHull(self.foot_half_sizes if self.cop_in_foot else None)
@@ -264,6 +269,12 @@ class GaitScheduler:
                 self._plan.footprints_world[0], self._region_heading_rad(), swing_side
             )
         )
+        # the next step's region at the origin: bounds u_{i+2} - u_{i+1} (two-step capture)
+        self._second_region_world = (
+            None
+            if self.region is None
+            else self.region.in_world(np.zeros(2), self._heading_rad, self._stance_side)
+        )
         self.phase, self.phase_start_s = "single_support", t_s
 
     def _finish_step(self, t_s: float, p_feet_world) -> None:
@@ -324,13 +335,22 @@ class GaitScheduler:
             and not self._swing.can_retarget(t_step)
         ):
             adjustment = last  # the swing's freeze: the landing point decided last is executed
+        elif self.parameters.two_step_capture and parameters.mode is StepAdjustmentMode.LOCATION:
+            adjustment = adjust_step_two_steps(
+                plan,
+                dcm_world,
+                t_step,
+                parameters,
+                swing_side,
+                self._region_world,
+                self._second_region_world,
+            )
+            self._retarget_swing(t_step, adjustment)
         else:
             adjustment = adjust_step(
                 plan, dcm_world, t_step, parameters, swing_side, self._region_world
             )
-            moved = math.dist(adjustment.landing_world, self._swing.target_world[:2])
-            if moved > RETARGET_THRESHOLD_M:
-                self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
+            self._retarget_swing(t_step, adjustment)
         self._last_adjustment = adjustment
         desired = plan.desired(t_step)
         swing_start_yaw, stance_yaw, landing_yaw = self._step_yaws_rad
@@ -352,6 +372,12 @@ class GaitScheduler:
             swing_yaw_desired_rad=swing_start_yaw + progress * (landing_yaw - swing_start_yaw),
             plan_yaw_rad=stance_yaw,
         )
+
+    def _retarget_swing(self, t_step: float, adjustment: StepAdjustmentResult) -> None:
+        """The swing re-planned to the adjusted landing point when it moved (Eq. 8)."""
+        moved = math.dist(adjustment.landing_world, self._swing.target_world[:2])
+        if moved > RETARGET_THRESHOLD_M:
+            self._swing = self._swing.retargeted(t_step, adjustment.landing_world)
 
     def _adjust_step_and_timing(
         self, t_step: float, dcm_world, mode: StepAdjustmentMode
@@ -381,6 +407,11 @@ class GaitScheduler:
             current_step_duration_s=self._step_duration_s,
             duration_frozen=mode is StepAdjustmentMode.LOCATION_QP,
         )
+        if self.parameters.two_step_capture and mode is StepAdjustmentMode.TIMING:
+            # T from the QP, the landing point chosen with the next step for that T
+            adjustment = with_two_step_landing(
+                adjustment, self._plan, dcm_world, t_step, region, self._second_region_world
+            )
         big_t = adjustment.step_duration_s
         moved = math.dist(adjustment.landing_world, swing.target_world[:2])
         if big_t > t_step and abs(big_t - swing.step_duration_s) > RETIME_THRESHOLD_S:

@@ -71,6 +71,21 @@ def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
         help=f"turn the plan's heading at R deg/s, left positive, within [{low:g}, {high:g}] "
         "(default 0: straight)",
     )
+    p.add_argument(
+        "--push-step",
+        type=int,
+        metavar="K",
+        help="the push starts in step K (from the first lift-off)",
+    )
+    p.add_argument(
+        "--push-phase", type=float, metavar="P", help="... at this fraction of the step, in [0, 1)"
+    )
+    p.add_argument(
+        "--two-step-capture",
+        action="store_const",
+        const=True,
+        help="location/timing: the landing point chosen with the next step (docs/push-map.md)",
+    )
 
 
 def turn_rate_deg_per_s(value: str) -> float:
@@ -98,6 +113,9 @@ def scenario_config_from(args: argparse.Namespace):
         step_adjustment=args.step_adjustment,
         step_duration_scale=args.step_duration_scale,
         push_force_fraction=args.push_force_fraction,
+        push_step=args.push_step,
+        push_phase=args.push_phase,
+        two_step_capture=args.two_step_capture,
         duration_s=args.duration_s,
         turn_rate_deg_per_s=args.turn_rate_deg_per_s,
     )

@@ -52,6 +52,7 @@ class ScenarioConfig:
     robot: str = "active"
     hierarchy: str | None = None  # None: the robot's default preset
     step_adjustment: StepAdjustmentMode = StepAdjustmentMode.LOCATION
+    two_step_capture: bool = False  # location mode: controllers.capture.two_step_capture
     walking: bool = True
     step_duration_s: float | None = None
     step_duration_scale: float = 1.0
@@ -88,6 +89,10 @@ class ScenarioConfig:
             raise ValueError(
                 f"turn rate must be in [{low:g}, {high:g}] {unit}, got {self.turn_rate_deg_per_s}"
             )
+        if isinstance(self.push_step, bool) or not (
+            isinstance(self.push_step, int) and 0 <= self.push_step <= 1000
+        ):
+            raise ValueError(f"push step must be a whole number in [0, 1000], got {self.push_step}")
 
     @property
     def gait_parameters(self) -> GaitParameters:
@@ -102,6 +107,7 @@ class ScenarioConfig:
             turn_rate_deg_per_s=self.turn_rate_deg_per_s,
             dcm_gain_per_s=self.dcm_gain_per_s or gait.dcm_gain_per_s,
             step_adjustment=self.step_adjustment,
+            two_step_capture=self.two_step_capture,
             walking=self.walking,
         )
 
