@@ -3,25 +3,18 @@
 Phases:
 - ``stand``: double support; the desired DCM moves smoothly to (or rests at) the middle of the
   feet.
-- ``transfer``: double support before the first lift-off. The paper does not say how the DCM
-  gets onto the first stance foot; here the desired DCM follows a quintic from where it is to the
-  first step's planned initial DCM xi_{0,0}, arriving with the plan's own velocity and
-  acceleration (w0 (xi_{0,0} - u_0) and w0^2 (xi_{0,0} - u_0)), so the reference is smooth
-  through lift-off. The CoP is free in the hull of both feet during it.
+- ``transfer``: double support before the first lift-off (the paper does not say how the DCM
+  gets onto the first stance foot): a quintic to the first step's xi_{0,0}, arriving with the
+  plan's own velocity and acceleration; the CoP is free in the hull of both feet.
 - ``single_support``: step i. At its start the DCM boundary values are replanned (Eq. 4-5) from
-  the stance foot's measured position and the next nominal footprints; the swing trajectory is
-  planned from the swing foot's measured position. Every tick the measured DCM gives the
-  adjusted landing point (Eq. 6-8), which the swing trajectory reaches smoothly; in the
-  ``timing`` mode the step time T as well (:mod:`controllers.planning.step_timing`), and the swing
-  trajectory is re-solved to the new end time. When T is up the support switches, wherever the
-  swing foot is (as in the paper). The landing point is bounded by the region the swing leg
-  reaches, placed at the stance foot in the robot's heading at the step's start. In the last
-  part of the swing (the swing's freeze) the timing mode's landing point and T are frozen: the
-  step ends when the recorded T says.
+  the measured stance foot and the next nominal footprints, the swing from the measured swing
+  foot. Every tick the measured DCM gives the adjusted landing point (Eq. 6-8), inside the
+  region the swing leg reaches, and in the ``timing`` mode the step time T
+  (:mod:`controllers.planning.step_timing`); the swing is re-solved to both, until its freeze.
+  When T is up the support switches, wherever the swing foot is (as in the paper).
 
 Turning (`GaitParameters.turn_rate_deg_per_s`): the plan's heading turns by rate x T every
-step (controllers.planning.footsteps); the stance footprint, the swing foot's landing and the
-base follow it: the base's and the swing foot's desired yaw go linearly over the step from their
+step; the base's and the swing foot's desired yaw go linearly over the step from their
 footprints' headings at its start to those at its end.
 
 Parameter changes (`GaitParameters`): timing and geometry at the next step start, the DCM gain
@@ -31,7 +24,7 @@ and step adjustment at once (the next tick).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
@@ -48,6 +41,7 @@ from dcm_stepping.controllers.planning.dcm_move import DcmMove
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
 from dcm_stepping.controllers.planning.footsteps import CentreLinePoint, GaitPattern, other_side
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
+from dcm_stepping.controllers.planning.gait_reference import GaitReference
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion, WorldRegion
 from dcm_stepping.controllers.planning.step_adjustment import (
     StepAdjustmentMode,
@@ -57,7 +51,7 @@ from dcm_stepping.controllers.planning.step_adjustment import (
     adjust_step_and_timing,
 )
 from dcm_stepping.controllers.planning.step_timing import StepTimingQP
-from dcm_stepping.controllers.planning.swing import SwingParameters, SwingState, SwingTrajectory
+from dcm_stepping.controllers.planning.swing import SwingParameters, SwingTrajectory
 
 RETARGET_THRESHOLD_M = 5e-4
 RETIME_THRESHOLD_S = 1e-3  # the timing mode re-solves the swing when T moved by more
@@ -68,28 +62,6 @@ TOUCHDOWN_HEIGHT_M = 0.002
 TOUCHDOWN_EARLIEST_FRACTION = 0.5
 TOUCHDOWN_LATEST_FRACTION = 1.5
 FIRST_STANCE_SIDE = "left"
-
-
-# a per-tick record: not frozen (a frozen dataclass's __init__ costs 3x)
-@dataclass(eq=False)
-class GaitReference:
-    """What the gait asks of the whole-body controller at one tick, and why (world frame)."""
-
-    phase: str
-    step_index: int  # steps completed so far
-    time_in_phase_s: float
-    stance_sides: tuple[str, ...]
-    dcm_desired_world: np.ndarray  # (2,)
-    dcm_desired_velocity_world: np.ndarray  # (2,)
-    support: SupportRegion
-    swing_side: str | None = None
-    swing: SwingState | None = None
-    footprints_world: np.ndarray | None = None  # the previewed footprints u_0..u_n of this step
-    adjustment: StepAdjustmentResult | None = None
-    region: WorldRegion | None = None  # where the swing foot may land (single support)
-    base_yaw_desired_rad: float = 0.0  # the heading the base follows (from world x)
-    swing_yaw_desired_rad: float | None = None  # the swing foot's (single support)
-    plan_yaw_rad: float = 0.0  # the heading of the stance footprint (the plan's, this step)
 
 
 class GaitScheduler:
@@ -185,8 +157,7 @@ class GaitScheduler:
         return self._double_support_reference(t_s, p_feet_world)
 
     def _step_end_s(self, t_s: float, p_feet_world) -> float | None:
-        """When the current step ended, if it has by `t_s`: when T is up ("clock", the paper),
-        or when the swing sole came down ("touchdown"; an experiment on Fig. 5a, README)."""
+        """When the step ended, if it has: T up ("clock", the paper) or the sole down."""
         big_t, t_step = self._step_duration_s, t_s - self.phase_start_s
         if self.support_switch == "clock":
             return self.phase_start_s + big_t if t_step >= big_t - 1e-9 else None
@@ -383,8 +354,7 @@ class GaitScheduler:
         self, t_step: float, dcm_world, mode: StepAdjustmentMode
     ) -> StepAdjustmentResult:
         """The timing and location-qp modes: landing point (and T) from the QP, the swing
-        re-solved to both; in the swing's freeze, the last decision stands (it is what the foot
-        executes)."""
+        re-solved to both; in the swing's freeze, the last decision stands."""
         swing = self._swing
         last = self._last_adjustment
         frozen = not swing.can_retarget(t_step)
@@ -422,8 +392,7 @@ class GaitScheduler:
         return adjustment
 
     def _step_adjustment_parameters(self) -> StepAdjustmentParameters:
-        """The mode and region of step adjustment as they are now (either may change at any
-        tick), built again only when one did."""
+        """The mode and region of step adjustment now, built again only when one changed."""
         mode, region = self.parameters.step_adjustment, self.region
         cached = self._adjustment_parameters
         if cached is None or cached.mode is not mode or cached.region is not region:
