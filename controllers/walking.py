@@ -244,7 +244,7 @@ class WalkingController:
             stance_sides=gait.stance_sides,
             cop_desired_world=cop.cop_desired_world,
             com_height_m=self.spec.com_height_m,
-            omega_rad_s=self.omega,
+            omega=self.omega,
             posture_joint_positions_rad=self.posture,
             p_swing_world=None if swing is None else swing.position_world,
             v_swing_world=None if swing is None else swing.velocity_world,

@@ -45,7 +45,7 @@ refs = TaskReferences(
     stance_sides=("left", "right"),
     cop_desired_world=cop_desired,
     com_height_m=models.spec.com_height_m,
-    omega_rad_s=natural_frequency(models.spec.com_height_m),
+    omega=natural_frequency(models.spec.com_height_m),
     posture_joint_positions_rad=np.asarray(models.spec.nominal_joint_positions_rad),
 )
 

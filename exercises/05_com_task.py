@@ -10,7 +10,7 @@ Arguments (only these attributes are used; world frame, x forward, y left, z up)
     terms.p_com_world        CoM position, m, shape (3,)
     terms.v_com_world        CoM velocity, m/s, shape (3,)
     refs.cop_desired_world   u_des of Eq. 13, m, shape (2,)
-    refs.omega_rad_s         w0, 1/s
+    refs.omega         w0, 1/s
     refs.com_height_m        z_d, m
     gains.com_height_kp      Kp, 1/s^2;   gains.com_height_kd   Kd, 1/s
 Returns:

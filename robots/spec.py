@@ -96,11 +96,11 @@ class SwingDefaults:
 @dataclass(frozen=True)
 class StepTimingSpec:
     """The step timing QP's weights for this robot (controllers.planning.step_timing: landing
-    point and DCM offset and its slack in 1/m^2, tau dimensionless) and the bounds of its step
+    point and DCM offset and its slack in 1/m^2, sigma dimensionless) and the bounds of its step
     time (s); None: the QP's default."""
 
     landing_per_m2: float | None = None
-    tau: float | None = None
+    step_time: float | None = None
     dcm_offset_per_m2: float | None = None
     dcm_offset_slack_per_m2: float | None = None
     min_duration_s: float | None = None

@@ -15,7 +15,7 @@ class SpecWarning(UserWarning):
 
 
 # fields renamed since the format was published: old name -> new name (an error names the new)
-RENAMED_FIELDS: dict[str, str] = {}
+RENAMED_FIELDS: dict[str, str] = {"tau": "step_time"}  # [step_timing]
 
 
 class SpecTable:

@@ -80,7 +80,7 @@ def capture_region(
     half = np.asarray(foot_half_sizes_m, dtype=float)
     if half.shape != (2,) or not np.all(half >= 0.0):
         raise ValueError(f"foot half sizes must be two numbers >= 0 m, got {foot_half_sizes_m}")
-    omega, big_t = plan.omega_per_s, plan.step_duration_s
+    omega, big_t = plan.omega, plan.step_duration_s
     durations = (big_t, big_t) if step_durations_s is None else tuple(map(float, step_durations_s))
     if not (0.0 < durations[0] <= durations[1]):
         raise ValueError(f"step durations must satisfy 0 < T_low <= T_high, got {durations}")

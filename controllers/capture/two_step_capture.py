@@ -100,7 +100,7 @@ def two_step_capture(
     """
     if plan.n_steps < 3:
         return None
-    omega, big_t = plan.omega_per_s, plan.step_duration_s
+    omega, big_t = plan.omega, plan.step_duration_s
     grow = math.exp(omega * big_t)
     xi = np.asarray(dcm_measured_world, dtype=float)
     now_t = big_t if step_duration_s is None else step_duration_s

@@ -56,7 +56,7 @@ class EquationPattern:
         # K^T = Q R (K^T is F-ordered: no copy). The rows at unit norm would have the same Q
         # and R's columns over the row norms: the pivot test is |R_ii| against PIVOT_TOL
         # times the norm of row i, and x0 = Q_1 R^-T e is the same point.
-        qr, tau, _, info = lapack.dgeqrf(K.T, overwrite_a=1)
+        qr, householder, _, info = lapack.dgeqrf(K.T, overwrite_a=1)
         # (count_nonzero: numpy's reductions (all, any, max) cost several times more here)
         if info != 0 or np.count_nonzero(np.abs(qr.diagonal()) > PIVOT_TOL * norms) < m0:
             return None
@@ -65,7 +65,7 @@ class EquationPattern:
             return None
         full = np.empty((n_sub, n_sub), order="F")
         full[:, :m0] = qr
-        q = lapack.dorgqr(full, tau, overwrite_a=1)[0]
+        q = lapack.dorgqr(full, householder, overwrite_a=1)[0]
         k = self.prefix
         if k == self.n:
             return NullSpaceStart(x=q[:, :m0].dot(y), Z=q[:, m0:])

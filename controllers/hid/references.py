@@ -39,13 +39,13 @@ class TaskReferences:
 
     stance_sides: feet in contact (one or two of 'left', 'right'); a foot not listed swings.
     cop_desired_world: the desired CoP u_des of Eq. 13 (already projected if the caller wants).
-    omega_rad_s: natural frequency w0 of the LIPM (Eq. 1).
+    omega: natural frequency w0 of the LIPM (Eq. 1).
     """
 
     stance_sides: tuple[str, ...]
     cop_desired_world: np.ndarray  # (2,)
     com_height_m: float
-    omega_rad_s: float
+    omega: float
     posture_joint_positions_rad: np.ndarray  # (n_joints,)
     p_swing_world: np.ndarray | None = None  # (3,) desired swing sole position
     v_swing_world: np.ndarray | None = None

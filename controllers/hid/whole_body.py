@@ -195,11 +195,13 @@ def rolling_ball_contact(p_sole, rotation_world_sole, radius_m, jac, twist, drif
     constraint (module notes). Returns p_c."""
     to_center = rotation_world_sole @ (radius_m * E_Z)
     to_contact = to_center - radius_m * E_Z  # sole frame -> p_c
-    omega, alpha0 = twist[3:], drift[3:]
+    w_angular, alpha0 = twist[3:], drift[3:]
     jac[:3] -= pin.skew(to_contact) @ jac[3:]
-    twist[:3] += np.cross(omega, to_contact)
+    twist[:3] += np.cross(w_angular, to_contact)
     center_drift = (
-        drift[:3] + np.cross(alpha0, to_center) + np.cross(omega, np.cross(omega, to_center))
+        drift[:3]
+        + np.cross(alpha0, to_center)
+        + np.cross(w_angular, np.cross(w_angular, to_center))
     )
     drift[:3] = center_drift - radius_m * np.cross(alpha0, E_Z)
     return p_sole + to_contact

@@ -214,7 +214,7 @@ def run_closed_loop(
         parameters=config.gait_parameters(),
         n_preview_steps=config.n_preview_steps,
         region=config.step_adjustment.region,
-        swing_freeze_fraction=config.swing.min_replan_fraction,
+        swing_freeze_fraction=config.swing.freeze_fraction,
     )
     feet = {"left": np.array([0.0, half_width, 0.0]), "right": np.array([0.0, -half_width, 0.0])}
     gait.reset(0.0, feet)

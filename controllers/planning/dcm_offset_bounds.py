@@ -6,12 +6,12 @@ gaits whose step length l, step width W and step time T lie within their bounds.
 b at touch-down, a step d of time T leaves b' = b e^(w T) - d; the periodic gait (b' = b
 forwards, b' = -b sideways, where the width alternates) has
 
-    forward:  b_x = l / (tau - 1)          inward:  b_in = W / (1 + tau),   tau = e^(w T)
+    forward:  b_x = l / (sigma - 1)          inward:  b_in = W / (1 + sigma),   sigma = e^(w T)
 
-so over l in [l_min, l_max], W in [W_min, W_max] and tau in [tau_min, tau_max]:
+so over l in [l_min, l_max], W in [W_min, W_max] and sigma in [sigma_min, sigma_max]:
 
-    l_min / (tau_max - 1) <= b_x <= l_max / (tau_min - 1)
-    W_min / (1 + tau_max) <= b_in <= W_max / (1 + tau_min)
+    l_min / (sigma_max - 1) <= b_x <= l_max / (sigma_min - 1)
+    W_min / (1 + sigma_max) <= b_in <= W_max / (1 + sigma_min)
 
 in the stance foot's heading frame, "inward" pointing from the landing foot back to the stance
 side, where the next step goes. l and W span the reachable region of the next step (the same
@@ -49,20 +49,20 @@ class DcmOffsetBounds:
 
 def viable_dcm_offset_bounds(
     region: WorldRegion,
-    tau_min: float,
-    tau_max: float,
+    sigma_min: float,
+    sigma_max: float,
     nominal_offset_world: np.ndarray | None = None,
 ) -> DcmOffsetBounds:
     """T-RO 2020's Eq. 7 and 9 (module notes) over the steps of ``region`` (relative to the
-    stance foot) and the step times e^(w T) in [tau_min, tau_max]; widened to contain
+    stance foot) and the step times e^(w T) in [sigma_min, sigma_max]; widened to contain
     ``nominal_offset_world`` when given."""
-    if not (1.0 < tau_min <= tau_max):
-        raise ValueError(f"need 1 < tau_min <= tau_max, got [{tau_min}, {tau_max}]")
+    if not (1.0 < sigma_min <= sigma_max):
+        raise ValueError(f"need 1 < sigma_min <= sigma_max, got [{sigma_min}, {sigma_max}]")
     steps = region.region.vertices_m  # (forward, outward) relative to the stance foot
     l_min, l_max = float(steps[:, 0].min()), float(steps[:, 0].max())
     w_min, w_max = float(steps[:, 1].min()), float(steps[:, 1].max())
-    forward = (l_min / (tau_max - 1.0), l_max / (tau_min - 1.0))
-    inward = (w_min / (1.0 + tau_max), w_max / (1.0 + tau_min))
+    forward = (l_min / (sigma_max - 1.0), l_max / (sigma_min - 1.0))
+    inward = (w_min / (1.0 + sigma_max), w_max / (1.0 + sigma_min))
     lower = np.array([forward[0], -inward[1]])
     upper = np.array([forward[1], -inward[0]])
     bounds = DcmOffsetBounds(region.basis, lower, upper)

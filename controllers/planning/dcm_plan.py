@@ -53,7 +53,7 @@ class DcmPlan:
     footprints_world: np.ndarray
     boundary_dcm_world: np.ndarray
     step_duration_s: float
-    omega_per_s: float
+    omega: float
 
     @property
     def n_steps(self) -> int:
@@ -82,10 +82,10 @@ class DcmPlan:
         (a late support switch) the same solution is extrapolated, still on footprint u_k.
         """
         rel = self._boundary_from_footprint[step]
-        grow = math.exp(self.omega_per_s * t_s)
+        grow = math.exp(self.omega * t_s)
         return DcmReference(
             dcm_world=rel * grow + self.footprints_world[step],
-            dcm_velocity_world=rel * (self.omega_per_s * grow),
+            dcm_velocity_world=rel * (self.omega * grow),
         )
 
     def sample(self, t_s) -> np.ndarray:
@@ -95,9 +95,9 @@ class DcmPlan:
         """
         t = np.asarray(t_s, dtype=float)
         step = np.clip(np.floor(t / self.step_duration_s).astype(int), 0, self.n_steps)
-        tau = np.where(step < self.n_steps, t - step * self.step_duration_s, 0.0)
+        t_in_step = np.where(step < self.n_steps, t - step * self.step_duration_s, 0.0)
         rel = self.boundary_dcm_world[step] - self.footprints_world[step]
-        return rel * np.exp(self.omega_per_s * tau)[:, None] + self.footprints_world[step]
+        return rel * np.exp(self.omega * t_in_step)[:, None] + self.footprints_world[step]
 
 
 def dcm_boundary_values(footprints_world: np.ndarray, step_duration_s: float, omega: float):
@@ -138,16 +138,16 @@ class DcmPlanner:
     """Plans the DCM from a footstep plan at every step start, previewing ``n_preview_steps``."""
 
     step_duration_s: float
-    omega_per_s: float
+    omega: float
     n_preview_steps: int = 3
 
     def __post_init__(self) -> None:
         check_step_duration(self.step_duration_s)
-        check_omega(self.omega_per_s)
+        check_omega(self.omega)
         if self.n_preview_steps < 1:
             raise ValueError(f"n_preview_steps must be >= 1, got {self.n_preview_steps}")
 
     def plan(self, footsteps: FootstepPlan, step_index: int) -> DcmPlan:
         """The DCM plan of step ``step_index`` from its next n + 1 footprints. Eq. 4-5."""
         window = footsteps.window(step_index, self.n_preview_steps + 1)
-        return plan_dcm(window, self.step_duration_s, self.omega_per_s)
+        return plan_dcm(window, self.step_duration_s, self.omega)

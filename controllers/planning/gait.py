@@ -69,7 +69,7 @@ class GaitScheduler:
 
     def __init__(
         self,
-        omega_per_s: float,
+        omega: float,
         foot_half_length_m: float,
         foot_half_width_m: float,
         cop_in_foot: bool,
@@ -77,13 +77,13 @@ class GaitScheduler:
         n_preview_steps: int = 5,
         region: ReachableRegion | None = None,
         swing_landing_speed_m_s: float = 0.0,
-        swing_freeze_fraction: float = SwingParameters.min_replan_fraction,
+        swing_freeze_fraction: float = SwingParameters.freeze_fraction,
         timing_qp: StepTimingQP | None = None,
         support_switch: str = "clock",
     ) -> None:
         if n_preview_steps < 2:
             raise ValueError(f"n_preview_steps must be >= 2, got {n_preview_steps}")
-        self.omega = omega_per_s
+        self.omega = omega
         self.foot_half_sizes = (foot_half_length_m, foot_half_width_m)
         self.cop_in_foot = cop_in_foot
         self.parameters = parameters if parameters is not None else GaitParameters()
@@ -97,7 +97,7 @@ class GaitScheduler:
         self.timing_qp = timing_qp if timing_qp is not None else StepTimingQP()
         self._adjustment_parameters: StepAdjustmentParameters | None = None
         self._swing_parameters = SwingParameters(  # validates; the apex comes per step
-            landing_speed_m_s=swing_landing_speed_m_s, min_replan_fraction=swing_freeze_fraction
+            landing_speed_m_s=swing_landing_speed_m_s, freeze_fraction=swing_freeze_fraction
         )
 
     @property

@@ -171,7 +171,7 @@ def adjust_step(
     if plan.n_steps < 1:
         raise ValueError("step adjustment needs a plan with at least one previewed step (n >= 1)")
     xi = np.asarray(dcm_measured_world, dtype=float)
-    omega, big_t = plan.omega_per_s, plan.step_duration_s
+    omega, big_t = plan.omega, plan.step_duration_s
     stance, nominal = plan.footprints_world[0], plan.footprints_world[1]
     predicted = predict_end_of_step_dcm(xi, stance, omega, time_in_step_s, big_t)  # Eq. 6
     if plan.n_steps >= 2:
@@ -211,7 +211,7 @@ def adjust_step_and_timing(
         stance_world=plan.footprints_world[0],
         nominal_landing_world=plan.footprints_world[1],
         next_boundary_dcm_world=plan.boundary_dcm_world[2] if plan.n_steps >= 2 else None,
-        omega_per_s=plan.omega_per_s,
+        omega=plan.omega,
         time_in_step_s=time_in_step_s,
         nominal_duration_s=plan.step_duration_s,
         next_duration_s=next_step_duration_s or plan.step_duration_s,

@@ -3,27 +3,27 @@
 Beyond the paper, which adapts only the landing point (Eq. 6-8): the formulation of its authors'
 later work, Khadiv, Herzog, Moosavian, Righetti, "Walking control based on step timing
 adaptation", IEEE T-RO 36(3), 2020 (Sec. IV, the QP of their Eq. 22). At time t in the step,
-with tau = e^(w0 T) and the stance footprint u_0 as the CoP, Eq. 3 run to the end of the step
-gives the DCM there, linear in tau:
+with sigma = e^(w0 T) and the stance footprint u_0 as the CoP, Eq. 3 run to the end of the step
+gives the DCM there, linear in sigma:
 
-    xi_T = (xi_mea - u_0) e^(-w0 t) tau + u_0
+    xi_T = (xi_mea - u_0) e^(-w0 t) sigma + u_0
 
-Decision variables z = (u_T, tau, b, psi): the landing point, tau, the DCM offset b = xi_T - u_T
+Decision variables z = (u_T, sigma, b, psi): the landing point, sigma, the DCM offset b = xi_T - u_T
 at touch-down and its slack psi. The definition of b is the QP's one equality,
 
-    u_T + b - (xi_mea - u_0) e^(-w0 t) tau = u_0
+    u_T + b - (xi_mea - u_0) e^(-w0 t) sigma = u_0
 
-whose row is read from :func:`end_of_step_dcm` itself (xi_T is affine in tau: its slope and its
-value at tau = 0), so that the function the step-timing exercise replaces is the one the
+whose row is read from :func:`end_of_step_dcm` itself (xi_T is affine in sigma: its slope and its
+value at sigma = 0), so that the function the step-timing exercise replaces is the one the
 QP's equality comes from.
 
 and the cost is
 
-    alpha_u ||u_T - u_nom||^2 + alpha_tau (tau - tau_nom)^2 + alpha_b ||b - b_nom(u_T)||^2
+    alpha_u ||u_T - u_nom||^2 + alpha_sigma (sigma - sigma_nom)^2 + alpha_b ||b - b_nom(u_T)||^2
         + alpha_psi ||psi||^2
 
 with hard bounds: u_T in the reachable region (:mod:`controllers.planning.reachable_region`),
-e^(w0 T_min') <= tau <= e^(w0 T_max), and soft ones on b, T-RO's viable offsets
+e^(w0 T_min') <= sigma <= e^(w0 T_max), and soft ones on b, T-RO's viable offsets
 (:mod:`controllers.planning.dcm_offset_bounds`): b_min <= R^T b + psi <= b_max in the stance
 foot's heading frame R, so that b leaves them only by paying alpha_psi ||psi||^2. The step time:
 T_min' = max(T_min, min(t + min_remaining_s, T_now)), T_now the step time decided so far: the
@@ -42,7 +42,7 @@ end on the plan's boundary value xi_{0,i+2} (Eq. 5 with the adapted landing poin
     b_nom(u_T) = (xi_{0,i+2} - u_T) e^(-w0 T_1)
 
 With it the paper's step adjustment is this QP's solution whenever no bound is active and
-alpha_u = 0: tau = tau_nom, and u_T is Eq. 7's footprint (tested). The step time would then move
+alpha_u = 0: sigma = sigma_nom, and u_T is Eq. 7's footprint (tested). The step time would then move
 only when a bound binds. alpha_u > 0 (as in T-RO 2020) makes a large step cost something, so
 that a push is answered by a somewhat smaller step and a shorter (or longer) one together. With
 ``duration_frozen`` T stays as decided (the ``location-qp`` mode): the same landing cost with no
@@ -68,27 +68,32 @@ from dcm_stepping.controllers.planning.dcm_offset_bounds import (
 )
 from dcm_stepping.controllers.planning.reachable_region import WorldRegion
 
-N_Z = 7  # u_T (2), tau, b (2), psi (2)
+N_Z = 7  # u_T (2), sigma, b (2), psi (2)
 
 
 @dataclass(frozen=True)
 class StepTimingWeights:
-    """The cost's weights: landing point (1/m^2), tau (dimensionless), DCM offset and its slack
-    (1/m^2). Defaults: reactive_planners' Bolt demos (module notes)."""
+    """The cost's weights: landing point (1/m^2), step time (on sigma = e^(w0 T),
+    dimensionless), DCM offset and its slack (1/m^2).
+    Defaults: reactive_planners' Bolt demos (module notes)."""
 
     landing_per_m2: float = 1.0
-    tau: float = 5.0
+    step_time: float = 5.0
     dcm_offset_per_m2: float = 1000.0
     dcm_offset_slack_per_m2: float = 1e5
 
     def __post_init__(self) -> None:
-        for name in ("landing_per_m2", "tau", "dcm_offset_per_m2", "dcm_offset_slack_per_m2"):
+        for name in ("landing_per_m2", "step_time", "dcm_offset_per_m2", "dcm_offset_slack_per_m2"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value}")
-        if self.tau == 0.0 or self.dcm_offset_per_m2 == 0.0 or self.dcm_offset_slack_per_m2 == 0:
+        if (
+            self.step_time == 0.0
+            or self.dcm_offset_per_m2 == 0.0
+            or self.dcm_offset_slack_per_m2 == 0
+        ):
             raise ValueError(
-                "the tau, DCM offset and slack weights must be > 0 (the QP needs all three)"
+                "the step time, DCM offset and slack weights must be > 0 (the QP needs all three)"
             )
 
 
@@ -140,7 +145,7 @@ class StepTimingProblem:
     stance_world: np.ndarray  # u_0, the CoP of the rest of the step
     nominal_landing_world: np.ndarray  # u_nom = u_1 of the plan
     next_boundary_dcm_world: np.ndarray | None  # xi_{0,i+2}; None with one previewed step
-    omega_per_s: float
+    omega: float
     time_in_step_s: float  # t
     nominal_duration_s: float  # T of this step in the plan
     next_duration_s: float  # T_1 of the next step
@@ -155,7 +160,7 @@ class StepTimingResult:
 
     landing_world: np.ndarray
     step_duration_s: float
-    tau: float
+    sigma: float
     dcm_offset_world: np.ndarray  # b
     predicted_end_dcm_world: np.ndarray  # xi_T for the adapted T
     duration_bounds_s: tuple[float, float]
@@ -165,16 +170,18 @@ class StepTimingResult:
     dcm_offset_slack_m: np.ndarray  # (forward, outward): how far b lies outside them
 
 
-def end_of_step_dcm(problem: StepTimingProblem, tau: float) -> np.ndarray:
-    """xi_T = (xi_mea - u_0) e^(-w0 t) tau + u_0: Eq. 3 to the end of a step of e^(w0 T) = tau."""
-    decay = math.exp(-problem.omega_per_s * problem.time_in_step_s)
-    return (problem.dcm_measured_world - problem.stance_world) * decay * tau + problem.stance_world
+def end_of_step_dcm(problem: StepTimingProblem, sigma: float) -> np.ndarray:
+    """xi_T = (xi_mea - u_0) e^(-w0 t) sigma + u_0: Eq. 3 at the step's end, sigma = e^(w0 T)."""
+    decay = math.exp(-problem.omega * problem.time_in_step_s)
+    return (
+        problem.dcm_measured_world - problem.stance_world
+    ) * decay * sigma + problem.stance_world
 
 
 def end_of_step_dcm_affine_in_tau(problem: StepTimingProblem) -> tuple[np.ndarray, np.ndarray]:
-    """(k, xi_c) of xi_T = k tau + xi_c, read from :func:`end_of_step_dcm` at tau = 1 and 2
-    (world frame, m; tau >= 1 is where it is defined): the coefficients of the QP's equality
-    u_T + b - k tau = xi_c. From Eq. 3, k = (xi_mea - u_0) e^(-w0 t) and xi_c = u_0."""
+    """(k, xi_c) of xi_T = k sigma + xi_c, read from :func:`end_of_step_dcm` at sigma = 1 and 2
+    (world frame, m; sigma >= 1 is where it is defined): the coefficients of the QP's equality
+    u_T + b - k sigma = xi_c. From Eq. 3, k = (xi_mea - u_0) e^(-w0 t) and xi_c = u_0."""
     at_one = end_of_step_dcm(problem, 1.0)
     k = end_of_step_dcm(problem, 2.0) - at_one
     return k, at_one - k
@@ -183,27 +190,27 @@ def end_of_step_dcm_affine_in_tau(problem: StepTimingProblem) -> tuple[np.ndarra
 def cost_residuals(
     problem: StepTimingProblem, weights: StepTimingWeights
 ) -> tuple[np.ndarray, np.ndarray]:
-    """E and f of the cost ||E z - f||^2 (module notes), z = (u_T, tau, b)."""
-    w = problem.omega_per_s
+    """E and f of the cost ||E z - f||^2 (module notes), z = (u_T, sigma, b)."""
+    w = problem.omega
     c = 0.0 if problem.next_boundary_dcm_world is None else math.exp(-w * problem.next_duration_s)
     xi_next = (
         np.zeros(2) if problem.next_boundary_dcm_world is None else problem.next_boundary_dcm_world
     )
-    tau_nom = math.exp(w * problem.nominal_duration_s)
+    sigma_nom = math.exp(w * problem.nominal_duration_s)
     su, st, sb, ss = (
         math.sqrt(weights.landing_per_m2),
-        math.sqrt(weights.tau),
+        math.sqrt(weights.step_time),
         math.sqrt(weights.dcm_offset_per_m2),
         math.sqrt(weights.dcm_offset_slack_per_m2),
     )
     E = np.zeros((7, N_Z))
     E[0:2, 0:2] = su * np.eye(2)  # alpha_u (u_T - u_nom)
-    E[2, 2] = st  # alpha_tau (tau - tau_nom)
+    E[2, 2] = st  # alpha_sigma (sigma - sigma_nom)
     E[3:5, 0:2] = sb * c * np.eye(2)  # alpha_b (b + c u_T - c xi_{0,i+2})
     E[3:5, 3:5] = sb * np.eye(2)
     E[5:7, 5:7] = ss * np.eye(2)  # alpha_psi psi
     f = np.concatenate(
-        (su * problem.nominal_landing_world, [st * tau_nom], sb * c * xi_next, np.zeros(2))
+        (su * problem.nominal_landing_world, [st * sigma_nom], sb * c * xi_next, np.zeros(2))
     )
     return E, f
 
@@ -222,7 +229,7 @@ def duration_bounds_s(problem: StepTimingProblem, limits: StepTimingLimits) -> t
 
 def dcm_offset_bounds(problem: StepTimingProblem, limits: StepTimingLimits) -> DcmOffsetBounds:
     """T-RO's viable offsets over the region and T's bounds, containing the plan's own b."""
-    w = problem.omega_per_s
+    w = problem.omega
     t_min, t_max = limits.nominal_bounds_s(problem.nominal_duration_s)
     b_nom = None
     if problem.next_boundary_dcm_world is not None:
@@ -236,9 +243,9 @@ def constraints(
     limits: StepTimingLimits,
     b_bounds: DcmOffsetBounds | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[float, float]]:
-    """C, lower, upper of lower <= C z <= upper: the equality of b, tau's bounds, b's soft
+    """C, lower, upper of lower <= C z <= upper: the equality of b, sigma's bounds, b's soft
     bounds (``b_bounds``, computed if None), the region."""
-    w = problem.omega_per_s
+    w = problem.omega
     k, xi_c = end_of_step_dcm_affine_in_tau(problem)
     t_low, t_high = duration_bounds_s(problem, limits)
     if b_bounds is None:
@@ -246,10 +253,10 @@ def constraints(
     region = problem.region
     n_region = len(region.offsets_world_m)
     C = np.zeros((5 + n_region, N_Z))
-    C[:2, :2] = np.eye(2)  # u_T + b - k tau = xi_c (= u_0)
+    C[:2, :2] = np.eye(2)  # u_T + b - k sigma = xi_c (= u_0)
     C[:2, 2] = -k
     C[:2, 3:5] = np.eye(2)
-    C[2, 2] = 1.0  # tau_min <= tau <= tau_max
+    C[2, 2] = 1.0  # sigma_min <= sigma <= sigma_max
     C[3:5, 3:5] = b_bounds.basis.T  # b_min <= R^T b + psi <= b_max
     C[3:5, 5:7] = np.eye(2)
     C[5:, :2] = region.normals_world  # N u_T <= offsets
@@ -324,7 +331,7 @@ class StepTimingQP:
             None if boundary is None else boundary.tobytes(),
             problem.nominal_duration_s,
             problem.next_duration_s,
-            problem.omega_per_s,
+            problem.omega,
             self.weights,
         )
         if key != self._cost_key:
@@ -336,14 +343,14 @@ class StepTimingQP:
     def _on_bounds(self, problem, z, t_bounds, b_bounds, status) -> StepTimingResult:
         """The QP's z put exactly on its hard bounds, b from the equality; its slack is how far
         b then lies outside its soft bounds."""
-        w = problem.omega_per_s
-        tau = min(max(float(z[2]), math.exp(w * t_bounds[0])), math.exp(w * t_bounds[1]))
+        w = problem.omega
+        sigma = min(max(float(z[2]), math.exp(w * t_bounds[0])), math.exp(w * t_bounds[1]))
         landing = problem.region.nearest(z[:2])
-        end_dcm = end_of_step_dcm(problem, tau)
+        end_dcm = end_of_step_dcm(problem, sigma)
         return StepTimingResult(
             landing_world=landing,
-            step_duration_s=math.log(tau) / w,
-            tau=tau,
+            step_duration_s=math.log(sigma) / w,
+            sigma=sigma,
             dcm_offset_world=end_dcm - landing,
             predicted_end_dcm_world=end_dcm,
             duration_bounds_s=t_bounds,
@@ -357,6 +364,6 @@ class StepTimingQP:
         """OSQP failed: the nominal T (inside its bounds) and the nominal landing point."""
         t = min(max(problem.nominal_duration_s, t_bounds[0]), t_bounds[1])
         z = np.concatenate(
-            (problem.nominal_landing_world, [math.exp(problem.omega_per_s * t)], np.zeros(4))
+            (problem.nominal_landing_world, [math.exp(problem.omega * t)], np.zeros(4))
         )
         return self._on_bounds(problem, z, t_bounds, b_bounds, status)

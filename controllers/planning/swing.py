@@ -9,7 +9,7 @@ Step adjustment (Eq. 8) moves the landing point while the foot is in the air. Ad
 a raw offset would make the desired foot jump; instead :meth:`SwingTrajectory.retargeted`
 re-plans the remaining horizontal quintic from the current desired position, velocity and
 acceleration to the new target in the remaining time, so the desired state stays continuous.
-Below ``min_replan_fraction * T`` of remaining time the target is frozen (a quintic over a tiny
+Below ``freeze_fraction * T`` of remaining time the target is frozen (a quintic over a tiny
 interval would ask for huge accelerations just before touch-down); the foot lands on the last
 accepted target. The vertical polynomial is never changed, as in the paper.
 
@@ -41,16 +41,14 @@ class SwingParameters:
     """Shape of the swing: apex height (m, > 0) and the re-planning freeze (fraction of T)."""
 
     apex_height_m: float = 0.05
-    min_replan_fraction: float = 0.05
+    freeze_fraction: float = 0.05
     landing_speed_m_s: float = 0.0  # downward speed of the sole at touch-down
 
     def __post_init__(self) -> None:
         if not self.apex_height_m > 0.0:
             raise ValueError(f"apex_height_m must be > 0 m, got {self.apex_height_m}")
-        if not 0.0 <= self.min_replan_fraction < 1.0:
-            raise ValueError(
-                f"min_replan_fraction must be in [0, 1), got {self.min_replan_fraction}"
-            )
+        if not 0.0 <= self.freeze_fraction < 1.0:
+            raise ValueError(f"freeze_fraction must be in [0, 1), got {self.freeze_fraction}")
         if not (np.isfinite(self.landing_speed_m_s) and 0.0 <= self.landing_speed_m_s <= 1.0):
             raise ValueError(
                 f"landing_speed_m_s must be in [0, 1] m/s, got {self.landing_speed_m_s}"
@@ -201,9 +199,9 @@ class SwingTrajectory:
         )
 
     def can_retarget(self, t_s: float) -> bool:
-        """Whether the remaining time allows re-planning (more than min_replan_fraction * T)."""
+        """Whether the remaining time allows re-planning (more than freeze_fraction * T)."""
         remaining = self.step_duration_s - t_s
-        return remaining > self.parameters.min_replan_fraction * self.step_duration_s
+        return remaining > self.parameters.freeze_fraction * self.step_duration_s
 
     def retargeted(self, t_s: float, target_xy_world) -> SwingTrajectory:
         """Re-plan the horizontal motion at ``t_s`` towards a new landing point. Realises Eq. 8.

@@ -61,10 +61,12 @@ class RowsQR:
     their norms in x.
     """
 
-    __slots__ = ("rows", "qr", "pivots", "tau", "rank", "pivot_min", "keep", "norms", "_q")
+    __slots__ = ("rows", "qr", "pivots", "householder", "rank", "pivot_min", "keep", "norms", "_q")
 
-    def __init__(self, rows, qr, pivots, tau, rank, pivot_min, keep=None, norms=None) -> None:
-        self.rows, self.qr, self.pivots, self.tau = rows, qr, pivots, tau
+    def __init__(
+        self, rows, qr, pivots, householder, rank, pivot_min, keep=None, norms=None
+    ) -> None:
+        self.rows, self.qr, self.pivots, self.householder = rows, qr, pivots, householder
         self.rank, self.pivot_min = rank, pivot_min
         self.keep, self.norms = keep, norms
         self._q = None
@@ -72,13 +74,13 @@ class RowsQR:
     def q_full(self, r: int) -> np.ndarray:
         """The whole r x r orthogonal factor Q."""
         if self._q is None:
-            k = self.tau.shape[0]
+            k = self.householder.shape[0]
             if self.qr.shape[1] >= r:
-                self._q = lapack.dorgqr(self.qr[:, :r], self.tau)[0]
+                self._q = lapack.dorgqr(self.qr[:, :r], self.householder)[0]
             else:
                 full = np.empty((r, r))
                 full[:, :k] = self.qr[:, :k]
-                self._q = lapack.dorgqr(full, self.tau)[0]
+                self._q = lapack.dorgqr(full, self.householder)[0]
         return self._q
 
 
@@ -87,16 +89,16 @@ def rows_qr(rows: np.ndarray, rank_tol: float, keep=None, norms=None) -> RowsQR 
     # Column-pivoted QR of (R Z)^T: the leading columns of Q span the row space of R Z and
     # |diag(R)| does not increase, so the rank is a count (the same as with the full
     # projector: Z has orthonormal columns, so (R Z)^T and Z (R Z)^T have the same R factor).
-    qr, pivots, tau, _, info = lapack.dgeqp3(rows.T)
+    qr, pivots, householder, _, info = lapack.dgeqp3(rows.T)
     if info != 0:
         return None
-    m, k = rows.shape[0], tau.shape[0]
+    m, k = rows.shape[0], householder.shape[0]
     last = abs(float(qr[k - 1, k - 1])) if k else 0.0
     if last > rank_tol:
         rank = k
     else:
         rank = int(np.count_nonzero(np.abs(qr.diagonal()) > rank_tol))
-    return RowsQR(rows, qr, pivots, tau, rank, last if k == m else 0.0, keep, norms)
+    return RowsQR(rows, qr, pivots, householder, rank, last if k == m else 0.0, keep, norms)
 
 
 def equality_rows_qr(A: np.ndarray, AZ: np.ndarray, rank_tol: float) -> RowsQR | None:

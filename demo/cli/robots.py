@@ -26,7 +26,7 @@ def robot_summary(name: str) -> dict:
         "foot_contact": foot.contact,
         "foot_size_m": (2 * foot.half_length_m, 2 * foot.half_width_m),
         "ankle_torque": spec.has_ankle_torque,
-        "omega_rad_s": spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m),
+        "omega": spec.pendulum_frequency_rad_s or natural_frequency(spec.com_height_m),
         "actuated_joints": dict(zip(spec.actuated_joints, spec.torque_limits_nm, strict=True)),
         "passive_joints": dict(
             zip(spec.passive_joints, spec.passive_joint_damping_nms, strict=True)
@@ -49,7 +49,7 @@ def _robot_lines(name: str) -> list[str]:
         f"{name}: {s['title']}",
         f"  {s['description']}" if s["description"] else None,
         f"  mass {s['mass_kg']:.2f} kg, leg length {s['leg_length_m']:.2f} m (hip to sole), "
-        f"CoM height {s['com_height_m']:.3f} m, w {s['omega_rad_s']:.2f} rad/s",
+        f"CoM height {s['com_height_m']:.3f} m, w {s['omega']:.2f} rad/s",
         f"  {feet}, {ankles}; default hierarchy: {s['default_hierarchy']}",
         f"  model: {s['model_file']}",
         f"  actuated joints ({len(s['actuated_joints'])}), torque limit in N m:",

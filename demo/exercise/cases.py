@@ -21,9 +21,9 @@ LOGGED_STATES = Path(__file__).parent / "logged_states.npz"
 N_RANDOM = 200
 OBJECT_ATTRIBUTES = {  # the attributes an exercise may read of its object arguments
     "terms": ("p_com_world", "v_com_world"),
-    "refs": ("cop_desired_world", "omega_rad_s", "com_height_m"),
+    "refs": ("cop_desired_world", "omega", "com_height_m"),
     "gains": ("com_height_kp", "com_height_kd"),
-    "problem": ("dcm_measured_world", "stance_world", "omega_per_s", "time_in_step_s"),
+    "problem": ("dcm_measured_world", "stance_world", "omega", "time_in_step_s"),
     "level": ("stacked",),  # (A, b, w, C, lower, upper, slack_weight), stored item by item
     "above": ("x", "Z", "C_held", "held_lower", "held_upper"),
     "settings": ("regularization", "rank_tol", "hold_tol"),
@@ -131,7 +131,7 @@ def _desired_cop(rng) -> list[Check]:
 def _com_args(p_com, v_com, cop, omega, height, kp=100.0, kd=20.0) -> tuple:
     return (
         SimpleNamespace(p_com_world=np.asarray(p_com), v_com_world=np.asarray(v_com)),
-        SimpleNamespace(cop_desired_world=np.asarray(cop), omega_rad_s=omega, com_height_m=height),
+        SimpleNamespace(cop_desired_world=np.asarray(cop), omega=omega, com_height_m=height),
         SimpleNamespace(com_height_kp=kp, com_height_kd=kd),
     )
 
@@ -162,14 +162,14 @@ def _com(rng) -> list[Check]:
     ]
 
 
-def _timing_args(xi, u0, omega, t, tau) -> tuple:
+def _timing_args(xi, u0, omega, t, sigma) -> tuple:
     problem = SimpleNamespace(
         dcm_measured_world=np.asarray(xi),
         stance_world=np.asarray(u0),
-        omega_per_s=omega,
+        omega=omega,
         time_in_step_s=t,
     )
-    return (problem, tau)
+    return (problem, sigma)
 
 
 def _timing(rng) -> list[Check]:
@@ -182,14 +182,16 @@ def _timing(rng) -> list[Check]:
         omega, t, _ = _step_times(rng)
         edges.append(_timing_args(_xy(rng), _xy(rng), omega, t, math.exp(omega * t)))  # T = t
         edges.append(_timing_args(_xy(rng), _xy(rng), omega, 0.0, math.exp(omega * 0.5)))
-        for tau in (1.0, 2.0):  # where the QP reads its equality row
-            edges.append(_timing_args(_xy(rng), _xy(rng), omega, t, tau))
+        for sigma in (1.0, 2.0):  # where the QP reads its equality row
+            edges.append(_timing_args(_xy(rng), _xy(rng), omega, t, sigma))
     return [
-        Check("random states and step times", tuple(rand), "xi_T = (xi - u_0) e^(-w0 t) tau + u_0"),
         Check(
-            "T = t (xi_T = xi_mea), t = 0, tau = 1 and 2 (the QP's row)",
+            "random states and step times", tuple(rand), "xi_T = (xi - u_0) e^(-w0 t) sigma + u_0"
+        ),
+        Check(
+            "T = t (xi_T = xi_mea), t = 0, sigma = 1 and 2 (the QP's row)",
             tuple(edges),
-            "at T = t, tau e^(-w0 t) = 1",
+            "at T = t, sigma e^(-w0 t) = 1",
         ),
     ]
 

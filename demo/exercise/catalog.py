@@ -172,13 +172,13 @@ EXERCISES: tuple[Exercise, ...] = (
     Exercise(
         "step-timing",
         "07_step_timing.py",
-        "the step timing QP's equality: Eq. 3 linear in tau = e^(w0 T)",
+        "the step timing QP's equality: Eq. 3 linear in sigma = e^(w0 T)",
         (
             ExerciseFunction(
                 "end_of_step_dcm",
                 f"{PLANNING}.step_timing",
-                "Eq. 3 in tau",
-                lambda problem, tau: (2,),
+                "Eq. 3 in sigma",
+                lambda problem, sigma: (2,),
             ),
         ),
     ),

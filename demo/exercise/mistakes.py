@@ -61,7 +61,7 @@ def _com(terms, refs, gains, horizontal_sign=1.0, power=2, height_sign=1.0, heig
     x_dd = np.empty(3)
     x_dd[:2] = (
         horizontal_sign
-        * refs.omega_rad_s**power
+        * refs.omega**power
         * (np.asarray(terms.p_com_world)[:2] - np.asarray(refs.cop_desired_world))
     )
     z, v_z = terms.p_com_world[2], terms.v_com_world[2]
@@ -70,10 +70,10 @@ def _com(terms, refs, gains, horizontal_sign=1.0, power=2, height_sign=1.0, heig
     return x_dd
 
 
-def _timing(problem, tau, t_sign=-1.0, with_tau=True, add_back=True):
+def _timing(problem, sigma, t_sign=-1.0, with_sigma=True, add_back=True):
     xi, u = _arr(problem.dcm_measured_world, problem.stance_world)
-    decay = math.exp(t_sign * problem.omega_per_s * problem.time_in_step_s)
-    return (xi - u) * decay * (tau if with_tau else 1.0) + (u if add_back else 0.0)
+    decay = math.exp(t_sign * problem.omega * problem.time_in_step_s)
+    return (xi - u) * decay * (sigma if with_sigma else 1.0) + (u if add_back else 0.0)
 
 
 def _level_step(level, above, settings, **wrong):
@@ -184,12 +184,12 @@ MISTAKES: dict[str, tuple[Mistake, ...]] = {
         ("the vertical row left at 0 (no height PD)", lambda *a: _com(*a, height=False)),
     ),
     "end_of_step_dcm": (
-        ("the sign of the exponent flipped: e^(+w0 t)", lambda p, tau: _timing(p, tau, 1.0)),
+        ("the sign of the exponent flipped: e^(+w0 t)", lambda p, sigma: _timing(p, sigma, 1.0)),
         (
-            "tau missing (the step time not in the expression)",
-            lambda p, tau: _timing(p, tau, with_tau=False),
+            "sigma missing (the step time not in the expression)",
+            lambda p, sigma: _timing(p, sigma, with_sigma=False),
         ),
-        ("u_0 not added back", lambda p, tau: _timing(p, tau, add_back=False)),
+        ("u_0 not added back", lambda p, sigma: _timing(p, sigma, add_back=False)),
     ),
 }
 

@@ -51,7 +51,7 @@ class LiveEquations:
 
     t_s: float
     phase: str
-    omega_per_s: float  # w0
+    omega: float  # w0
     dcm_gain_per_s: np.ndarray  # K_xi (2,)
     com_world: np.ndarray  # x (2,)
     com_velocity_world: np.ndarray  # x' (2,)
@@ -96,24 +96,24 @@ def _step_equations(output, omega: float) -> StepEquations | None:
     )
 
 
-def live_equations(output, omega_per_s: float, dcm_gain_per_s) -> LiveEquations:
+def live_equations(output, omega: float, dcm_gain_per_s) -> LiveEquations:
     """The equations of the tick that gave `output` (a `ControlOutput` with `v_com_world`);
-    `omega_per_s` and `dcm_gain_per_s` are the controller's w0 and K_xi of that tick."""
+    `omega` and `dcm_gain_per_s` are the controller's w0 and K_xi of that tick."""
     gain = np.broadcast_to(np.asarray(dcm_gain_per_s, dtype=float), (2,)).copy()
     x, v = np.asarray(output.p_com_world[:2]), np.asarray(output.v_com_world[:2])
     gait = output.gait
-    xi = dcm_from_com(x, v, omega_per_s)  # Eq. 2
+    xi = dcm_from_com(x, v, omega)  # Eq. 2
     u_des = desired_cop(  # Eq. 13
         output.dcm_world,
         gait.dcm_desired_world,
         gait.dcm_desired_velocity_world,
-        omega_per_s,
+        omega,
         gain,
     )
     return LiveEquations(
         t_s=float(output.t_s),
         phase=gait.phase,
-        omega_per_s=float(omega_per_s),
+        omega=float(omega),
         dcm_gain_per_s=gain,
         com_world=np.array(x, dtype=float),
         com_velocity_world=np.array(v, dtype=float),
@@ -123,7 +123,7 @@ def live_equations(output, omega_per_s: float, dcm_gain_per_s) -> LiveEquations:
         dcm_desired_velocity_world=np.array(gait.dcm_desired_velocity_world, dtype=float),
         cop_desired_world=np.asarray(u_des, dtype=float),
         controller_cop_desired_world=np.array(output.cop.cop_desired_world, dtype=float),
-        step=_step_equations(output, omega_per_s),
+        step=_step_equations(output, omega),
     )
 
 

@@ -18,7 +18,7 @@ def equation_numbers(eq: LiveEquations | None) -> dict[str, str]:
     if eq is None:
         text = "*(no controller tick yet)*"
         return dict.fromkeys(("eq2", "eq6", "eq7", "eq8", "eq13", "timing"), text)
-    w0 = f"w0 = {eq.omega_per_s:.3f} 1/s"
+    w0 = f"w0 = {eq.omega:.3f} 1/s"
     k_xi = eq.dcm_gain_per_s
     gain = f"{k_xi[0]:g}" if k_xi[0] == k_xi[1] else f"({k_xi[0]:g}, {k_xi[1]:g})"
     out = {

@@ -31,7 +31,7 @@ EQUATIONS: dict[str, tuple[str, str]] = {
     ),
     "timing": (
         "Timing QP (mode timing): landing and step time together",
-        r"$\min_{u_T,\,\tau,\,b}\ \|E\,z - f\|^2,\quad \tau = e^{\omega_0 T}$",
+        r"$\min_{u_T,\,\sigma,\,b}\ \|E\,z - f\|^2,\quad \sigma = e^{\omega_0 T}$",
     ),
 }
 

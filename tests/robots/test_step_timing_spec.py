@@ -23,10 +23,10 @@ def _active_with(tmp_path, table: str):
 
 def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
     assert load_robot_spec("active").step_timing == StepTimingSpec()  # nothing given
-    table = "landing_per_m2 = 100.0\ntau = 1.0\nmin_duration_s = 0.1\nmax_duration_s = 0.3\n"
+    table = "landing_per_m2 = 100.0\nstep_time = 1.0\nmin_duration_s = 0.1\nmax_duration_s = 0.3\n"
     models = load_robot(_active_with(tmp_path, table))
     qp = WalkingController(models.pin_model, models.spec).gait.timing_qp
-    assert qp.weights == StepTimingWeights(landing_per_m2=100.0, tau=1.0)
+    assert qp.weights == StepTimingWeights(landing_per_m2=100.0, step_time=1.0)
     assert qp.weights.dcm_offset_per_m2 == StepTimingWeights().dcm_offset_per_m2
     assert qp.limits == StepTimingLimits(min_duration_s=0.1, max_duration_s=0.3)
 
@@ -34,7 +34,8 @@ def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
 @pytest.mark.parametrize(
     ("table", "message"),
     [
-        ("tau = -1.0\n", r"\[step_timing\]: tau must be"),
+        ("step_time = -1.0\n", r"\[step_timing\]: step_time must be"),
+        ("tau = 1.0\n", r"'tau' is now 'step_time'"),  # the field's old name
         ("alpha_u = 1.0\n", r"\[step_timing\].*alpha_u.*landing_per_m2"),
         ("min_duration_s = 0.5\nmax_duration_s = 0.3\n", r"min_duration_s = 0.5 is above"),
     ],

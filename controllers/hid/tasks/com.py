@@ -27,7 +27,7 @@ def com_reference_acceleration(
 ) -> np.ndarray:
     """Implements Eq. 14: x''_ref = [w0^2 (x_com - u_des); z''_ref]."""
     x_dd = np.empty(3)
-    x_dd[:2] = refs.omega_rad_s**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
+    x_dd[:2] = refs.omega**2 * (terms.p_com_world[:2] - refs.cop_desired_world)
     x_dd[2] = com_height_acceleration(terms, refs, gains)
     return x_dd
 

@@ -47,7 +47,7 @@ class SwingFootTask(Task):
         nv = model.nv
         foot = terms.feet[side]
         J_linear, J_angular = foot.jacobian[:3], foot.jacobian[3:]
-        v_linear, omega = foot.twist_sole_world[:3], foot.twist_sole_world[3:]
+        v_linear, w_angular = foot.twist_sole_world[:3], foot.twist_sole_world[3:]
         drift_linear, drift_angular = foot.drift[:3], foot.drift[3:]
         kp, kd = gains.swing_kp, gains.swing_kd
         if model.spec.has_ankle_torque:
@@ -65,20 +65,20 @@ class SwingFootTask(Task):
             # refs.rotation_world_swing None: a level sole
             error = orientation_error_world(foot.rotation_world_sole, refs.rotation_world_swing)
             A[3:, :nv] = J_angular
-            b[3:] = kp * error - kd * omega - drift_angular
+            b[3:] = kp * error - kd * w_angular - drift_angular
             return
         height = model.spec.feet[0].ankle_height_m
         r = foot.rotation_world_sole[:, 2] * height
         r_cross = pin.skew(r)  # r_cross @ u = r x u
-        omega_x_r = -r_cross @ omega
+        w_angular_x_r = -r_cross @ w_angular
         A[:, :nv] = J_linear - r_cross @ J_angular
         b[:] = pd_acceleration(
             refs.a_swing_world,
             refs.v_swing_world,
-            v_linear + omega_x_r,
+            v_linear + w_angular_x_r,
             refs.p_swing_world + np.array([0.0, 0.0, height]),
             foot.p_sole_world + r,
             kp,
             kd,
         )
-        b[:] -= drift_linear - r_cross @ drift_angular + pin.skew(omega) @ omega_x_r
+        b[:] -= drift_linear - r_cross @ drift_angular + pin.skew(w_angular) @ w_angular_x_r

@@ -1,4 +1,4 @@
-"""Step timing adaptation: the QP over landing point, tau = e^(w T), DCM offset and its slack."""
+"""Step timing adaptation: the QP over landing point, sigma = e^(w T), DCM offset and its slack."""
 
 import math
 
@@ -47,7 +47,7 @@ def problem_for(plan, xi, t, region=REGION, current_duration_s=None):
         stance_world=plan.footprints_world[0],
         nominal_landing_world=plan.footprints_world[1],
         next_boundary_dcm_world=plan.boundary_dcm_world[2],
-        omega_per_s=OMEGA,
+        omega=OMEGA,
         time_in_step_s=t,
         nominal_duration_s=T,
         next_duration_s=T,
@@ -104,7 +104,7 @@ def test_with_a_landing_weight_the_qp_is_the_closed_form_of_its_kkt_system():
         checked += 1
         result = qp.solve(problem)
         np.testing.assert_allclose(result.landing_world, z[:2], atol=1e-6)
-        assert result.tau == pytest.approx(z[2], abs=1e-6)
+        assert result.sigma == pytest.approx(z[2], abs=1e-6)
         np.testing.assert_allclose(result.dcm_offset_world, z[3:5], atol=1e-6)
         assert result.step_duration_s == pytest.approx(math.log(z[2]) / OMEGA, abs=1e-6)
     assert checked >= 80
@@ -156,8 +156,8 @@ def test_a_push_beyond_the_legs_reach_shortens_the_step():
 
 
 def test_bad_weights_and_limits_are_reported():
-    with pytest.raises(ValueError, match="tau, DCM offset and slack weights must be > 0"):
-        StepTimingWeights(tau=0.0)
+    with pytest.raises(ValueError, match="step time, DCM offset and slack weights must be > 0"):
+        StepTimingWeights(step_time=0.0)
     with pytest.raises(ValueError, match="min_duration_s <= max_duration_s"):
         StepTimingLimits(min_duration_s=0.6, max_duration_s=0.5)
 
@@ -198,7 +198,7 @@ def test_a_failed_qp_falls_back_to_the_papers_landing_point_at_the_current_time(
 
 
 def test_the_equality_row_is_read_from_end_of_step_dcm(monkeypatch):
-    """u_T + b - k tau = u_0 with k = (xi_mea - u_0) e^(-w0 t), read from end_of_step_dcm (the
+    """u_T + b - k sigma = u_0 with k = (xi_mea - u_0) e^(-w0 t), read from end_of_step_dcm (the
     function the step-timing exercise replaces): another function gives another row."""
     import dcm_stepping.controllers.planning.step_timing as step_timing
 
@@ -211,7 +211,7 @@ def test_the_equality_row_is_read_from_end_of_step_dcm(monkeypatch):
     np.testing.assert_array_equal(lower[:2], upper[:2])
     flipped = k * math.exp(2 * OMEGA * 0.2)  # e^(+w0 t): a student's flipped exponent
     monkeypatch.setattr(
-        step_timing, "end_of_step_dcm", lambda p, tau: flipped * tau + p.stance_world
+        step_timing, "end_of_step_dcm", lambda p, sigma: flipped * sigma + p.stance_world
     )
     C_flipped, lower_flipped, _, _ = constraints(problem, StepTimingLimits())
     np.testing.assert_allclose(C_flipped[:2, 2], -flipped, rtol=1e-12)

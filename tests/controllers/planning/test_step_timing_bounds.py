@@ -45,7 +45,7 @@ def problem_for(plan, xi, t):
         stance_world=plan.footprints_world[0],
         nominal_landing_world=plan.footprints_world[1],
         next_boundary_dcm_world=plan.boundary_dcm_world[2],
-        omega_per_s=OMEGA,
+        omega=OMEGA,
         time_in_step_s=t,
         nominal_duration_s=T,
         next_duration_s=T,
@@ -54,18 +54,20 @@ def problem_for(plan, xi, t):
 
 
 def test_viable_bounds_are_the_periodic_offsets_of_the_extreme_gaits():
-    """b' = b tau - d: the bounds are the fixed points of the periodic gaits at the extremes
+    """b' = b sigma - d: the bounds are the fixed points of the periodic gaits at the extremes
     (forward b' = b, sideways b' = -b), so a step from a bound back onto it exists."""
     box = ReachableRegion.from_vertices([[-0.2, 0.1], [0.3, 0.1], [0.3, 0.4], [-0.2, 0.4]])
-    tau_min, tau_max = math.exp(OMEGA * 0.3), math.exp(OMEGA * 0.9)
+    sigma_min, sigma_max = math.exp(OMEGA * 0.3), math.exp(OMEGA * 0.9)
     for heading, side in ((0.0, "left"), (0.7, "right")):
-        bounds = viable_dcm_offset_bounds(box.in_world([1.0, 2.0], heading, side), tau_min, tau_max)
+        bounds = viable_dcm_offset_bounds(
+            box.in_world([1.0, 2.0], heading, side), sigma_min, sigma_max
+        )
         (fwd_low, out_low), (fwd_high, out_high) = bounds.lower_m, bounds.upper_m
-        assert fwd_high * tau_min - 0.3 == pytest.approx(fwd_high)  # longest, quickest step
-        assert fwd_low * tau_max + 0.2 == pytest.approx(fwd_low)  # back 0.2 m, slowest
+        assert fwd_high * sigma_min - 0.3 == pytest.approx(fwd_high)  # longest, quickest step
+        assert fwd_low * sigma_max + 0.2 == pytest.approx(fwd_low)  # back 0.2 m, slowest
         # inward = -outward: the next step goes back across by the width W
-        assert -out_low * tau_min - 0.4 == pytest.approx(out_low)
-        assert -out_high * tau_max - 0.1 == pytest.approx(out_high)
+        assert -out_low * sigma_min - 0.4 == pytest.approx(out_low)
+        assert -out_high * sigma_max - 0.1 == pytest.approx(out_high)
         b_world = bounds.basis @ np.array([0.05, -0.05])
         np.testing.assert_allclose(bounds.in_heading(b_world), [0.05, -0.05], atol=1e-12)
         assert not bounds.violation_m(b_world).any()

@@ -107,7 +107,7 @@ def test_retargeting_every_tick_stays_smooth():
 
 
 def test_retarget_is_frozen_near_touch_down():
-    swing = SwingTrajectory.plan(START, TARGET, T, SwingParameters(min_replan_fraction=0.05))
+    swing = SwingTrajectory.plan(START, TARGET, T, SwingParameters(freeze_fraction=0.05))
     assert swing.can_retarget(0.9 * T) and not swing.can_retarget(0.96 * T)
     assert swing.retargeted(0.96 * T, [1.0, 1.0]) is swing
     np.testing.assert_allclose(swing.evaluate(T + 0.1).position_world, TARGET, atol=1e-9)
@@ -119,8 +119,8 @@ def test_bad_parameters_are_reported():
         SwingTrajectory.plan(START, TARGET, 0.0)
     with pytest.raises(ValueError, match="apex_height_m must be > 0"):
         SwingParameters(apex_height_m=0.0)
-    with pytest.raises(ValueError, match=r"min_replan_fraction must be in \[0, 1\)"):
-        SwingParameters(min_replan_fraction=1.0)
+    with pytest.raises(ValueError, match=r"freeze_fraction must be in \[0, 1\)"):
+        SwingParameters(freeze_fraction=1.0)
 
 
 def testderivative_matrix_equals_numpy_polyder():

@@ -36,5 +36,5 @@ def com_reference_acceleration(terms, refs, gains):
     return _com(terms, refs, gains)
 
 
-def end_of_step_dcm(problem, tau):
-    return _timing(problem, tau)
+def end_of_step_dcm(problem, sigma):
+    return _timing(problem, sigma)

@@ -27,7 +27,7 @@ MISTAKES = [
     ("com", "(terms.p_com_world[:2] - refs.cop_desired_world)",
      "(refs.cop_desired_world - terms.p_com_world[:2])",
      "com_reference_acceleration", "x and u_des swapped"),
-    ("timing", "math.exp(-problem.omega_per_s", "math.exp(problem.omega_per_s",
+    ("timing", "math.exp(-problem.omega", "math.exp(problem.omega",
      "end_of_step_dcm", "the sign of the exponent flipped: e^(+w0 t)"),
     ("cascade", "Z @ Z_null", "Z", "solve_level", "Z not shrunk"),
 ]  # fmt: skip

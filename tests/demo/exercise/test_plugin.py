@@ -124,9 +124,10 @@ def test_a_twin_in_a_process_of_its_own_runs_the_projects_functions(tmp_path):
 WRONG_TIMING = """import math
 
 
-def end_of_step_dcm(problem, tau):
-    decay = math.exp(problem.omega_per_s * problem.time_in_step_s)  # the sign flipped
-    return (problem.dcm_measured_world - problem.stance_world) * decay * tau + problem.stance_world
+def end_of_step_dcm(problem, sigma):
+    decay = math.exp(problem.omega * problem.time_in_step_s)  # the sign flipped
+    offset = problem.dcm_measured_world - problem.stance_world
+    return offset * decay * sigma + problem.stance_world
 """
 
 

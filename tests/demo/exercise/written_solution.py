@@ -40,16 +40,16 @@ def desired_cop(dcm_world, dcm_desired_world, dcm_desired_velocity_world, omega,
 
 
 def com_reference_acceleration(terms, refs, gains):
-    horizontal = refs.omega_rad_s**2 * (terms.p_com_world[:2] - refs.cop_desired_world)  # MARK com
+    horizontal = refs.omega**2 * (terms.p_com_world[:2] - refs.cop_desired_world)  # MARK com
     z, v_z = terms.p_com_world[2], terms.v_com_world[2]
     vertical = gains.com_height_kp * (refs.com_height_m - z) - gains.com_height_kd * v_z
     return np.array([horizontal[0], horizontal[1], vertical])
 
 
-def end_of_step_dcm(problem, tau):
+def end_of_step_dcm(problem, sigma):
     rel = problem.dcm_measured_world - problem.stance_world
-    decay = math.exp(-problem.omega_per_s * problem.time_in_step_s)  # MARK timing
-    return rel * decay * tau + problem.stance_world
+    decay = math.exp(-problem.omega * problem.time_in_step_s)  # MARK timing
+    return rel * decay * sigma + problem.stance_world
 
 
 def solve_level(level, above, settings):
