@@ -244,7 +244,7 @@ class GaitScheduler:
         self._second_region_world = (
             None
             if self.region is None
-            else self.region.in_world(np.zeros(2), self._heading_rad, self._stance_side)
+            else self.region.in_world(np.zeros(2), self._region_heading_rad(), self._stance_side)
         )
         self.phase, self.phase_start_s = "single_support", t_s
 
