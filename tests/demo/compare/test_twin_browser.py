@@ -39,7 +39,15 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
         sim_a, sim_b = app.sim, view.twin.sim_b
         sim_b.wait_for(lambda s: s.t_s > 1.0, 120)
         p.get_by_text("B: off").first.wait_for(timeout=UI_TIMEOUT_MS)  # the floor/status label
+        # the shared clock stands while the page answers: the push then comes well before the
+        # preset's own push (step 7), which fells B (off) and would restart its clock
+        click(p.get_by_role("button", name="Pause both", exact=True))
+        deadline = time.monotonic() + 60
+        while view.twin.driver.stepping or not (sim_a.latest().paused and sim_b.latest().paused):
+            assert time.monotonic() < deadline, "Pause both did not stop the shared clock"
+            time.sleep(0.1)
         pushes_a, pushes_b = sim_a.latest().counters.pushes, sim_b.latest().counters.pushes
+        runs = {"a": sim_a.latest().counters.resets, "b": sim_b.latest().counters.resets}
         seen = {"a": [], "b": []}
         sampling = threading.Event()
         sampling.set()
@@ -58,16 +66,25 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
         note = p.get_by_text(re.compile(r"deg at t = \d+\.\d{3} s")).first
         note.wait_for(timeout=UI_TIMEOUT_MS)
         start_s = float(re.search(r"at t = (\d+\.\d{3}) s", note.inner_text()).group(1))
+        click(p.get_by_role("button", name="Resume both", exact=True))
         deadline = time.monotonic() + 120
         while min(sim_a.latest().t_s, sim_b.latest().t_s) < start_s + 0.4:
-            assert time.monotonic() < deadline, "the robots did not reach the push's end"
+            now = {"a": sim_a.latest(), "b": sim_b.latest()}
+            assert all(now[side].counters.resets == runs[side] for side in "ab"), (
+                f"a robot fell before the push's end (t = {start_s:.3f} s): "
+                f"{ {side: (s.t_s, s.counters) for side, s in now.items()} }"
+            )
+            assert time.monotonic() < deadline, (
+                f"the robots did not reach the push's end (t = {start_s:.3f} s + 0.4 s): "
+                f"A at {now['a'].t_s:.3f} s, B at {now['b'].t_s:.3f} s"
+            )
             time.sleep(0.05)
         sampling.clear()
         sampler.join()
         assert sim_a.latest().counters.pushes == pushes_a + 1
         assert sim_b.latest().counters.pushes == pushes_b + 1
         for side in "ab":  # the push acts from start_s on, on both, not before
-            run = seen[side][-1][2]
+            run = runs[side]
             before = [t for t, pushed, r in seen[side] if r == run and t < start_s - 1e-6]
             during = [
                 pushed

@@ -1,6 +1,7 @@
 """Rewind and the equation panel in headless Chromium: scrubbing moves the robot and changes
-the equation numbers; a push that fells the robot without step adjustment is survived after
-"Try again from here" with step adjustment on; past the kept window is said, the robot goes on."""
+the equation numbers; the paper's push, which fells the robot without step adjustment, is
+survived after "Try again from here" with step adjustment on (at a moment where Eq. 6-8
+recover it); past the kept window is said, the robot goes on."""
 
 from __future__ import annotations
 
@@ -72,9 +73,17 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     start = sim.wait_for(lambda s: not s.paused and s.parameters.step_adjustment == "off", 20)
     run = start.counters.resets
     weight = start.body_weight_n
-    # a lateral push of 0.15 body weights in single support: without step adjustment it falls
-    sim.wait_for(lambda s: s.phase == "single_support" and s.swing_side == "left", 60)
-    assert sim.submit(cmd.ApplyPush(0.15 * weight, 90.0, 0.3)).accepted
+    # the paper's push (Fig. 4b: 0.1 body weights to the left for 0.3 s) at 40 % of a step on
+    # the right foot: without step adjustment it falls, with Eq. 6-8 it recovers (push map)
+    swing = sim.wait_for(
+        lambda s: s.phase == "single_support" and s.swing_side == "left" and s.equations.step, 60
+    )
+    assert swing is not None, "no step on the right foot"
+    step = swing.equations.step
+    start_s = swing.t_s - step.time_in_step_s + 0.4 * step.step_duration_s
+    if start_s < swing.t_s + 0.05:  # too close to schedule: the next step on the right foot
+        start_s += 2 * step.step_duration_s
+    assert sim.submit(cmd.ApplyPush(0.1 * weight, 90.0, 0.3, start_s)).accepted
     # waits in wall time, sized for a real-time factor of 0.05 (a loaded 2-core machine)
     fell = sim.wait_for(lambda s: s.counters.resets > run, 120)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"
