@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
+from pushes import push_in_step
 from viser_ws import page_view
 
 from dcm_stepping.demo.sim import commands as cmd
@@ -75,15 +76,7 @@ def test_try_again_from_the_push_with_step_adjustment_recovers(app, page):
     weight = start.body_weight_n
     # the paper's push (Fig. 4b: 0.1 body weights to the left for 0.3 s) at 40 % of a step on
     # the right foot: without step adjustment it falls, with Eq. 6-8 it recovers (push map)
-    swing = sim.wait_for(
-        lambda s: s.phase == "single_support" and s.swing_side == "left" and s.equations.step, 60
-    )
-    assert swing is not None, "no step on the right foot"
-    step = swing.equations.step
-    start_s = swing.t_s - step.time_in_step_s + 0.4 * step.step_duration_s
-    if start_s < swing.t_s + 0.05:  # too close to schedule: the next step on the right foot
-        start_s += 2 * step.step_duration_s
-    assert sim.submit(cmd.ApplyPush(0.1 * weight, 90.0, 0.3, start_s)).accepted
+    push_in_step(sim, "left", 0.4, 0.1 * weight, 90.0)
     # waits in wall time, sized for a real-time factor of 0.05 (a loaded 2-core machine)
     fell = sim.wait_for(lambda s: s.counters.resets > run, 120)
     assert fell is not None and fell.counters.falls >= 1, "the push did not fell the robot"

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import pytest
 from browser_page import UI_TIMEOUT_MS, Page, chromium
+from pushes import push_in_step
 
 from dcm_stepping.controllers.capture.capture_check import FALL_EXPECTED
 from dcm_stepping.demo.sim import commands as cmd
@@ -33,15 +34,13 @@ def wait(app, predicate, timeout_s: float = 240.0):  # a busy machine runs it sl
 
 
 def push_as_a_step_begins(app, swing_side: str, force_fraction: float):
-    """A fresh walk, pushed to the left as a step with `swing_side` swinging begins (after four
-    steps of walking); the snapshot of that step's start."""
+    """A fresh walk, pushed to the left as a step with `swing_side` swinging begins (5 % into
+    it, after four steps of walking); the snapshot the push was scheduled from."""
     resets = app.sim.latest().counters.resets
     assert app.sim.submit(cmd.LoadScenario("walk")).accepted
-    wait(app, lambda s: s.counters.resets > resets and s.scenario == "walk")
-    before = wait(app, lambda s: s.steps >= 4 and s.swing_side not in (None, swing_side))
-    start = wait(app, lambda s: s.steps > before.steps and s.swing_side == swing_side)
-    push = cmd.ApplyPush(force_fraction * start.body_weight_n, PUSH_DIRECTION_DEG, PUSH_S)
-    assert app.sim.submit(push).accepted
+    fresh = wait(app, lambda s: s.counters.resets > resets and s.scenario == "walk")
+    force_n = force_fraction * fresh.body_weight_n
+    start, _ = push_in_step(app.sim, swing_side, 0.05, force_n, PUSH_DIRECTION_DEG, PUSH_S, 4)
     return start
 
 
