@@ -6,8 +6,9 @@ What it shows:
 - the strict-priority cascade the HID builds: rank 0 (Eq. 9's floating-base and passive rows,
   Eq. 11's contacts, then torque limits, friction and CoP as inequalities), one level per rank
   of the hierarchy, a small regularisation;
-- how each level was solved and what it left: the residual |A x - b| of its tasks, and the same
-  levels solved by the textbook cascade (`controllers/qp/strict_priority.py`);
+- how each level was solved by the cascade as the textbook states it
+  (`controllers/qp/strict_priority.py`) and what it left: the residual |A x - b| of its tasks,
+  and the same levels solved by the OSQP back end (`controllers/qp/cascade.py`);
 - the torques from Eq. 9's actuated rows, tau = M_a q'' + N_a - Jc_a^T lambda.
 
     python examples/03_hid_tick.py [--robot active] [--hierarchy dcm-first] [--quick]
@@ -22,7 +23,7 @@ from dcm_stepping.controllers.hid.inverse_dynamics import HierarchicalInverseDyn
 from dcm_stepping.controllers.hid.references import TaskReferences
 from dcm_stepping.controllers.hid.whole_body import WholeBodyModel
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency
-from dcm_stepping.controllers.qp.strict_priority import strict_priority_cascade
+from dcm_stepping.controllers.qp import hierarchy_solver
 from dcm_stepping.robots.model import load_robot
 
 parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -60,10 +61,10 @@ print("\nthe cascade, level by level:")
 print(result.problem.describe(result.cascade))
 
 print(f"\nsolved: {result.solved} ({result.status})")
-# the same levels by the cascade as the textbook states it (controllers/qp/strict_priority.py)
-textbook = strict_priority_cascade(result.problem.levels, model.n_variables)
-gap = np.abs(textbook.x - result.cascade.x).max()
-print(f"the textbook cascade, solving every level itself: the same x to {gap:.1e}")
+# the same levels by the OSQP back end, which solves rank 0's equations as a level of its own
+osqp = hierarchy_solver("osqp", model.n_variables, hid.cascade.settings)
+gap = np.abs(osqp.solve(result.problem.levels).x - result.cascade.x).max()
+print(f"the OSQP cascade on the same levels: the same x to {gap:.1e}")
 wrench = result.contact_wrenches
 print(f"vertical contact forces: left {wrench[0, 2]:.1f} N, right {wrench[1, 2]:.1f} N")
 print(f"their sum {wrench[:, 2].sum():.1f} N against the weight {models.spec.mass_kg * 9.81:.1f} N")

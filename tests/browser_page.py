@@ -34,6 +34,20 @@ def click(locator) -> None:
     locator.dispatch_event("click")
 
 
+def open_tab(page, name: str, shows) -> None:
+    """Open the GUI tab `name` until the locator `shows` (something on it) is visible: a click
+    sent while a busy page still builds its GUI can be lost."""
+    tab = page.get_by_role("tab", name=name)
+    for _ in range(3):
+        tab.click(force=True, timeout=LOAD_TIMEOUT_MS)
+        try:
+            shows.first.wait_for(timeout=LOAD_TIMEOUT_MS // 2)
+            return
+        except sync_api.TimeoutError:
+            continue
+    shows.first.wait_for(timeout=LOAD_TIMEOUT_MS)  # raises, naming what did not show
+
+
 def select(page, label: str, option: str) -> None:
     """Pick `option` in the dropdown labelled `label` (opening it again if it did not open)."""
     box = page.get_by_label(label, exact=True)

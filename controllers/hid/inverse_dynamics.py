@@ -15,11 +15,13 @@ counted (`joint_limits_dropped`).
 
 `build` writes this tick's rows into the cascade's levels and returns them: the problem that
 `solve` solves, the same objects (`HidProblem`). The levels are persistent (one set per
-hierarchy in use): only their values change from tick to tick, so the cascade's level solvers
+hierarchy in use): only their values change from tick to tick, so a back end's level solvers
 keep their shapes and warm starts; each task fills its own rows (`controllers.hid.tasks`).
-Rank 0's first level (its equations) is not solved by the cascade but eliminated from its known
-structure (`controllers.hid.rank0_nullspace`): the tasks start in the null space of the contact
-and floating-base equations, r = actuated joints less passive ones (12 or 8) unknowns.
+The cascade is the readable one (`controllers.qp.strict_priority`) unless `set_qp_solver` picks
+an OSQP-based back end. Rank 0's first level (its equations) is not solved by the cascade but
+eliminated from its known structure (`controllers.hid.rank0_nullspace`): the tasks start in the
+null space of the contact and floating-base equations, r = actuated joints less passive ones
+(12 or 8) unknowns.
 """
 
 from __future__ import annotations
@@ -40,10 +42,9 @@ from dcm_stepping.controllers.qp import (
     CascadeSettings,
     EqualityTask,
     Level,
-    QPCascade,
     hierarchy_solver,
 )
-from dcm_stepping.controllers.qp.backends.registry import QPProblemError
+from dcm_stepping.controllers.qp.backends.registry import DEFAULT_SOLVER, QPProblemError
 
 PHYSICAL_LEVELS = 2  # rank 0 is two cascade levels: equations, then inequalities
 TASK_LEVEL_CACHE = 8  # hierarchies whose persistent levels are kept (the web page edits them)
@@ -155,7 +156,7 @@ class HierarchicalInverseDynamics:
             cascade_settings = CascadeSettings(
                 physical_levels=PHYSICAL_LEVELS, infeasible_slack_tol=1e-2, copy_rows=False
             )
-        self.cascade = QPCascade(model.n_variables, cascade_settings)
+        self.cascade = hierarchy_solver(DEFAULT_SOLVER, model.n_variables, cascade_settings)
         self._cascade_without_joint_limits = None  # made at its first use
         self.failures = 0
         self.joint_limits_dropped = 0  # ticks solved without the joint limits (solve)

@@ -22,9 +22,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcm_stepping.controllers.qp.active_set import primal_active_set
+from dcm_stepping.controllers.qp.backends.registry import check_bounds
 from dcm_stepping.controllers.qp.jit import compiled
 from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
-from dcm_stepping.controllers.qp.problem import Level, check_levels
+from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level, check_levels
 from dcm_stepping.controllers.qp.results import (
     CascadeResult,
     LevelRecord,
@@ -85,9 +86,10 @@ def null_space_basis(rows, rank_tol):
 
 def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> LevelStep:
     """Level k of the cascade, the module docstring's QP, solved exactly (primal active set)."""
+    check_bounds(level.stacked[4], level.stacked[5])  # a QP that cannot be posed: say which row
     rows = (*level.stacked, above.x, above.Z, above.C_held, above.held_lower, above.held_upper)
     x, Z, C_held, held_lower, held_upper, w, rank, solved, iterations = level_qp(
-        *(np.asarray(a, dtype=float) for a in rows),
+        *(np.ascontiguousarray(a, dtype=float) for a in rows),  # one signature: one compile
         settings.regularization,
         settings.rank_tol,
         settings.hold_tol,
@@ -169,7 +171,8 @@ def strict_priority_cascade(
         if start is not None:
             rank = n - start.Z.shape[1]
             above = AboveLevel(start.x, start.Z, above.C_held, above.held_lower, above.held_upper)
-            records.append(LevelRecord.of(level, None, "eliminated", None, 0.0, rank))
+            rows = level.rows_snapshot(settings.copy_rows)
+            records.append(LevelRecord.of(level, rows, "eliminated", None, 0.0, rank))
             x_after.append(above.x)
             continue
         step = solve_level(level, above, settings)
@@ -202,6 +205,14 @@ class StrictPriorityCascade:
     def __init__(self, n: int, settings: CascadeSettings | None = None) -> None:
         self.n = n
         self.settings = settings if settings is not None else CascadeSettings()
+        # compile (or load from numba's cache) now, so the first tick is as long as any other
+        strict_priority_cascade([_TINY_LEVEL], 2, self.settings)
 
     def solve(self, levels: Sequence[Level], eliminate=None) -> CascadeResult:
         return strict_priority_cascade(levels, self.n, self.settings, eliminate)
+
+
+_TINY_LEVEL = Level(  # two variables, an equality and a bound: every compiled function runs
+    equalities=(EqualityTask("compile", np.eye(2), np.ones(2)),),
+    inequalities=(InequalityTask("compile", np.eye(2), -np.ones(2), np.zeros(2)),),
+)

@@ -19,7 +19,7 @@ def _names(value: str) -> tuple[str, ...]:
 
 
 def add_parser(sub) -> None:
-    from dcm_stepping.controllers.qp.backends.registry import available_solvers
+    from dcm_stepping.controllers.qp.backends.registry import DEFAULT_SOLVER, available_solvers
 
     p = sub.add_parser(
         "bench",
@@ -42,7 +42,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--qp-solver",
         type=_names,
-        default=("osqp",),
+        default=(DEFAULT_SOLVER,),
         metavar="NAME[,NAME]",
         help="QP back end(s) of the cascade, or the readable cascade alone (textbook); side by "
         "side when several; installed: " + ", ".join(available_solvers()),

@@ -32,6 +32,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from dcm_stepping.controllers.qp.backends.registry import DEFAULT_SOLVER
 from dcm_stepping.demo.experiments.bench_report import machine_info, versions
 
 BENCH_SCENARIOS = ("stand", "walk", "walk-timing", "step-in-place")
@@ -62,7 +63,7 @@ class BenchSettings:
 
     duration_s: float = DEFAULT_DURATION_S
     scenarios: tuple[str, ...] = BENCH_SCENARIOS
-    qp_solvers: tuple[str, ...] = ("osqp",)
+    qp_solvers: tuple[str, ...] = (DEFAULT_SOLVER,)
     repeat: int = 1  # runs of each scenario and back end; the median one is reported
     robot: str | None = None  # every scenario on this robot (name or spec file); None: its own
 
@@ -130,12 +131,12 @@ def _use_qp_solver(sim, name: str) -> None:
     hid = sim.controller.hid
     if hasattr(hid, "set_qp_solver"):
         hid.set_qp_solver(name)
-    elif name != "osqp":
-        raise ValueError(f"this controller has only the osqp back end, not {name!r}")
+    elif name != DEFAULT_SOLVER:
+        raise ValueError(f"this controller has only the {DEFAULT_SOLVER} cascade, not {name!r}")
 
 
 def run_closed_loop(
-    name: str, duration_s: float, qp_solver: str = "osqp", robot: str | None = None
+    name: str, duration_s: float, qp_solver: str = DEFAULT_SOLVER, robot: str | None = None
 ) -> dict:
     """One scenario headless, timed part by part; the numbers of ``scenarios.<name>``."""
     from dcm_stepping.demo.experiments.scenarios import build_simulation

@@ -13,7 +13,7 @@ import time
 import numpy as np
 import scipy.sparse as sp
 
-from dcm_stepping.controllers.qp.backends.registry import OSQP_INFTY, QPProblemError
+from dcm_stepping.controllers.qp.backends.registry import OSQP_INFTY, check_bounds
 from dcm_stepping.controllers.qp.results import LevelSolution
 from dcm_stepping.controllers.qp.settings import OsqpSettings
 
@@ -80,13 +80,7 @@ class OsqpProblem:
         np.minimum(lo, OSQP_INFTY, out=lo)
         np.minimum(upper, OSQP_INFTY, out=hi)
         np.maximum(hi, -OSQP_INFTY, out=hi)
-        crossed = np.flatnonzero(lo > hi)
-        if crossed.size:  # OSQP would refuse it in its own words; say it in ours
-            k = int(crossed[0])
-            raise QPProblemError(
-                f"QP bounds cross at row {k}: lower {self._lower[k]:.4g} > upper "
-                f"{self._upper[k]:.4g} (e.g. an impossible torque limit)"
-            )
+        check_bounds(lo, hi)  # OSQP would refuse it in its own words; say it in ours
         setup = self._solver is None
         if setup:
             P = sp.csc_matrix((self._px.copy(), self._p_indices, self._p_indptr), (self._n_w,) * 2)

@@ -9,19 +9,32 @@ states it) and keeps one problem object per shape (n_z, n_slack, n_rows):
 * ``proxsuite`` (optional extra): ProxQP's dense back end, warm started.
 
 Besides these per-level back ends, ``textbook`` names the readable cascade alone
-(:mod:`controllers.qp.strict_priority`); :func:`check_solver` accepts all of them.
+(:mod:`controllers.qp.strict_priority`), the one the HID runs unless told otherwise;
+:func:`check_solver` accepts all of them.
 """
 
 from __future__ import annotations
 
 BACKENDS = ("osqp", "daqp", "proxsuite")
 TEXTBOOK = "textbook"  # the readable cascade, every level by its exact active set
+DEFAULT_SOLVER = TEXTBOOK  # what the HID solves with (docs/hid-cascade.md: why not OSQP's)
 OSQP_INFTY = 1e30  # OSQP's infinity (also used to clip the bounds of the other back ends)
 
 
 class QPProblemError(ValueError):
     """A level's QP cannot be posed as given (e.g. a lower bound above its upper bound): a
     failed QP, for which the HID's fallback acts, not a programming error."""
+
+
+def check_bounds(lower, upper) -> None:
+    """A QPProblemError naming the first row whose lower bound is above its upper one."""
+    crossed = (lower > upper).nonzero()[0]
+    if crossed.size:
+        k = int(crossed[0])
+        raise QPProblemError(
+            f"QP bounds cross at row {k}: lower {lower[k]:.4g} > upper {upper[k]:.4g} "
+            "(e.g. an impossible torque limit)"
+        )
 
 
 def _importable(module: str) -> bool:
@@ -61,8 +74,8 @@ def problem_class(name: str):
 
 
 def available_solvers() -> tuple[str, ...]:
-    """The installed per-level back ends, then the readable cascade."""
-    return (*available_backends(), TEXTBOOK)
+    """The readable cascade (the default), then the installed per-level back ends."""
+    return (TEXTBOOK, *available_backends())
 
 
 def check_solver(name: str) -> str:

@@ -13,7 +13,7 @@ from dcm_stepping.controllers.hid.joint_limits import (
     fill_joint_limit_bounds,
     joint_position_limits,
 )
-from dcm_stepping.controllers.qp import Level, QPCascade
+from dcm_stepping.controllers.qp import Level
 from dcm_stepping.controllers.qp.results import interval_violation
 from dcm_stepping.controllers.walking import WalkingController
 from dcm_stepping.robots.model import load_robot
@@ -57,10 +57,12 @@ def test_an_ankle_racing_into_its_limit_keeps_rank_0_feasible(controller):
     assert hid.solved, hid.status
     assert controller.hid.joint_limits_dropped == dropped + 1
     assert [t.name for t in hard.inequalities] == ["torque_limits", "contact_wrench_cones"]
-    x = hid.cascade.x
-    assert violation(hard, x) < 1e-6 and violation(limits, x) > 1000.0
+    x, settings = hid.cascade.x, controller.hid.cascade.settings
+    # held to the HID's infeasibility tolerance: the readable cascade's eps ||z||^2 trades a
+    # little slack (here 3e-3 N m at q'' of 1e3 rad/s^2) against a smaller step
+    assert violation(hard, x) < settings.infeasible_slack_tol and violation(limits, x) > 1000.0
     together = Level(inequalities=hard.inequalities + limits.inequalities)
-    with_limits = QPCascade(x.shape[0], controller.hid.cascade.settings)
+    with_limits = type(controller.hid.cascade)(x.shape[0], settings)
     assert with_limits.solve([equations, together]).infeasible_level == 1
 
 

@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
+from browser_page import UI_TIMEOUT_MS, Page, chromium, click, open_tab
 from viser_ws import ViserWsClient, page_view
 
 from dcm_stepping.demo.compare.twin_rewind import instant_of
@@ -26,8 +26,8 @@ def test_compare_draws_two_robots_and_one_push_reaches_both_at_one_instant(app):
     for browser in chromium():
         page = Page(browser, app.url)
         p = page.page
-        p.get_by_role("tab", name="Compare").click(force=True, timeout=LOAD_TIMEOUT_MS)
         select_preset = p.get_by_role("button", name="Compare", exact=True)
+        open_tab(p, "Compare", select_preset)
         click(select_preset)
         view = page_view(app)
         deadline = time.monotonic() + 180

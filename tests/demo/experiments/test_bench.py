@@ -5,6 +5,7 @@ import math
 
 import pytest
 
+from dcm_stepping.controllers.qp.backends.registry import DEFAULT_SOLVER
 from dcm_stepping.demo.cli.main import main
 from dcm_stepping.demo.experiments.bench import BENCH_SCENARIOS, PARTS
 
@@ -64,7 +65,7 @@ def test_bench_json_names_the_machine_and_versions(report):
     assert machine["cpu_model"] and machine["cpu_count"] >= 1
     for package in ("mujoco", "pin", "osqp", "numpy"):
         assert report["versions"][package], package
-    assert report["qp_solver"] == "osqp"
+    assert report["qp_solver"] == DEFAULT_SOLVER
 
 
 def test_bench_refuses_unknown_solver_and_scenario(tmp_path, capsys):

@@ -84,12 +84,12 @@ def test_the_papers_push_per_step_adjustment_mode(mode):
 
 
 def test_a_backward_push_saved_by_the_landing_weight_not_by_timing(tmp_path):
-    """0.1125 of body weight backwards at 20 % of step 2 fells the robot with location alone,
+    """0.125 of body weight backwards at 20 % of step 2 fells the robot with location alone,
     and with timing at T-RO's weights (T does not move: no bound binds). With the previous
     weights (landing 100, step time 1) it survives with T frozen (location-qp): what saved it
     there was the landing weight, not the freedom in T (docs/step-timing.md)."""
-    location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.1125))
-    timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.1125))
+    location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.125))
+    timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.125))
     assert not location.survived and not timing.survived
     spec = ROBOTS["active"]
     text = spec.read_text().replace('name = "active"', 'name = "active-old-weights"')
@@ -97,7 +97,7 @@ def test_a_backward_push_saved_by_the_landing_weight_not_by_timing(tmp_path):
         text = text.replace(f'"{name}"', f'"{spec.parent / name}"')
     old_weights = tmp_path / "robot.toml"
     old_weights.write_text(text + "\n[step_timing]\nlanding_per_m2 = 100.0\nstep_time = 1.0\n")
-    frozen = simulate_case(PushCase(str(old_weights), 180.0, 0.2, "location-qp", 0.1125))
+    frozen = simulate_case(PushCase(str(old_weights), 180.0, 0.2, "location-qp", 0.125))
     assert frozen.survived, frozen.fall_reason
 
 

@@ -1,11 +1,11 @@
-"""The closed loop on the readable cascade (`strict_priority`, solver "textbook"): every tick
-of the default cascade equals it, and the robot walks on it alone."""
+"""The closed loop on the readable cascade (`strict_priority`, solver "textbook", the default):
+the OSQP cascade meets it on every tick, and the robot walks on either."""
 
 import numpy as np
 import pytest
 
 from dcm_stepping.controllers.qp import QPCascade
-from dcm_stepping.controllers.qp.strict_priority import strict_priority_cascade
+from dcm_stepping.controllers.qp.strict_priority import StrictPriorityCascade
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import (
     build_simulation,
@@ -38,25 +38,26 @@ def _norms(level, x: np.ndarray) -> tuple[float, float]:
     "scenario, overrides, x_gap",
     [("walk", {}, 1e-4), ("step-in-place", {"step_adjustment": "location"}, None)],
 )
-def test_every_tick_of_the_default_cascade_meets_the_readable_one(scenario, overrides, x_gap):
-    # Level by level the same residuals, but for the regularisation: the default consumes
+def test_every_tick_of_the_osqp_cascade_meets_the_readable_one(scenario, overrides, x_gap):
+    # Level by level the same residuals, but for the regularisation: the OSQP cascade consumes
     # strictly active inequality rows, which on some ticks of the passive robot leaves it no
     # freedom, so x differs there in what only the regularisation (weight 1e-4) decides.
-    gaps, worse = [], []
-    default_solve = QPCascade.solve
+    gaps, worse, osqp = [], [], {}
+    readable_solve = StrictPriorityCascade.solve
 
     def solve_both(cascade, levels, eliminate=None):
-        result = default_solve(cascade, levels, eliminate)
-        reference = strict_priority_cascade(levels, cascade.n, cascade.settings, eliminate)
+        reference = readable_solve(cascade, levels, eliminate)
+        other = osqp.setdefault(id(cascade), QPCascade(cascade.n, cascade.settings))
+        result = other.solve(levels, eliminate)  # warm started from its own last tick
         assert reference.solved == result.solved
         gaps.append(float(np.abs(result.x - reference.x).max()))
         for level in levels[:-1]:
             for ours, ref in zip(_norms(level, result.x), _norms(level, reference.x), strict=True):
                 worse.append(abs(ours - ref) / (1.0 + ref))
-        return result
+        return reference
 
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(QPCascade, "solve", solve_both)
+        patch.setattr(StrictPriorityCascade, "solve", solve_both)
         run_scenario(scenario_config(scenario, duration_s=0.6, **overrides))
     assert len(gaps) == 600
     # OSQP's tolerance is 1e-6 per level; the reference's eps ||z||^2 trades with rank 0's
@@ -66,7 +67,7 @@ def test_every_tick_of_the_default_cascade_meets_the_readable_one(scenario, over
         assert max(gaps) < x_gap, (np.median(gaps), max(gaps))
 
 
-def test_the_robot_walks_on_the_readable_cascade_alone():
+def test_the_robot_walks_on_the_readable_cascade_as_on_the_osqp_one():
     config = scenario_config("walk", duration_s=3.0)
     m, sim = _run(config, "textbook")
     reference, _ = _run(config, "osqp")

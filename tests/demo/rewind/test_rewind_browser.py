@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click
+from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click, open_tab
 from pushes import push_in_step
 from viser_ws import page_view
 
@@ -22,7 +22,7 @@ DEMO_APP = {"host": "127.0.0.1", "robot": "active", "preset": "walk"}  # conftes
 def page(app):
     for browser in chromium():
         p = Page(browser, app.url)
-        p.page.get_by_role("tab", name="Rewind").click(force=True, timeout=LOAD_TIMEOUT_MS)
+        open_tab(p.page, "Rewind", p.page.get_by_text("-> xi = ("))
         yield p
         p.page.close()
 
