@@ -52,8 +52,8 @@ refs = TaskReferences(
 
 print(f"{models.spec.title}: x = [q'' ({model.nv}), lambda ({model.n_forces})]")
 print(f"hierarchy {hierarchy.name!r}:")
-for level in hierarchy.levels:
-    for entry in level:
+for entries in hierarchy.ranks:
+    for entry in entries:
         print(f"  {entry.name:17s} {entry.task.equation:22s} {entry.task.hint}")
 
 result = hid.solve(terms, refs)  # build() then the cascade: result.problem is what it solved

@@ -1,8 +1,8 @@
 """Hierarchies as data: which task sits at which rank, with which weight (Sec. IV, Sec. V).
 
 Rank 0 (physical consistency, `controllers.hid.physics`) is fixed and not part of a
-`Hierarchy`; `levels[0]` is rank 1. A small regularisation always closes the cascade.
-Hierarchies are immutable: every edit returns a new, validated one, and a level emptied by an
+`Hierarchy`; `ranks[0]` is rank 1. A small regularisation always closes the cascade.
+Hierarchies are immutable: every edit returns a new, validated one, and a rank emptied by an
 edit is removed (the ranks below move up).
 """
 
@@ -48,18 +48,18 @@ class Hierarchy:
     """Ranks 1, 2, ... of the HID; each a tuple of weighted tasks."""
 
     name: str
-    levels: tuple[tuple[TaskEntry, ...], ...]
+    ranks: tuple[tuple[TaskEntry, ...], ...]  # ranks[0] is rank 1
 
     def __post_init__(self) -> None:
-        levels = tuple(tuple(level) for level in self.levels)
-        object.__setattr__(self, "levels", levels)
-        if not levels:
-            raise ValueError("a hierarchy needs at least one level with a task")
+        ranks = tuple(tuple(entries) for entries in self.ranks)
+        object.__setattr__(self, "ranks", ranks)
+        if not ranks:
+            raise ValueError("a hierarchy needs at least one rank with a task")
         seen: set[str] = set()
-        for rank, level in enumerate(levels, start=1):
-            if not level:
+        for rank, entries in enumerate(ranks, start=1):
+            if not entries:
                 raise ValueError(f"rank {rank} of hierarchy {self.name!r} is empty")
-            for entry in level:
+            for entry in entries:
                 if entry.name in seen:
                     raise ValueError(f"task {entry.name!r} appears twice in {self.name!r}")
                 seen.add(entry.name)
@@ -67,71 +67,72 @@ class Hierarchy:
     @property
     def tasks(self) -> tuple[Task, ...]:
         """Every task of the hierarchy, rank by rank."""
-        return tuple(entry.task for level in self.levels for entry in level)
+        return tuple(entry.task for entries in self.ranks for entry in entries)
 
     def rank_of(self, task: str | Task) -> int | None:
         """Rank (1 = highest after physics) of `task`, or None when it is switched off."""
         task = _task_name(task)
-        for rank, level in enumerate(self.levels, start=1):
-            if any(e.name == task for e in level):
+        for rank, entries in enumerate(self.ranks, start=1):
+            if any(e.name == task for e in entries):
                 return rank
         return None
 
     def weight_of(self, task: str | Task) -> float | None:
         task = _task_name(task)
-        for level in self.levels:
-            for entry in level:
+        for entries in self.ranks:
+            for entry in entries:
                 if entry.name == task:
                     return entry.weight
         return None
 
     def without(self, task: str | Task) -> Hierarchy:
-        """This hierarchy with `task` switched off (an emptied level is removed)."""
+        """This hierarchy with `task` switched off (an emptied rank is removed)."""
         task = _task_name(task)
         if self.rank_of(task) is None:
             return self
-        levels = tuple(tuple(e for e in level if e.name != task) for level in self.levels)
-        return Hierarchy("custom", tuple(level for level in levels if level))
+        ranks = tuple(tuple(e for e in entries if e.name != task) for entries in self.ranks)
+        return Hierarchy("custom", tuple(entries for entries in ranks if entries))
 
     def with_task_at(self, task: str | Task, rank: int, weight: float | None = None) -> Hierarchy:
         """`task` moved (or switched on) at `rank`, counted in this hierarchy as it is now;
-        rank = number of levels + 1 appends a new lowest level. A level the move empties is
+        rank = number of ranks + 1 appends a new lowest rank. A rank the move empties is
         removed afterwards."""
         task = _task_name(task)
         weight = weight if weight is not None else (self.weight_of(task) or 1.0)
         entry = TaskEntry(task, weight)
-        if not 1 <= rank <= len(self.levels) + 1:
-            raise ValueError(f"rank must be in [1, {len(self.levels) + 1}], got {rank}")
-        levels = [[e for e in level if e.name != task] for level in self.levels]
-        if rank == len(levels) + 1:
-            levels.append([entry])
+        if not 1 <= rank <= len(self.ranks) + 1:
+            raise ValueError(f"rank must be in [1, {len(self.ranks) + 1}], got {rank}")
+        ranks = [[e for e in entries if e.name != task] for entries in self.ranks]
+        if rank == len(ranks) + 1:
+            ranks.append([entry])
         else:
-            levels[rank - 1].append(entry)
-        return Hierarchy("custom", tuple(tuple(level) for level in levels if level))
+            ranks[rank - 1].append(entry)
+        return Hierarchy("custom", tuple(tuple(entries) for entries in ranks if entries))
 
     def with_task_on_top(self, task: str | Task, weight: float | None = None) -> Hierarchy:
         """`task` alone in a new rank 1, above every other task (moved there if present)."""
         task = _task_name(task)
         weight = weight if weight is not None else (self.weight_of(task) or 1.0)
-        levels = [tuple(e for e in level if e.name != task) for level in self.levels]
-        return Hierarchy("custom", ((TaskEntry(task, weight),), *(lv for lv in levels if lv)))
+        ranks = [tuple(e for e in entries if e.name != task) for entries in self.ranks]
+        below = (entries for entries in ranks if entries)
+        return Hierarchy("custom", ((TaskEntry(task, weight),), *below))
 
     def with_weight(self, task: str | Task, weight: float) -> Hierarchy:
-        """`task` with a new weight inside its level."""
+        """`task` with a new weight inside its rank."""
         task = _task_name(task)
         rank = self.rank_of(task)
         if rank is None:
             raise ValueError(f"task {task!r} is switched off; put it at a rank first")
-        levels = tuple(
-            tuple(TaskEntry(e.task, weight) if e.name == task else e for e in level)
-            for level in self.levels
+        ranks = tuple(
+            tuple(TaskEntry(e.task, weight) if e.name == task else e for e in entries)
+            for entries in self.ranks
         )
-        return Hierarchy("custom", levels)
+        return Hierarchy("custom", ranks)
 
     def describe(self) -> str:
         lines = ["rank 0: physics (Eq. 9 base and passive rows, Eq. 11, torque limits, friction)"]
-        for rank, level in enumerate(self.levels, start=1):
-            tasks = ", ".join(f"{e.name} ({e.task.equation}, w={e.weight:g})" for e in level)
+        for rank, entries in enumerate(self.ranks, start=1):
+            tasks = ", ".join(f"{e.name} ({e.task.equation}, w={e.weight:g})" for e in entries)
             lines.append(f"rank {rank}: {tasks}")
         return "\n".join(lines)
 

@@ -91,8 +91,8 @@ class TaskLevels:
     ) -> None:
         self.model = model
         ranks = [
-            [(entry.name, entry.task.rows(model), entry.weight) for entry in level]
-            for level in hierarchy.levels
+            [(entry.name, entry.task.rows(model), entry.weight) for entry in entries]
+            for entries in hierarchy.ranks
         ]
         self.levels = Level.group_from_buffers(model.n_variables, [(rank,) for rank in ranks])
         labels = tuple(f"rank {k}" for k in range(1, len(ranks) + 1))
@@ -104,8 +104,8 @@ class TaskLevels:
         )
         self._fills: list[tuple[Task, np.ndarray, np.ndarray]] = [
             (entry.task, row.A, row.b)
-            for level, persistent in zip(hierarchy.levels, self.levels, strict=True)
-            for entry, row in zip(level, persistent.equalities, strict=True)
+            for entries, persistent in zip(hierarchy.ranks, self.levels, strict=True)
+            for entry, row in zip(entries, persistent.equalities, strict=True)
         ]
         for task, A, _ in self._fills:
             task.fill_constant(A, model)
@@ -181,7 +181,7 @@ class HierarchicalInverseDynamics:
 
     def _task_levels_of(self, hierarchy: Hierarchy) -> TaskLevels:
         """The persistent levels of `hierarchy` (kept for the last few hierarchies in use)."""
-        key = tuple(tuple((e.task, e.weight) for e in level) for level in hierarchy.levels)
+        key = tuple(tuple((e.task, e.weight) for e in entries) for entries in hierarchy.ranks)
         tasks = self._task_levels.get(key)
         if tasks is None:
             if len(self._task_levels) >= TASK_LEVEL_CACHE:

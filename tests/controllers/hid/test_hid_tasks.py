@@ -193,7 +193,7 @@ def test_built_problem_equals_the_plain_levels(model, stance):
             a_swing_world=np.array([0.0, 0.0, 1.0]),
         )
         reference = [*physics_levels(model, terms, refs, hid.gains)]
-        for level in hid.hierarchy.levels:
+        for level in hid.hierarchy.ranks:
             tasks = []
             for entry in level:
                 rows = entry.task.compute(model, terms, refs, hid.gains)

@@ -22,16 +22,16 @@ def test_edits_return_new_validated_hierarchies():
     h = get_preset("dcm-first")
     moved = h.with_task_at("posture", 1)
     assert moved.rank_of("posture") == 1 and h.rank_of("posture") == 2
-    assert len(moved.levels) == 1  # rank 2 held only posture: it is gone
+    assert len(moved.ranks) == 1  # rank 2 held only posture: it is gone
     off = h.without("com")
     assert off.rank_of("com") is None and off.rank_of("swing_foot") == 1
     weighted = h.with_weight("com", 5.0)
     assert weighted.weight_of("com") == 5.0 and h.weight_of("com") == 1.0
     # ranks count in the hierarchy before the edit; a level it empties is removed
     only = Hierarchy("x", ((TaskEntry("com"),), (TaskEntry("posture"),)))
-    assert only.with_task_at("com", 2).levels == ((TaskEntry("posture"), TaskEntry("com")),)
+    assert only.with_task_at("com", 2).ranks == ((TaskEntry("posture"), TaskEntry("com")),)
     on_top = get_preset("posture-first").with_task_on_top("com")
-    assert on_top.levels[0] == (TaskEntry("com"),) and on_top.rank_of("swing_foot") == 2
+    assert on_top.ranks[0] == (TaskEntry("com"),) and on_top.rank_of("swing_foot") == 2
     assert on_top.rank_of("posture") == 3
     appended = h.with_task_at("com", 3)
     assert appended.rank_of("com") == 3 and appended.rank_of("swing_foot") == 1

@@ -114,10 +114,10 @@ def test_the_thread_refuses_what_became_invalid_and_keeps_the_last_good_value(si
         sim._commands.put(cmd.SetTaskRank(task, None))  # as two racing clients would
     sim._commands.put(cmd.SetParameter("dcm_gain_per_s", 1e9))
     snapshot = wait(sim, lambda s: sum(e.kind == "refused" for e in s.events) == 2)
-    assert [t for level in snapshot.hierarchy.levels for t in (e.name for e in level)] == ["com"]
+    assert [t for entries in snapshot.hierarchy.ranks for t in (e.name for e in entries)] == ["com"]
     assert snapshot.parameters.dcm_gain_per_s == 3.0
     assert snapshot.counters.refused == 2
-    assert any("at least one level" in e.message for e in snapshot.events)
+    assert any("at least one rank" in e.message for e in snapshot.events)
     assert sim.alive
 
 
