@@ -58,6 +58,7 @@ def check_capture(
         half_sizes,
         durations,
         gait.parameters.step_duration_s,
+        reference.plan_yaw_rad,
     )
     reachable = reference.region
     if reachable is None or adjustment is None or not adjustment.mode:

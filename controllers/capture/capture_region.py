@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan
+from dcm_stepping.controllers.planning.footsteps import rotated_by_yaw
 from dcm_stepping.controllers.planning.step_adjustment import (
     footprint_for_boundary,
     predict_end_of_step_dcm,
@@ -68,13 +69,14 @@ def capture_region(
     foot_half_sizes_m: tuple[float, float],
     step_durations_s: tuple[float, float] | None = None,
     next_step_duration_s: float | None = None,
+    stance_yaw_rad: float = 0.0,
 ) -> CaptureRegion:
     """The capture region of the current step (module notes). Uses Eq. 6 and Eq. 7.
 
     ``plan``: the current step's DCM plan (footprint 0 the stance foot); ``foot_half_sizes_m``:
     the sole's half length and half width ((0, 0): a point foot); ``step_durations_s``: the
     step times allowed for this step (None: the plan's T alone); ``next_step_duration_s``: T_1
-    (None: the plan's T)."""
+    (None: the plan's T); ``stance_yaw_rad``: the stance sole's heading (a turning plan)."""
     if plan.n_steps < 1:
         raise ValueError("a capture region needs a plan with at least one previewed step")
     half = np.asarray(foot_half_sizes_m, dtype=float)
@@ -88,7 +90,8 @@ def capture_region(
     last = plan.n_steps < 2
     xi = np.asarray(dcm_measured_world, dtype=float)
     stance = plan.footprints_world[0]
-    corners = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float) * half
+    corners_sole = np.array([[1, 1], [-1, 1], [-1, -1], [1, -1]], dtype=float) * half
+    corners = np.array([rotated_by_yaw(c, stance_yaw_rad) for c in corners_sole])
     points, centers = [], []
     for t_end in sorted(set(durations)):
         predicted = predict_end_of_step_dcm(xi, stance, omega, time_in_step_s, t_end)  # Eq. 6

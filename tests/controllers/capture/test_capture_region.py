@@ -44,6 +44,19 @@ def test_on_the_plan_the_region_is_the_scaled_sole_around_the_nominal_footprint(
     np.testing.assert_allclose(np.ptp(late.vertices_world, axis=0), 2 * np.array(HALF))
 
 
+def test_a_turned_stance_sole_turns_the_region():
+    # a plan heading 90 deg to the left: the sole's length lies along world y
+    plan = plan_dcm(FOOTPRINTS, T, OMEGA)
+    t = 0.2
+    xi = plan.desired(t).dcm_world
+    straight = capture_region(plan, xi, t, HALF)
+    turned = capture_region(plan, xi, t, HALF, stance_yaw_rad=math.pi / 2)
+    np.testing.assert_allclose(
+        np.ptp(turned.vertices_world, axis=0), np.ptp(straight.vertices_world, axis=0)[::-1]
+    )
+    np.testing.assert_allclose(turned.center_world, straight.center_world, atol=1e-12)
+
+
 def test_every_corner_returns_the_dcm_to_the_plan_with_cops_on_the_soles():
     plan = plan_dcm(FOOTPRINTS, T, OMEGA)
     t = 0.15
