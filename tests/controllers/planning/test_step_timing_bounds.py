@@ -5,11 +5,10 @@ import math
 
 import numpy as np
 import pytest
+from step_timing_cases import OMEGA, REGION, T, plan_at, problem_for, world_region
 
 from dcm_stepping.controllers.lipm.pendulum import natural_frequency
 from dcm_stepping.controllers.planning.dcm_offset_bounds import viable_dcm_offset_bounds
-from dcm_stepping.controllers.planning.dcm_plan import DcmPlanner
-from dcm_stepping.controllers.planning.footsteps import walking_plan
 from dcm_stepping.controllers.planning.gait import GaitScheduler
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
 from dcm_stepping.controllers.planning.reachable_region import ReachableRegion
@@ -20,37 +19,9 @@ from dcm_stepping.controllers.planning.step_adjustment import (
 )
 from dcm_stepping.controllers.planning.step_timing import (
     StepTimingLimits,
-    StepTimingProblem,
     StepTimingQP,
     StepTimingWeights,
 )
-
-OMEGA = natural_frequency(0.8)
-T = 0.5
-REGION = ReachableRegion.from_leg(0.86, 0.2, 0.79, min_separation_m=0.1)
-
-
-def plan_at(step):
-    return DcmPlanner(T, OMEGA, 4).plan(walking_plan(0.15, 0.2, None), step)
-
-
-def world_region(plan):
-    side = "left" if plan.footprints_world[1, 1] > plan.footprints_world[0, 1] else "right"
-    return REGION.in_world(plan.footprints_world[0], 0.0, side)
-
-
-def problem_for(plan, xi, t):
-    return StepTimingProblem(
-        dcm_measured_world=np.asarray(xi, dtype=float),
-        stance_world=plan.footprints_world[0],
-        nominal_landing_world=plan.footprints_world[1],
-        next_boundary_dcm_world=plan.boundary_dcm_world[2],
-        omega=OMEGA,
-        time_in_step_s=t,
-        nominal_duration_s=T,
-        next_duration_s=T,
-        region=world_region(plan),
-    )
 
 
 def test_viable_bounds_are_the_periodic_offsets_of_the_extreme_gaits():
