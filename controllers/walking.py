@@ -207,6 +207,11 @@ class WalkingController:
     def qp_failures(self) -> int:
         return self.hid.failures
 
+    @property
+    def joint_limit_ticks_dropped(self) -> int:
+        """Ticks solved without the joint limits (rank 0's soft part)."""
+        return self.hid.joint_limits_dropped
+
     def _report_failure(self, t_s: float, result: HidResult) -> None:
         """Which level, rows and joints failed at ``t_s`` (controllers.hid.failure_report)."""
         failure = describe_failure(t_s, result, self.spec.actuated_joints)

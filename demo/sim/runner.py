@@ -60,6 +60,7 @@ class SimRunner:
         self.events: deque[SimEvent] = deque(maxlen=max_events)
         self._event_seq = 0
         self._qp_failures_before = 0
+        self._joint_limit_ticks_before = 0
         self._plot = PlotBuffer()
         self._controller_s, self._controller_ticks = 0.0, 0
         self._run_ticks, self._quick_failures, self._last_error_text = 0, 0, ""
@@ -294,6 +295,7 @@ class SimRunner:
     def restart(self) -> None:
         """A fresh simulation from the current setup (the robot's default preset if that fails)."""
         self._qp_failures_before += self.sim.controller.qp_failures
+        self._joint_limit_ticks_before += _joint_limit_ticks(self.sim.controller)
         last = _failure_line(self.sim.controller) or self.counters.last_qp_failure
         self.counters = replace(self.counters, last_qp_failure=last)
         try:
@@ -331,6 +333,8 @@ class SimRunner:
             self.counters,
             refused=self.counters.refused + refused_elsewhere,
             qp_failures=self._qp_failures_before + self.sim.controller.qp_failures,
+            joint_limit_ticks_dropped=self._joint_limit_ticks_before
+            + _joint_limit_ticks(self.sim.controller),
             last_qp_failure=_failure_line(self.sim.controller) or self.counters.last_qp_failure,
         )
         ticks = self._controller_ticks
@@ -357,6 +361,11 @@ def _failure_line(controller) -> str:
     """The controller's latest failed QP tick in one line ("" if none, or not reported)."""
     failure = getattr(controller, "last_qp_failure", None)
     return failure.line() if failure is not None else ""
+
+
+def _joint_limit_ticks(controller) -> int:
+    """Ticks the controller solved without its joint limits (0 for one without them)."""
+    return getattr(controller, "joint_limit_ticks_dropped", 0)
 
 
 def _prepared_by(exercise: ExercisePlugin, factory: SimulationFactory) -> SimulationFactory:

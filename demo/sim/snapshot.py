@@ -94,6 +94,7 @@ class Counters:
     pushes: int = 0
     refused: int = 0  # commands refused
     qp_failures: int = 0  # over all runs
+    joint_limit_ticks_dropped: int = 0  # ticks solved without the joint limits, over all runs
     last_qp_failure: str = ""  # the latest failed tick: time, level, rows, joints
 
 

@@ -70,6 +70,8 @@ def status_html(s: Snapshot, who: str = "") -> str:
     if c.last_qp_failure:  # when and where at a glance, the rows and joints on hover
         when = html.escape(c.last_qp_failure.split(": ")[0])
         fallback += f' <span title="{html.escape(c.last_qp_failure)}">(last: {when})</span>'
+    if c.joint_limit_ticks_dropped:  # rank 0 met without the joint limits on these ticks
+        fallback += f" ({c.joint_limit_ticks_dropped} ticks without joint limits)"
     who = f"<b>{html.escape(who)}</b> &middot; " if who else ""
     lines = (
         f"<b>t</b> {s.t_s:.1f} s &middot; <b>steps</b> {s.steps} &middot; <b>falls</b> {c.falls}"

@@ -335,3 +335,15 @@ def test_faults_are_announced_on_the_page(app):
         assert math.isfinite(app.sim.latest().t_s) and app.sim.alive
     finally:
         client.close()
+
+
+def test_ticks_without_joint_limits_are_counted_over_runs_and_shown():
+    runner = make_runner()
+    advance(runner, 10)
+    assert "without joint limits" not in status_html(published(runner))
+    runner.sim.controller.hid.joint_limits_dropped = 3  # as rank 0's soft part counts them
+    shown = published(runner)
+    assert shown.counters.joint_limit_ticks_dropped == 3
+    assert "(3 ticks without joint limits)" in status_html(shown)
+    runner.restart()  # a new run keeps the count of the runs before
+    assert published(runner).counters.joint_limit_ticks_dropped == 3
