@@ -205,8 +205,16 @@ class StrictPriorityCascade:
     def __init__(self, n: int, settings: CascadeSettings | None = None) -> None:
         self.n = n
         self.settings = settings if settings is not None else CascadeSettings()
-        # compile (or load from numba's cache) now, so the first tick is as long as any other
-        strict_priority_cascade([_TINY_LEVEL], 2, self.settings)
+        # compile (or load from numba's cache) now, so the first tick is as long as any other;
+        # level_qp itself, not solve_level, which an exercise may replace with a student's
+        start = AboveLevel.start(2)
+        above = (start.x, start.Z, start.C_held, start.held_lower, start.held_upper)
+        level_qp(
+            *(np.ascontiguousarray(a, dtype=float) for a in (*_TINY_LEVEL.stacked, *above)),
+            self.settings.regularization,
+            self.settings.rank_tol,
+            self.settings.hold_tol,
+        )
 
     def solve(self, levels: Sequence[Level], eliminate=None) -> CascadeResult:
         return strict_priority_cascade(levels, self.n, self.settings, eliminate)
