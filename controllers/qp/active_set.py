@@ -103,6 +103,32 @@ def _solve_kkt(K, rhs):
 
 
 @compiled
+def working_set_step(H, slack_weights, A_active, gradient, residual):
+    """The step p = [p_z, p_s] and multipliers nu of the equality QP on the working set:
+
+        [P  A_a^T] [p ]   [-gradient]
+        [A_a  0  ] [nu] = [ residual]    P = diag(H, V), A_a = [G_a  E_a] (E_a: slack columns)
+
+    with the slacks eliminated in closed form (V is diagonal): p_s = -(gradient_s + E_a^T nu)/V
+    leaves a system in [p_z, nu] of size n_z + m instead of n_z + n_slack + m. Or None."""
+    n_z, m = H.shape[0], A_active.shape[0]
+    G_a, E_a = A_active[:, :n_z], np.ascontiguousarray(A_active[:, n_z:])
+    gradient_s_over_V = gradient[n_z:] / slack_weights
+    K = np.zeros((n_z + m, n_z + m))
+    K[:n_z, :n_z] = H
+    K[:n_z, n_z:] = G_a.T
+    K[n_z:, :n_z] = G_a
+    K[n_z:, n_z:] = -E_a @ (E_a.T / slack_weights[:, None])
+    rhs = np.concatenate((-gradient[:n_z], residual + E_a @ gradient_s_over_V))
+    sol = _solve_kkt(K, rhs)
+    if sol is None:
+        return None
+    nu = sol[n_z:]
+    p_s = -gradient_s_over_V - (E_a.T @ nu) / slack_weights
+    return np.concatenate((sol[:n_z], p_s)), nu
+
+
+@compiled
 def _largest(values, empty):
     """The largest entry of `values`, `empty` when it has none."""
     return values.max() if values.size else empty
@@ -151,20 +177,13 @@ def primal_active_set(
     side[equal] = 1
     for step in range(1, (max_steps if max_steps > 0 else 4 * (n_rows + n_w)) + 1):
         active = np.flatnonzero(side)
-        m = active.size
         A_active = A[active]
-        K = np.zeros((n_w + m, n_w + m))
-        K[:n_w, :n_w] = P
-        K[:n_w, n_w:] = A_active.T
-        K[n_w:, :n_w] = A_active
-        rhs = np.zeros(n_w + m)
-        rhs[:n_w] = -(P @ w + f)
         target = np.where(side[active] > 0, upper[active], lower[active])
-        rhs[n_w:] = target - A_active @ w  # 0 on the working set, but keeps it exact
-        sol = _solve_kkt(K, rhs)
-        if sol is None:
+        residual = target - A_active @ w  # 0 on the working set, but keeps it exact
+        found = working_set_step(H, slack_weights, A_active, P @ w + f, residual)
+        if found is None:
             return None
-        p, nu = sol[:n_w], sol[n_w:]
+        p, nu = found
         if np.abs(p).max() <= 1e-12 * (1.0 + np.abs(w).max()) or (
             _decrease(P, f, w, p) <= decrease_tol
         ):

@@ -87,6 +87,8 @@ def null_space_basis(rows, rank_tol):
 def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> LevelStep:
     """Level k of the cascade, the module docstring's QP, solved exactly (primal active set)."""
     check_bounds(level.stacked[4], level.stacked[5])  # a QP that cannot be posed: say which row
+    if not above.Z.shape[1] and not level.stacked[3].shape[0]:
+        return LevelStep(above, np.zeros(0), 0, True, 0)  # nothing left to choose: x stays
     rows = (*level.stacked, above.x, above.Z, above.C_held, above.held_lower, above.held_upper)
     x, Z, C_held, held_lower, held_upper, w, rank, solved, iterations = level_qp(
         *(np.ascontiguousarray(a, dtype=float) for a in rows),  # one signature: one compile

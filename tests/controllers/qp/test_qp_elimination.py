@@ -15,7 +15,7 @@ from dcm_stepping.controllers.qp import (
     NullSpaceStart,
     QPCascade,
 )
-from dcm_stepping.controllers.qp.active_set import primal_active_set
+from dcm_stepping.controllers.qp.active_set import primal_active_set, working_set_step
 
 
 def _null_space_start(A: np.ndarray, b: np.ndarray) -> NullSpaceStart:
@@ -139,3 +139,23 @@ def test_primal_active_set_finds_the_qp_optimum(seed):
         ]
     )
     np.testing.assert_allclose(A @ x, A @ reference.x, atol=1e-5)  # the same task residual
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_working_set_step_solves_the_whole_kkt_system(seed):
+    # the slacks eliminated in closed form: the same step and multipliers as the full system
+    rng = np.random.default_rng(500 + seed)
+    n_z, n_slack, m = 6, 5, 4  # m working rows: two hard, two with a slack each
+    root = rng.standard_normal((n_z, n_z))
+    H = root @ root.T + 1e-3 * np.eye(n_z)
+    V = rng.uniform(0.5, 20.0, n_slack)
+    A_active = np.hstack((rng.standard_normal((m, n_z)), np.zeros((m, n_slack))))
+    A_active[2, n_z + 1] = A_active[3, n_z + 4] = 1.0
+    gradient, residual = rng.standard_normal(n_z + n_slack), rng.standard_normal(m)
+    P = np.diag(np.concatenate((np.zeros(n_z), V)))
+    P[:n_z, :n_z] = H
+    K = np.block([[P, A_active.T], [A_active, np.zeros((m, m))]])
+    whole = np.linalg.solve(K, np.concatenate((-gradient, residual)))
+    p, nu = working_set_step(H, V, A_active, gradient, residual)
+    np.testing.assert_allclose(p, whole[: n_z + n_slack], atol=1e-10)
+    np.testing.assert_allclose(nu, whole[n_z + n_slack :], atol=1e-10)

@@ -57,6 +57,29 @@ def test_one_level_holds_what_the_levels_above_left():
     assert step.below.held_upper[1] == pytest.approx(step.below.x[1])
 
 
+def test_a_level_with_nothing_left_to_choose_hands_on_what_the_level_qp_would():
+    # no freedom left (Z is n x 0) and no inequality of its own: solve_level returns at once
+    from dcm_stepping.controllers.qp.strict_priority import level_qp
+
+    rows = np.array([[1.0, 0.0]])
+    above = AboveLevel(np.array([1.0, 2.0]), np.zeros((2, 0)), rows, [-np.inf], [1.5])
+    level = Level(equalities=(EqualityTask("target", np.eye(2), [3.0, 2.0]),))
+    settings = CascadeSettings()
+    step = solve_level(level, above, settings)
+    arrays = (*level.stacked, above.x, above.Z, above.C_held, above.held_lower, above.held_upper)
+    full = level_qp(
+        *(np.ascontiguousarray(a, dtype=float) for a in arrays),
+        settings.regularization,
+        settings.rank_tol,
+        settings.hold_tol,
+    )
+    below = step.below
+    handed_on = (below.x, below.Z, below.C_held, below.held_lower, below.held_upper, step.w)
+    for ours, theirs in zip(handed_on, full[:6], strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+    assert (step.rank_consumed, step.solved, step.iterations) == tuple(full[6:])
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_lower_levels_never_change_higher_residuals(seed):
     rng = np.random.default_rng(seed)
