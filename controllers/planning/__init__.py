@@ -19,6 +19,7 @@ from dcm_stepping.controllers.planning.dcm_control import (
 )
 from dcm_stepping.controllers.planning.dcm_move import (
     DcmMove,
+    DcmSettle,
 )
 from dcm_stepping.controllers.planning.dcm_plan import (
     DcmPlan,
@@ -65,6 +66,7 @@ from dcm_stepping.controllers.planning.swing import (
 __all__ = [
     "CopCommand",
     "DcmMove",
+    "DcmSettle",
     "DcmPlan",
     "DcmPlanner",
     "DcmReference",

@@ -1,9 +1,12 @@
-"""The desired DCM in double support: a quintic from where it is to where it must go.
+"""The desired DCM in double support: a quintic from where it is to where it must go, and the
+settle after a closing step.
 
-The paper's DCM plan (Eq. 3-5) has no double support. Standing, and in the transfer before the
-first lift-off, the walking gait (:mod:`controllers.planning.gait`) moves the desired DCM along a
-quintic with given end position, velocity and acceleration, so that the reference is smooth
-into the first step's plan and back to rest between the feet.
+The paper's DCM plan (Eq. 3-5) has no double support. In the transfer before the first lift-off
+the walking gait (:mod:`controllers.planning.gait`) moves the desired DCM along a quintic with
+given end position, velocity and acceleration, so that the reference is smooth into the first
+step's plan. After the closing step of a stop, :class:`DcmSettle` ends the plan as it was
+previewed: one more step of Eq. 3 with the CoP on the foot that landed, the DCM ending midway
+between the feet, then at rest there.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
 from dcm_stepping.controllers.planning.swing import POWERS, derivative_matrix, quintic_coefficients
 
 
@@ -39,3 +43,32 @@ class DcmMove:
 
     def done(self, t_s: float) -> bool:
         return t_s >= self.start_s + self.duration_s
+
+
+@dataclass(frozen=True, eq=False)
+class DcmSettle:
+    """The DCM after a closing step: Eq. 3 on the landed foot u_0 for one step duration,
+    ending on u_1 midway between the feet (Eq. 4 with n = 1), then at rest there.
+
+    This is the stopping preview's own last step (footprint 1 beside footprint 0, the DCM's end
+    midway), planned again from the feet as they landed, as every step's plan is. A quintic that
+    starts with the closing step's DCM velocity (still towards the landing foot) overshoots
+    past that foot and asks for a CoP beyond its sole."""
+
+    start_s: float
+    plan: DcmPlan  # u_0: the landed foot, u_1: midway between the feet
+
+    @classmethod
+    def onto_middle(cls, start_s, landed_world, middle_world, step_duration_s, omega):
+        footprints = np.array([landed_world, middle_world], dtype=float)
+        return cls(start_s, plan_dcm(footprints, step_duration_s, omega))
+
+    def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired DCM and its velocity at `t_s` (held midway, at rest, once done)."""
+        if self.done(t_s):
+            return self.plan.footprints_world[1].copy(), np.zeros(2)
+        reference = self.plan.desired(max(t_s - self.start_s, 0.0))
+        return reference.dcm_world, reference.dcm_velocity_world
+
+    def done(self, t_s: float) -> bool:
+        return t_s >= self.start_s + self.plan.step_duration_s

@@ -37,7 +37,7 @@ from dcm_stepping.controllers.planning.dcm_control import (
     SupportRegion,
     foot_support,
 )
-from dcm_stepping.controllers.planning.dcm_move import DcmMove
+from dcm_stepping.controllers.planning.dcm_move import DcmMove, DcmSettle
 from dcm_stepping.controllers.planning.dcm_plan import DcmPlan, plan_dcm
 from dcm_stepping.controllers.planning.footsteps import CentreLinePoint, GaitPattern, other_side
 from dcm_stepping.controllers.planning.gait_parameters import GaitParameters
@@ -262,16 +262,11 @@ class GaitScheduler:
         self._start_step(t_s, p_feet_world)
 
     def _enter_stand(self, t_s: float, p_feet_world) -> None:
+        """After the closing step (the one that just landed is the stance side now)."""
         middle = 0.5 * (p_feet_world["left"][:2] + p_feet_world["right"][:2])
-        xi_now = self._plan.desired(self._step_duration_s)
-        self._move = DcmMove.between(
-            t_s,
-            self.parameters.transfer_duration_s,
-            xi_now.dcm_world,
-            xi_now.dcm_velocity_world,
-            middle,
-            np.zeros(2),
-            np.zeros(2),
+        landed = p_feet_world[self._stance_side][:2]
+        self._move = DcmSettle.onto_middle(
+            t_s, landed, middle, self._plan.step_duration_s, self.omega
         )
         self._plan, self._swing, self._stance_support = None, None, None
         self._region_world = None

@@ -138,3 +138,23 @@ def test_recorded_landing_point_is_the_executed_one(mode):
         np.testing.assert_array_equal(np.ptp(landings, axis=0), 0.0, err_msg=f"step {step}")
         # the executed target differs from the last decision by less than a re-target
         assert np.linalg.norm(landings[-1] - step_end_swing[step]) <= 5e-4 + 1e-12
+
+
+@pytest.mark.parametrize("robot", ["active", "talos"])
+def test_walking_switched_off_mid_walk_closes_with_a_step_and_stands(robot):
+    # the page's "Walk" box unticked in a step: the closing step lands beside, then the DCM
+    # settles midway between the feet (before: it overshot past the landed foot, and fell)
+    from dcm_stepping.demo.experiments.scenarios import build_simulation
+
+    sim = build_simulation(scenario_config("walk", robot=robot, duration_s=6.0))
+    stand_errors = []
+    for tick in range(5500):
+        if tick == 2700:
+            sim.controller.set_parameters(walking=False)
+        report = sim.step()
+        assert not report.fall.fell, f"fell at {report.t_s:.2f} s: {report.fall.reason}"
+        if report.output.gait.phase == "stand":
+            stand_errors.append(report.output.dcm_error_m)
+    assert len(stand_errors) > 2000  # standing from the closing step's end on
+    assert max(stand_errors) < 0.015
+    assert sim.controller.gait.steps_completed <= 7  # stopped: no step after the closing one
