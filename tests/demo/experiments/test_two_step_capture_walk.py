@@ -1,7 +1,8 @@
-"""The paper's push at a moment Eq. 7 does not recover, and the two-step capture does.
+"""A push the one-step answer does not recover, and the two-step capture does.
 
-0.1 of body weight for 0.3 s to the left, starting at 25 % of step 6 (standing on the left foot,
-pushed towards it): docs/push-map.md.
+0.1 of body weight for 0.3 s to the left, starting at 23 % of step 6 (standing on the left foot,
+pushed towards it), in the timing mode: the QP alone falls 0.9 s after the push (and at 25 %;
+27 % survives), with the two-step capture it survives at 23, 25 and 27 % (docs/push-map.md).
 """
 
 from dataclasses import replace
@@ -11,15 +12,19 @@ from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_confi
 
 def _pushed(two_step_capture: bool):
     config = scenario_config(
-        "walk-push", push_step=6, push_phase=0.25, two_step_capture=two_step_capture
+        "walk-push",
+        step_adjustment="timing",
+        push_step=6,
+        push_phase=0.23,
+        two_step_capture=two_step_capture,
     )
     push = config.push()
     return run_scenario(replace(config, duration_s=push.start_s + push.duration_s + 2.5))
 
 
-def test_the_two_step_capture_recovers_a_push_that_eq7_does_not():
-    eq7 = _pushed(False)
-    assert eq7.fell, "Eq. 7 (the paper's one step) was expected to fall here"
+def test_the_two_step_capture_recovers_a_push_that_one_step_does_not():
+    one_step = _pushed(False)
+    assert one_step.fell, "the timing QP's one step was expected to fall here"
     two_steps = _pushed(True)
     assert not two_steps.fell, two_steps.fall_reason
 
