@@ -14,7 +14,11 @@ import sys
 from pathlib import Path
 
 from dcm_stepping.demo.cli.paths import writable_dir
-from dcm_stepping.demo.cli.scenario import add_scenario_arguments, scenario_config_from
+from dcm_stepping.demo.cli.scenario import (
+    add_scenario_arguments,
+    metres_text,
+    scenario_config_from,
+)
 from dcm_stepping.demo.compare.side_settings import SIDE_KEYS
 
 RECORDING_FILE = "recording.html"
@@ -76,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
     verdict = f"FELL at {result.time_to_fall_s:.2f} s" if result.fell else "no fall"
     size_mb = path.stat().st_size / 1e6
     print(
-        f"{verdict}; {metrics['steps_taken']} steps, max DCM error {metrics['max_dcm_error_m']}; "
+        f"{verdict}; {metrics['steps_taken']} steps, "
+        f"max DCM error {metres_text(metrics['max_dcm_error_m'])}; "
         f"{len(recorded.track.frames)} frames"
     )
     print(f"wrote {path} ({size_mb:.2f} MB; open it in a browser) and {args.out / 'metrics.json'}")

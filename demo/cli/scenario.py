@@ -17,6 +17,11 @@ from dcm_stepping.demo.experiments.scenarios import SCENARIOS
 from dcm_stepping.robots.registry import validate_robot_argument
 
 
+def metres_text(value: float | None) -> str:
+    """A length for the terminal, to the millimetre ("-" when there is none)."""
+    return "-" if value is None else f"{value:.3f} m"
+
+
 def step_adjustment_mode(value: str) -> StepAdjustmentMode:
     """argparse type of --step-adjustment: off, on (= location), location or timing."""
     try:
@@ -152,7 +157,8 @@ def run(args: argparse.Namespace) -> int:
         else "no fall"
     )
     print(
-        f"{verdict}; {metrics['steps_taken']} steps, max DCM error {metrics['max_dcm_error_m']}, "
+        f"{verdict}; {metrics['steps_taken']} steps, "
+        f"max DCM error {metres_text(metrics['max_dcm_error_m'])}, "
         f"max modification {metrics['max_step_modification_m']:.3f} m, "
         f"step time {metrics['min_step_duration_s'] or 0:.3f}-"
         f"{metrics['max_step_duration_s'] or 0:.3f} s, "
