@@ -136,9 +136,17 @@ class ViserWsClient:
         with self._lock:
             return list(self.notifications)
 
+    def uuid_of(self, label: str, timeout_s: float = 10.0) -> str:
+        """The uuid of control `label`, waiting for it: the panel streams in control by control,
+        so "Push" having arrived (hello) does not mean every control has."""
+        deadline = time.monotonic() + timeout_s
+        while label not in self.controls_snapshot() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        return self.controls_snapshot()[label]
+
     def set(self, label: str, value) -> None:
         """What the page sends when control `label` changes (any value, in range or not)."""
-        self.send_update(self.controls_snapshot()[label], {"value": value})
+        self.send_update(self.uuid_of(label), {"value": value})
 
     def click(self, label: str) -> None:
         self.set(label, True)
