@@ -59,7 +59,15 @@ class DcmSettle:
     plan: DcmPlan  # u_0: the landed foot, u_1: midway between the feet
 
     @classmethod
-    def onto_middle(cls, start_s, landed_world, middle_world, step_duration_s, omega):
+    def onto_middle(
+        cls,
+        start_s: float,
+        landed_world: np.ndarray,
+        middle_world: np.ndarray,
+        step_duration_s: float,
+        omega: float,
+    ) -> DcmSettle:
+        """Eq. 3-4 planned from the landed foot (2,) to the middle (2,), world frame, m, s."""
         footprints = np.array([landed_world, middle_world], dtype=float)
         return cls(start_s, plan_dcm(footprints, step_duration_s, omega))
 

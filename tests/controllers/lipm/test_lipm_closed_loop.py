@@ -67,8 +67,8 @@ def test_finite_walk_tracks_and_comes_to_rest_between_the_last_two_footprints():
     np.testing.assert_allclose(log.dcm_world[-1], 0.5 * (feet[5] + feet[6]), atol=1e-3)
     walking = log.step_index < 5  # the closing step's plan makes the desired DCM jump
     assert np.max(log.dcm_error_m[walking]) < 2e-3
-    # standing, the DCM settles midway on the plan's own last step (CoP on the landed foot):
-    # no overshoot past that foot (a quintic from the closing step's velocity left 10 cm)
+    # standing, the DCM settles midway on the plan's own last step (CoP on the landed foot),
+    # never past that foot
     standing = log.step_index == 6
     assert np.max(log.dcm_error_m[standing]) < 5e-3
     assert np.all(np.abs(log.dcm_world[standing, 1] - feet[5][1]) <= abs(feet[6][1] - feet[5][1]))

@@ -143,7 +143,7 @@ def test_recorded_landing_point_is_the_executed_one(mode):
 @pytest.mark.parametrize("robot", ["active", "talos"])
 def test_walking_switched_off_mid_walk_closes_with_a_step_and_stands(robot):
     # the page's "Walk" box unticked in a step: the closing step lands beside, then the DCM
-    # settles midway between the feet (before: it overshot past the landed foot, and fell)
+    # settles midway between the feet without passing the landed foot
     from dcm_stepping.demo.experiments.scenarios import build_simulation
 
     sim = build_simulation(scenario_config("walk", robot=robot, duration_s=6.0))

@@ -1,8 +1,8 @@
 """A push the one-step answer does not recover, and the two-step capture does.
 
 0.1 of body weight for 0.3 s to the left, starting at 23 % of step 6 (standing on the left foot,
-pushed towards it), in the timing mode: the QP alone falls 0.9 s after the push (and at 25 %;
-27 % survives), with the two-step capture it survives at 23, 25 and 27 % (docs/push-map.md).
+pushed towards it), in the timing mode, near the moments where the QP's one step stops falling
+(docs/push-map.md, the two-step capture after the working-set step).
 """
 
 from dataclasses import replace
