@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 import pytest
-from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click, open_tab
+from browser_page import LOAD_TIMEOUT_MS, UI_TIMEOUT_MS, Page, chromium, click, open_tab, sync_api
 from pushes import push_in_step
 from viser_ws import page_view
 
@@ -41,6 +41,24 @@ def _slider_index(p) -> int:
     raise AssertionError("no 'Seconds back' slider (0 to 25 s) on the Rewind tab")
 
 
+def _wait_for_the_numbers_of_the_shown_instant(p, view) -> None:
+    """The equations name the instant the page shows. The 45 key presses reach the server one
+    by one, so the shown instant may still move on while the page draws an earlier one: wait
+    until the page's text names the instant shown now."""
+    deadline = time.monotonic() + 2 * UI_TIMEOUT_MS / 1000
+    while True:
+        shown = view.rewind.shown()
+        text = f"t = {shown.equations.t_s:.3f} s:"
+        try:
+            p.page.get_by_text(text).first.wait_for(timeout=5_000)
+        except sync_api.TimeoutError:
+            if time.monotonic() > deadline:
+                raise AssertionError(f"the equation panel never showed {text!r}") from None
+            continue
+        if view.rewind.shown() is shown:
+            return
+
+
 def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
     app.sim.wait_for(lambda s: s.t_s > 3.0, 60)
     view = page_view(app)
@@ -58,7 +76,7 @@ def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
     assert not np.allclose(
         shown.bodies.positions_world[pelvis], latest.bodies.positions_world[pelvis]
     )
-    page.page.get_by_text(f"t = {shown.equations.t_s:.3f} s:").first.wait_for(timeout=UI_TIMEOUT_MS)
+    _wait_for_the_numbers_of_the_shown_instant(page, view)
     assert _eq2_text(page) != live_text
     thumb.press("End", timeout=LOAD_TIMEOUT_MS)  # 25 s back: more than is kept
     page.page.get_by_text("past the kept window").first.wait_for(timeout=UI_TIMEOUT_MS)
