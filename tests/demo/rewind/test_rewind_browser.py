@@ -41,10 +41,10 @@ def _slider_index(p) -> int:
     raise AssertionError("no 'Seconds back' slider (0 to 25 s) on the Rewind tab")
 
 
-def _wait_for_the_numbers_of_the_shown_instant(p, view) -> None:
+def _wait_for_the_numbers_of_the_shown_instant(p, view):
     """The equations name the instant the page shows. The 45 key presses reach the server one
     by one, so the shown instant may still move on while the page draws an earlier one: wait
-    until the page's text names the instant shown now."""
+    until the page's text names the instant shown now, and return that instant."""
     deadline = time.monotonic() + 2 * UI_TIMEOUT_MS / 1000
     while True:
         shown = view.rewind.shown()
@@ -56,7 +56,7 @@ def _wait_for_the_numbers_of_the_shown_instant(p, view) -> None:
                 raise AssertionError(f"the equation panel never showed {text!r}") from None
             continue
         if view.rewind.shown() is shown:
-            return
+            return shown
 
 
 def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
@@ -76,8 +76,11 @@ def test_scrubbing_moves_the_robot_and_changes_the_equation_numbers(app, page):
     assert not np.allclose(
         shown.bodies.positions_world[pelvis], latest.bodies.positions_world[pelvis]
     )
-    _wait_for_the_numbers_of_the_shown_instant(page, view)
-    assert _eq2_text(page) != live_text
+    # the panel's numbers are the scrubbed instant's, not the live robot's (paused at latest;
+    # the live text read above may itself lag behind a busy page, so it is no reference)
+    shown = _wait_for_the_numbers_of_the_shown_instant(page, view)
+    assert shown.equations.t_s < latest.t_s - 0.05
+    assert f"t = {latest.t_s:.3f} s:" not in _eq2_text(page)
     thumb.press("End", timeout=LOAD_TIMEOUT_MS)  # 25 s back: more than is kept
     page.page.get_by_text("past the kept window").first.wait_for(timeout=UI_TIMEOUT_MS)
     assert app.sim.alive
