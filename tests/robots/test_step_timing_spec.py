@@ -13,7 +13,8 @@ ACTIVE = ROBOTS["active"]
 
 
 def _active_with(tmp_path, table: str):
-    text = ACTIVE.read_text()
+    """The active robot's spec with `table` as its [step_timing] (in place of its own)."""
+    text = ACTIVE.read_text().split("\n[step_timing]")[0]
     text = text.replace('mjcf = "biped.xml"', f'mjcf = "{ACTIVE.parent / "biped.xml"}"')
     text = text.replace('scene = "scene.xml"', f'scene = "{ACTIVE.parent / "scene.xml"}"')
     path = tmp_path / "robot.toml"
@@ -22,7 +23,10 @@ def _active_with(tmp_path, table: str):
 
 
 def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):
-    assert load_robot_spec("active").step_timing == StepTimingSpec()  # nothing given
+    assert load_robot_spec("passive").step_timing == StepTimingSpec()  # nothing given
+    assert load_robot_spec("active").step_timing == StepTimingSpec(
+        landing_per_m2=100.0, step_time=0.5
+    )
     table = "landing_per_m2 = 100.0\nstep_time = 1.0\nmin_duration_s = 0.1\nmax_duration_s = 0.3\n"
     models = load_robot(_active_with(tmp_path, table))
     qp = WalkingController(models.pin_model, models.spec).gait.timing_qp

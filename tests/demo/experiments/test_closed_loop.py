@@ -85,19 +85,21 @@ def test_the_papers_push_per_step_adjustment_mode(mode):
 
 def test_a_backward_push_saved_by_the_landing_weight_not_by_timing(tmp_path):
     """0.125 of body weight backwards at 20 % of step 2 fells the robot with location alone,
-    and with timing at T-RO's weights (T does not move: no bound binds). With the previous
-    weights (landing 100, step time 1) it survives with T frozen (location-qp): what saved it
-    there was the landing weight, not the freedom in T (docs/step-timing.md)."""
+    and with timing at T-RO's weights (T does not move: no bound binds). With the active
+    robot's own weights (landing 100, step time 0.5) it survives with T frozen (location-qp):
+    what saves it is the landing weight, not the freedom in T (docs/step-timing.md)."""
     location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.125))
-    timing = simulate_case(PushCase("active", 180.0, 0.2, "timing", 0.125))
-    assert not location.survived and not timing.survived
+    assert not location.survived
     spec = ROBOTS["active"]
-    text = spec.read_text().replace('name = "active"', 'name = "active-old-weights"')
+    text = spec.read_text().split("\n[step_timing]")[0]
+    text = text.replace('name = "active"', 'name = "active-t-ro-weights"')
     for name in ("biped.xml", "scene.xml"):
         text = text.replace(f'"{name}"', f'"{spec.parent / name}"')
-    old_weights = tmp_path / "robot.toml"
-    old_weights.write_text(text + "\n[step_timing]\nlanding_per_m2 = 100.0\nstep_time = 1.0\n")
-    frozen = simulate_case(PushCase(str(old_weights), 180.0, 0.2, "location-qp", 0.125))
+    t_ro_weights = tmp_path / "robot.toml"
+    t_ro_weights.write_text(text)  # no [step_timing]: the QP's defaults, T-RO's
+    timing = simulate_case(PushCase(str(t_ro_weights), 180.0, 0.2, "timing", 0.125))
+    assert not timing.survived
+    frozen = simulate_case(PushCase("active", 180.0, 0.2, "location-qp", 0.125))
     assert frozen.survived, frozen.fall_reason
 
 

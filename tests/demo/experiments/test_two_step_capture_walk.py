@@ -1,8 +1,9 @@
 """A push the one-step answer does not recover, and the two-step capture does.
 
-0.1 of body weight for 0.3 s to the left, starting at 23 % of step 6 (standing on the left foot,
-pushed towards it), in the timing mode, near the moments where the QP's one step stops falling
-(docs/push-map.md, the two-step capture after the working-set step).
+0.1 of body weight for 0.3 s to the left, starting at 75 % of step 3 (standing on the right foot;
+the push goes on after touch-down, on the left foot, towards it), in the timing mode with the
+active robot's own weights; its mirror image, to the right at 75 % of step 2, behaves the same
+(docs/push-map.md, the two-step capture).
 """
 
 from dataclasses import replace
@@ -14,8 +15,8 @@ def _pushed(two_step_capture: bool):
     config = scenario_config(
         "walk-push",
         step_adjustment="timing",
-        push_step=6,
-        push_phase=0.23,
+        push_step=3,
+        push_phase=0.75,
         two_step_capture=two_step_capture,
     )
     push = config.push()
