@@ -229,11 +229,15 @@ def test_gui_messages_set_values_only_and_bad_values_are_refused_on_the_page(app
         client.set("Robot", "hermes")
         client.set("com rank", "9")
         client.set("Force (body weights)", 5.0)  # a push slider: checked on its own
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and len(_refusals(client)) < 6:
+        # every refusal named (the page may also hold the wrong-type note from above)
+        hints = ("[0, 20]", "[0.2, 1.5]", "valid: active, bolt, passive, talos", "[1, 3]", "[0, 1]")
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            bodies = " | ".join(_refusals(client))
+            if all(hint in bodies for hint in hints):
+                break
             time.sleep(0.05)
-        bodies = " | ".join(_refusals(client))
-        for hint in ("[0, 20]", "valid: active, bolt, passive, talos", "[0, 1]"):
+        for hint in hints:
             assert hint in bodies, bodies
         after = sim.latest()
         assert after.parameters == before.parameters and after.robot == "active"
