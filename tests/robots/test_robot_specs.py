@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from spec_copy import active_spec_copy
 
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import body_weight_n, run_scenario, scenario_config
@@ -20,22 +21,8 @@ from dcm_stepping.robots.model import load_robot, load_robot_spec
 from dcm_stepping.robots.registry import ROBOTS, distribution_file
 from dcm_stepping.robots.spec_file import SpecError
 
-ACTIVE = ROBOTS["active"]
 TALOS = ROBOTS["talos"]
 TALOS_URDF = "robots/talos_data/robots/talos_reduced.urdf"
-
-
-def _active_copy(tmp_path: Path, replace: tuple[str, str] | None = None, append: str = "") -> Path:
-    """The active robot's spec file in tmp_path (model paths made absolute), edited."""
-    text = ACTIVE.read_text()
-    text = text.replace('mjcf = "biped.xml"', f'mjcf = "{ACTIVE.parent / "biped.xml"}"')
-    text = text.replace('scene = "scene.xml"', f'scene = "{ACTIVE.parent / "scene.xml"}"')
-    if replace is not None:
-        assert replace[0] in text
-        text = text.replace(*replace)
-    path = tmp_path / "robot.toml"
-    path.write_text(text + append)
-    return path
 
 
 def _talos_copy(tmp_path: Path, replace: tuple[str, str] | None = None) -> Path:
@@ -52,7 +39,7 @@ def _talos_copy(tmp_path: Path, replace: tuple[str, str] | None = None) -> Path:
 
 
 def test_a_copy_of_a_spec_file_gives_the_same_robot(tmp_path):
-    copy = load_robot_spec(str(_active_copy(tmp_path)))
+    copy = load_robot_spec(str(active_spec_copy(tmp_path)))
     builtin = load_robot_spec("active")
     assert copy.mass_kg == builtin.mass_kg == 55.0
     assert copy.nominal_joint_positions_rad == builtin.nominal_joint_positions_rad
@@ -107,7 +94,7 @@ def test_a_copy_of_a_spec_file_gives_the_same_robot(tmp_path):
     ],
 )
 def test_a_wrong_field_is_an_error_that_names_it(tmp_path, replace, append, message):
-    path = _active_copy(tmp_path, replace, append)
+    path = active_spec_copy(tmp_path, replace, append)
     with pytest.raises(SpecError, match=message or "not valid TOML") as error:
         load_robot(str(path))
     assert str(path) in str(error.value)

@@ -1,25 +1,19 @@
 """The step timing QP's weights from a robot's spec file ([step_timing]; defaults otherwise)."""
 
 import pytest
+from spec_copy import active_spec_copy
 
 from dcm_stepping.controllers.planning.step_timing import StepTimingLimits, StepTimingWeights
 from dcm_stepping.controllers.walking import WalkingController
 from dcm_stepping.robots.model import load_robot, load_robot_spec
-from dcm_stepping.robots.registry import ROBOTS
 from dcm_stepping.robots.spec import StepTimingSpec
 from dcm_stepping.robots.spec_file import SpecError
-
-ACTIVE = ROBOTS["active"]
 
 
 def _active_with(tmp_path, table: str):
     """The active robot's spec with `table` as its [step_timing] (in place of its own)."""
-    text = ACTIVE.read_text().split("\n[step_timing]")[0]
-    text = text.replace('mjcf = "biped.xml"', f'mjcf = "{ACTIVE.parent / "biped.xml"}"')
-    text = text.replace('scene = "scene.xml"', f'scene = "{ACTIVE.parent / "scene.xml"}"')
-    path = tmp_path / "robot.toml"
-    path.write_text(text + "\n[step_timing]\n" + table)
-    return str(path)
+    table = "\n[step_timing]\n" + table
+    return str(active_spec_copy(tmp_path, append=table, own_step_timing=False))
 
 
 def test_the_weights_come_from_the_spec_and_default_to_the_qps(tmp_path):

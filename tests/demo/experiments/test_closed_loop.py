@@ -6,11 +6,11 @@ Each test asserts the paper's claim as a number that could fail.
 
 import numpy as np
 import pytest
+from spec_copy import active_spec_copy
 
 from dcm_stepping.demo.experiments.metrics import scenario_metrics
 from dcm_stepping.demo.experiments.scenarios import run_scenario, scenario_config
 from dcm_stepping.demo.push_sweep.cases import PushCase, simulate_case
-from dcm_stepping.robots.registry import ROBOTS
 
 
 @pytest.fixture(scope="module")
@@ -90,13 +90,9 @@ def test_a_backward_push_saved_by_the_landing_weight_not_by_timing(tmp_path):
     what saves it is the landing weight, not the freedom in T (docs/step-timing.md)."""
     location = simulate_case(PushCase("active", 180.0, 0.2, "location", 0.125))
     assert not location.survived
-    spec = ROBOTS["active"]
-    text = spec.read_text().split("\n[step_timing]")[0]
-    text = text.replace('name = "active"', 'name = "active-t-ro-weights"')
-    for name in ("biped.xml", "scene.xml"):
-        text = text.replace(f'"{name}"', f'"{spec.parent / name}"')
-    t_ro_weights = tmp_path / "robot.toml"
-    t_ro_weights.write_text(text)  # no [step_timing]: the QP's defaults, T-RO's
+    # no [step_timing]: the QP's defaults, T-RO's
+    rename = ('name = "active"', 'name = "active-t-ro-weights"')
+    t_ro_weights = active_spec_copy(tmp_path, rename, own_step_timing=False)
     timing = simulate_case(PushCase(str(t_ro_weights), 180.0, 0.2, "timing", 0.125))
     assert not timing.survived
     frozen = simulate_case(PushCase("active", 180.0, 0.2, "location-qp", 0.125))
