@@ -74,8 +74,9 @@ class LevelResult:
 
     equality_residual_norm: ||A x - b|| over all equality rows of the level (unweighted).
     inequality_slack_norm: ||distance of C x to [lower, upper]|| (0 when every row holds).
-    solve_time_s: the whole level (matrices, QP, null space); osqp_time_s: the QP solver's
-        solve only (OSQP's or the chosen back end's).
+    solve_time_s: the whole level (matrices, QP, null space; nan where the levels ran in one
+        compiled call); osqp_time_s: the QP solver's solve only (OSQP's or the chosen back
+        end's).
     rank_consumed: rows this level added to the consumed set (equalities + strict inequalities).
     method: "least squares" (no row active: exact, QP solver skipped), "osqp polished", "osqp"
         (OSQP's polish did not apply), "osqp active set" (OSQP's unfinished iterate finished

@@ -15,6 +15,7 @@ makes them worse. z = 0 with the smallest slacks is always feasible: the held ro
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -29,7 +30,6 @@ from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Le
 from dcm_stepping.controllers.qp.results import (
     CascadeResult,
     LevelRecord,
-    LevelSolution,
     interval_violation,
 )
 from dcm_stepping.controllers.qp.settings import CascadeSettings
@@ -37,6 +37,7 @@ from dcm_stepping.controllers.qp.settings import CascadeSettings
 __all__ = [
     "AboveLevel",
     "StrictPriorityCascade",
+    "cascade_qp",
     "level_qp",
     "solve_level",
     "strict_priority_cascade",
@@ -55,9 +56,11 @@ class AboveLevel:
     held_upper: np.ndarray
 
     @classmethod
-    def start(cls, n: int) -> AboveLevel:
-        """Nothing above: x = 0, all of R^n free, no held row."""
-        return cls(np.zeros(n), np.eye(n), np.zeros((0, n)), np.zeros(0), np.zeros(0))
+    def start(cls, n: int, x: np.ndarray | None = None, Z: np.ndarray | None = None) -> AboveLevel:
+        """No inequality held yet, at x with freedom Z (nothing above: x = 0, all of R^n)."""
+        x = np.zeros(n) if x is None else x
+        Z = np.eye(n) if Z is None else Z
+        return cls(x, Z, np.zeros((0, n)), np.zeros(0), np.zeros(0))
 
 
 @dataclass
@@ -71,14 +74,30 @@ class LevelStep:
     iterations: int
 
 
+INDEPENDENT_PIVOT = 1e-4
+"""Unit-norm rows whose unpivoted QR has every |R_ii| above this are independent (row i that
+far from the span of the rows before it); otherwise an SVD decides their rank."""
+
+
 @compiled
 def null_space_basis(rows, rank_tol):
-    """An orthonormal basis of {z : rows z = 0} and the rank of rows (its singular values above
-    rank_tol; the caller scales the rows to unit norm in x)."""
-    if not rows.shape[0] or not rows.shape[1]:
-        return np.eye(rows.shape[1]), 0
-    if rows.shape[0] > rows.shape[1]:  # rows = Q R: R has the same singular values and vectors
+    """An orthonormal basis of {z : rows z = 0} and the rank of rows (the caller scales the
+    rows to unit norm in x). A Householder QR of rows^T settles independent rows (every pivot
+    above INDEPENDENT_PIVOT): Q's columns after the m-th span their null space. Otherwise the
+    rank is the number of singular values above rank_tol, and the SVD gives the basis."""
+    m, r = rows.shape
+    if not m or not r:
+        return np.eye(r), 0
+    if m <= r:  # rows^T padded to r x r: its Q is the complete one
+        padded = np.zeros((r, r))
+        padded[:, :m] = rows.T
+        Q, R = np.linalg.qr(padded)
+        if np.abs(np.diag(R)[:m]).min() > INDEPENDENT_PIVOT:
+            return np.ascontiguousarray(Q[:, m:]), m
+    else:  # rows = Q R: R has the same singular values and vectors
         rows = np.linalg.qr(rows)[1]
+        if np.abs(np.diag(rows)).min() > INDEPENDENT_PIVOT:
+            return np.zeros((r, 0)), r
     _, singular_values, vt = np.linalg.svd(rows)
     rank = np.count_nonzero(singular_values > rank_tol)
     return np.ascontiguousarray(vt[rank:].T), rank
@@ -98,6 +117,9 @@ def solve_level(level: Level, above: AboveLevel, settings: CascadeSettings) -> L
     )
     below = AboveLevel(x, Z, C_held, held_lower, held_upper) if solved else above
     return LevelStep(below, w, rank, solved, iterations)
+
+
+PROJECT_SOLVE_LEVEL = solve_level  # an exercise may put a student's in its place
 
 
 @compiled
@@ -165,26 +187,33 @@ def strict_priority_cascade(
     settings = settings if settings is not None else CascadeSettings()
     t_start = time.perf_counter()
     check_levels(levels, n)
-    above, records, x_after = AboveLevel.start(n), [], []
+    start = eliminate() if eliminate is not None and levels else None
+    above = AboveLevel.start(n) if start is None else AboveLevel.start(n, start.x, start.Z)
+    records, x_after = [], []
     failed_level = infeasible_level = None
     for k, level in enumerate(levels):
         t0 = time.perf_counter()
-        start = eliminate() if k == 0 and eliminate is not None else None
-        if start is not None:
+        rows = level.rows_snapshot(settings.copy_rows)
+        if k == 0 and start is not None:
             rank = n - start.Z.shape[1]
-            above = AboveLevel(start.x, start.Z, above.C_held, above.held_lower, above.held_upper)
-            rows = level.rows_snapshot(settings.copy_rows)
             records.append(LevelRecord.of(level, rows, "eliminated", None, 0.0, rank))
             x_after.append(above.x)
             continue
         step = solve_level(level, above, settings)
         status = "solved" if step.solved else "active set failed"
-        solution = LevelSolution(
-            step.w, np.zeros(0), step.solved, status, "textbook", step.iterations, 0.0
-        )
-        rows = level.rows_snapshot(settings.copy_rows)
         elapsed = time.perf_counter() - t0
-        records.append(LevelRecord.of(level, rows, "", solution, elapsed, step.rank_consumed))
+        record = LevelRecord(
+            level=level,
+            rows=rows,
+            ok=step.solved,
+            status=status,
+            method="textbook",
+            iterations=step.iterations,
+            osqp_time_s=0.0,
+            solve_time_s=elapsed,
+            rank_consumed=step.rank_consumed,
+        )
+        records.append(record)
         if not step.solved:
             failed_level = k
             break
@@ -200,25 +229,124 @@ def strict_priority_cascade(
     )
 
 
+@compiled
+def cascade_qp(
+    A, b, weight, C, lower, upper, slack_weight, row_counts,  # every level's rows, stacked
+    x, Z, first, physical_levels,  # where the cascade starts: below levels[:first]
+    regularization, rank_tol, hold_tol, infeasible_slack_tol,  # CascadeSettings
+):  # fmt: skip
+    """:func:`strict_priority_cascade`'s loop in one compiled call: :func:`level_qp` on each
+    level in turn, as :func:`solve_level` calls it. row_counts[k]: level k's equality and
+    inequality rows, stacked in that order in (A, b, weight) and (C, lower, upper,
+    slack_weight). Returns x, x after each level (one row each), the ranks consumed, the active
+    set's iterations, the failed and the infeasible level (-1: none)."""
+    n, n_levels = x.shape[0], row_counts.shape[0]
+    equality_rows = np.zeros(n_levels + 1, dtype=np.int64)
+    inequality_rows = np.zeros(n_levels + 1, dtype=np.int64)
+    equality_rows[1:] = np.cumsum(row_counts[:, 0])
+    inequality_rows[1:] = np.cumsum(row_counts[:, 1])
+    C_held, held_lower, held_upper = np.zeros((0, n)), np.zeros(0), np.zeros(0)
+    x_after = np.zeros((n_levels, n))
+    ranks = np.zeros(n_levels, dtype=np.int64)
+    iterations = np.zeros(n_levels, dtype=np.int64)
+    failed = infeasible = -1
+    x_after[:first] = x
+    for k in range(first, n_levels):
+        e0, e1 = equality_rows[k], equality_rows[k + 1]
+        i0, i1 = inequality_rows[k], inequality_rows[k + 1]
+        if Z.shape[1] or i1 > i0:  # else nothing left to choose: x stays
+            A_k, b_k, weight_k = A[e0:e1], b[e0:e1], weight[e0:e1]
+            C_k, lower_k, upper_k = C[i0:i1], lower[i0:i1], upper[i0:i1]
+            below = level_qp(
+                A_k, b_k, weight_k, C_k, lower_k, upper_k, slack_weight[i0:i1],
+                x, Z, C_held, held_lower, held_upper, regularization, rank_tol, hold_tol,
+            )  # fmt: skip
+            ranks[k], iterations[k] = below[6], below[8]
+            if not below[7]:
+                failed = k
+                break
+            x, Z, C_held, held_lower, held_upper = below[:5]
+            if k < physical_levels and infeasible < 0 and i1 > i0:
+                v = C_k @ x
+                violation = np.maximum(lower_k - v, 0.0) + np.maximum(v - upper_k, 0.0)
+                if violation.max() > infeasible_slack_tol:
+                    infeasible = k
+        x_after[k] = x
+    return x, x_after, ranks, iterations, failed, infeasible
+
+
+def compiled_cascade(
+    levels: Sequence[Level],
+    n: int,
+    settings: CascadeSettings,
+    eliminate: Callable[[], NullSpaceStart | None] | None = None,
+) -> CascadeResult:
+    """:func:`strict_priority_cascade` with its loop compiled (:func:`cascade_qp`): the same
+    levels solved in the same order, the same result (a test), no Python between the levels.
+    Every level's bounds are checked before the first is solved; a level's own solve time is
+    not measured (nan), the cascade's is."""
+    t_start = time.perf_counter()
+    check_levels(levels, n)
+    start = eliminate() if eliminate is not None and levels else None
+    x, Z, first = (np.zeros(n), np.eye(n), 0) if start is None else (start.x, start.Z, 1)
+    stacked = [level.stacked for level in levels]
+    for rows in stacked:
+        check_bounds(rows[4], rows[5])
+    cat = [np.concatenate(part, dtype=float) for part in zip(*stacked, strict=True)]
+    row_counts = np.array([(rows[0].shape[0], rows[3].shape[0]) for rows in stacked])
+    x, x_after, ranks, iterations, failed, infeasible = cascade_qp(
+        *cat[:3], *cat[3:], row_counts,
+        x, np.ascontiguousarray(Z), first, settings.physical_levels,
+        settings.regularization, settings.rank_tol, settings.hold_tol,
+        settings.infeasible_slack_tol,
+    )  # fmt: skip
+    records = []
+    for k in range(len(levels) if failed < 0 else failed + 1):
+        rows = levels[k].rows_snapshot(settings.copy_rows)
+        if k < first:
+            rank = n - start.Z.shape[1]
+            records.append(LevelRecord.of(levels[k], rows, "eliminated", None, 0.0, rank))
+            continue
+        status = "active set failed" if k == failed else "solved"
+        record = LevelRecord(
+            level=levels[k],
+            rows=rows,
+            ok=k != failed,
+            status=status,
+            method="textbook",
+            iterations=int(iterations[k]),
+            osqp_time_s=0.0,
+            solve_time_s=math.nan,
+            rank_consumed=int(ranks[k]),
+        )
+        records.append(record)
+    solved_levels = len(levels) if failed < 0 else failed
+    return CascadeResult.of_levels(
+        x,
+        records,
+        list(x_after[:solved_levels]),
+        None if failed < 0 else failed,
+        None if infeasible < 0 else infeasible,
+        t_start,
+        len(levels),
+    )
+
+
 class StrictPriorityCascade:
     """:func:`strict_priority_cascade` behind the solver interface of
-    :func:`controllers.qp.cascade.hierarchy_solver` (``solve(levels, eliminate)``)."""
+    :func:`controllers.qp.cascade.hierarchy_solver` (``solve(levels, eliminate)``), its loop
+    compiled (:func:`compiled_cascade`) unless `solve_level` has been replaced."""
 
     def __init__(self, n: int, settings: CascadeSettings | None = None) -> None:
         self.n = n
         self.settings = settings if settings is not None else CascadeSettings()
-        # compile (or load from numba's cache) now, so the first tick is as long as any other;
-        # level_qp itself, not solve_level, which an exercise may replace with a student's
-        start = AboveLevel.start(2)
-        above = (start.x, start.Z, start.C_held, start.held_lower, start.held_upper)
-        level_qp(
-            *(np.ascontiguousarray(a, dtype=float) for a in (*_TINY_LEVEL.stacked, *above)),
-            self.settings.regularization,
-            self.settings.rank_tol,
-            self.settings.hold_tol,
-        )
+        # compile (or load from numba's cache) now, so the first tick is as long as any other
+        compiled_cascade([_TINY_LEVEL], 2, self.settings)
 
     def solve(self, levels: Sequence[Level], eliminate=None) -> CascadeResult:
+        if solve_level is PROJECT_SOLVE_LEVEL:  # the same loop, compiled
+            return compiled_cascade(levels, self.n, self.settings, eliminate)
+        # a solve_level of a student's (exercise 6) runs in the loop that calls it
         return strict_priority_cascade(levels, self.n, self.settings, eliminate)
 
 

@@ -109,10 +109,12 @@ class _Log:
             self.projected[k].append(level.method == PROJECTION)
 
 
-def _stats_us(values: Sequence[float]) -> dict[str, float]:
+def _stats_us(values: Sequence[float]) -> dict[str, float | None]:
     a = 1e6 * np.asarray(values, dtype=float)
     if a.size == 0:
         return {"p50": 0.0, "p99": 0.0, "max": 0.0}
+    if np.isnan(a).any():  # not measured (the compiled cascade's levels): null in the JSON
+        return {"p50": None, "p99": None, "max": None}
     return {
         "p50": float(np.median(a)),
         "p99": float(np.percentile(a, 99)),

@@ -58,7 +58,9 @@ def versions() -> dict:
     return out
 
 
-def _row(label: str, stats: dict[str, float]) -> str:
+def _row(label: str, stats: dict[str, float | None]) -> str:
+    if stats["p50"] is None:  # not measured: the levels ran in one compiled call
+        return f"  {label:<22}{'-':>9}{'-':>9}{'-':>10}"
     return f"  {label:<22}{stats['p50']:>9.1f}{stats['p99']:>9.1f}{stats['max']:>10.1f}"
 
 
@@ -102,6 +104,8 @@ def format_report(report: dict) -> str:
                         f"{it['p50']:.0f}/{it['p99']:.0f}/{it['max']:.0f}"
                     )
                 lines.append(row)
+            if any(stats["p50"] is None for stats in r["tick_us"].values()):
+                lines.append("  (-: the levels ran in one compiled call, timed together in qp)")
     if len(by_solver) > 1:
         lines += ["", "side by side (controller p50 / p99 / max us, real-time factor):"]
         for name in report["scenarios"]:

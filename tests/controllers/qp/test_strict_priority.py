@@ -13,6 +13,7 @@ from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
 from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level
 from dcm_stepping.controllers.qp.strict_priority import (
     AboveLevel,
+    StrictPriorityCascade,
     solve_level,
     strict_priority_cascade,
 )
@@ -155,3 +156,108 @@ def test_the_compiled_levels_equal_their_python_source(seed):
         for ours, theirs in zip((C_held, held_lower, held_upper), python[2:5], strict=True):
             np.testing.assert_allclose(ours, theirs, atol=1e-9)
         above = solve_level(level, above, settings).below
+
+
+def _same_cascade(compiled, readable) -> None:
+    """Bit for bit the same x, the same level records (but the levels' own times), the same
+    x after each level and the same verdict."""
+    np.testing.assert_array_equal(compiled.x, readable.x)
+    assert (compiled.status, compiled.failed_level, compiled.infeasible_level) == (
+        readable.status,
+        readable.failed_level,
+        readable.infeasible_level,
+    )
+
+    def fields(record):
+        return (record.ok, record.status, record.method, record.iterations, record.rank_consumed)
+
+    assert list(map(fields, compiled.level_records)) == list(map(fields, readable.level_records))
+    assert len(compiled.x_after_level) == len(readable.x_after_level)
+    for ours, theirs in zip(compiled.x_after_level, readable.x_after_level, strict=True):
+        np.testing.assert_array_equal(ours, theirs)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_loop_is_the_readable_one(seed):
+    # StrictPriorityCascade runs strict_priority_cascade's loop compiled (compiled_cascade)
+    rng = np.random.default_rng(500 + seed)
+    n, settings = 10, CascadeSettings()
+    levels = random_hierarchy(rng, n) + [regularization(n)]
+    A0, b0 = rng.standard_normal((3, n)), rng.standard_normal(3)
+    _, s, vt = np.linalg.svd(A0)
+    start = NullSpaceStart(np.linalg.pinv(A0) @ b0, vt[len(s) :].T.copy())
+    cascade = StrictPriorityCascade(n, settings)
+    for these, eliminate in ((levels, None), ([eq_level((A0, b0)), *levels], lambda: start)):
+        _same_cascade(
+            cascade.solve(these, eliminate),
+            strict_priority_cascade(these, n, settings, eliminate),
+        )
+    infeasible = infeasible_first_level()
+    _same_cascade(
+        StrictPriorityCascade(2, settings).solve(infeasible),
+        strict_priority_cascade(infeasible, 2, settings),
+    )
+
+
+def test_a_replaced_solve_level_runs_in_the_readable_loop(monkeypatch):
+    # an exercise puts a student's solve_level in the module: the robot must run it
+    from dcm_stepping.controllers.qp import strict_priority
+
+    calls = []
+
+    def student(level, above, settings):
+        calls.append(level)
+        return solve_level(level, above, settings)
+
+    monkeypatch.setattr(strict_priority, "solve_level", student)
+    rng = np.random.default_rng(7)
+    levels = random_hierarchy(rng, 10) + [regularization(10)]
+    result = StrictPriorityCascade(10).solve(levels)
+    assert result.solved and calls == levels
+
+
+def test_the_robot_walks_on_the_compiled_loop_as_on_the_readable_one():
+    # every tick of a second of walking (double and single support), compared in the loop
+    from dcm_stepping.demo.experiments.bench import bench_config
+    from dcm_stepping.demo.experiments.scenarios import build_simulation
+
+    sim = build_simulation(bench_config("walk", 3.0))
+    cascade = sim.controller.hid.cascade
+    assert isinstance(cascade, StrictPriorityCascade)
+    phases, compiled_solve = set(), cascade.solve
+
+    def both(levels, eliminate=None):
+        result = compiled_solve(levels, eliminate)
+        _same_cascade(
+            result, strict_priority_cascade(levels, cascade.n, cascade.settings, eliminate)
+        )
+        phases.add(sim.controller.gait.phase)
+        return result
+
+    cascade.solve = both
+    after = 0
+    for _ in range(3000):
+        sim.step()
+        after += "single_support" in phases
+        if after == 200:  # 0.2 s into the first step
+            break
+    assert after == 200 and {"stand", "transfer"} <= phases  # both contact states compared
+
+
+def test_the_null_space_basis_has_the_svds_rank_and_span():
+    # a QR settles independent rows; dependent ones go to the SVD: either way the SVD's answer
+    from dcm_stepping.controllers.qp.strict_priority import null_space_basis
+
+    rng = np.random.default_rng(9)
+    for trial in range(300):
+        m, r = rng.integers(1, 25, size=2)
+        rows = rng.standard_normal((m, r))
+        if trial % 2 and m > 1:  # a row that the others span
+            rows[-1] = 0.7 * rows[0] + 0.2 * rows[m // 2]
+        rows /= np.linalg.norm(rows, axis=1)[:, None]
+        Z, rank = null_space_basis(np.ascontiguousarray(rows), 1e-9)
+        _, s, vt = np.linalg.svd(rows)
+        expected = int(np.count_nonzero(s > 1e-9))
+        assert rank == expected and Z.shape == (r, r - expected)
+        np.testing.assert_allclose(Z @ Z.T, vt[expected:].T @ vt[expected:], atol=1e-10)
+        np.testing.assert_allclose(Z.T @ Z, np.eye(r - expected), atol=1e-12)

@@ -42,6 +42,9 @@ def test_bench_json_has_every_scenario_and_part(report):
         for part in (*PARTS, *levels):
             stats = tick[part]
             assert set(stats) == {"p50", "p99", "max"}, (name, part)
+            if part in levels and stats["p50"] is None:  # one compiled call for all levels
+                assert set(stats.values()) == {None} and run["qp_solver"] == "textbook"
+                continue
             assert all(math.isfinite(v) and v >= 0 for v in stats.values()), (name, part)
             assert stats["p50"] <= stats["p99"] <= stats["max"], (name, part)
         for part in ("state", "dynamics", "assembly", "qp", "controller", "mj_step"):
