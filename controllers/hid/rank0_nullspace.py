@@ -19,9 +19,9 @@ shortcut and the cascade solves the level itself, with its rank-revealing QR.
 from __future__ import annotations
 
 import numpy as np
-import scipy.linalg.lapack as lapack
 
-from dcm_stepping.controllers.qp.nullspace import NullSpaceStart, row_norms
+from dcm_stepping.controllers.qp.jit import compiled
+from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
 
 PIVOT_TOL = 1e-4
 """Smallest |R_ii| (rows of unit norm) with which the rows count as independent."""
@@ -35,45 +35,42 @@ class EquationPattern:
     outside `cols` to 0.
     """
 
-    __slots__ = ("rows", "cols", "flat", "n", "prefix")
+    __slots__ = ("rows", "cols", "n")
 
     def __init__(self, rows: np.ndarray, cols: np.ndarray, n: int) -> None:
         self.rows = np.asarray(rows, dtype=np.intp)
         self.cols = np.asarray(cols, dtype=np.intp)
-        self.flat = (self.rows[:, None] * n + self.cols[None, :]).astype(np.intp)
         self.n = n
-        # the columns are x[:k] (one stance sole first, or both): slices, no scatter
-        k = len(self.cols)
-        self.prefix = k if np.array_equal(self.cols, np.arange(k)) else None
+        # compile (or load from numba's cache) now, not on the first tick
+        first = np.zeros(1, dtype=np.intp)
+        eliminate_equations(np.ones((1, 1)), np.ones(1), first, first, 1, PIVOT_TOL)
 
     def eliminate(self, A: np.ndarray, b: np.ndarray) -> NullSpaceStart | None:
         """x0 and Z of A x = b (A: the level's C-contiguous rows, n columns), or None when
         the active rows are (nearly) dependent."""
-        K = A.ravel().take(self.flat)  # (m0, n') of the active rows and columns
-        e = b.take(self.rows)
-        m0, n_sub = K.shape
-        norms = row_norms(K)
-        # K^T = Q R (K^T is F-ordered: no copy). The rows at unit norm would have the same Q
-        # and R's columns over the row norms: the pivot test is |R_ii| against PIVOT_TOL
-        # times the norm of row i, and x0 = Q_1 R^-T e is the same point.
-        qr, householder, _, info = lapack.dgeqrf(K.T, overwrite_a=1)
-        # (count_nonzero: numpy's reductions (all, any, max) cost several times more here)
-        if info != 0 or np.count_nonzero(np.abs(qr.diagonal()) > PIVOT_TOL * norms) < m0:
-            return None
-        y, info = lapack.dtrtrs(qr, e, 0, 1)  # R^T y = e (upper R, transposed)
-        if info != 0:
-            return None
-        full = np.empty((n_sub, n_sub), order="F")
-        full[:, :m0] = qr
-        q = lapack.dorgqr(full, householder, overwrite_a=1)[0]
-        k = self.prefix
-        if k == self.n:
-            return NullSpaceStart(x=q[:, :m0].dot(y), Z=q[:, m0:])
-        x = np.zeros(self.n)
-        Z = np.zeros((self.n, n_sub - m0))
-        if k is not None:
-            q[:, :m0].dot(y, out=x[:k])
-            Z[:k] = q[:, m0:]
-        else:
-            x[self.cols], Z[self.cols] = q[:, :m0].dot(y), q[:, m0:]
-        return NullSpaceStart(x=x, Z=Z)
+        independent, x, Z = eliminate_equations(A, b, self.rows, self.cols, self.n, PIVOT_TOL)
+        return NullSpaceStart(x=x, Z=Z) if independent else None
+
+
+@compiled
+def eliminate_equations(A, b, rows, cols, n, pivot_tol):
+    """The module docstring's K x' = e (rows `rows`, columns `cols` of A x = b): from
+    K^T = Q R, x0 = Q_1 R^-T e and Z = Q_2 on the n columns of x. independent is False when a
+    pivot |R_ii| is below pivot_tol times the norm of row i (then x0 and Z are zeros)."""
+    K = A[rows][:, cols]
+    m0, n_sub = K.shape
+    norms = np.sqrt((K * K).sum(axis=1))
+    padded = np.zeros((n_sub, n_sub))  # K^T padded to square: its Q is the complete one
+    padded[:, :m0] = K.T
+    Q, R = np.linalg.qr(padded)
+    x, Z = np.zeros(n), np.zeros((n, n_sub - m0))
+    if np.any(np.abs(np.diag(R)[:m0]) < pivot_tol * norms):
+        return False, x, Z
+    e, y = b[rows], np.zeros(m0)
+    for i in range(m0):  # R^T y = e, forward substitution (R^T is lower triangular)
+        y[i] = (e[i] - R[:i, i] @ y[:i]) / R[i, i]
+    x_sub = np.ascontiguousarray(Q[:, :m0]) @ y
+    for i in range(n_sub):
+        x[cols[i]] = x_sub[i]
+        Z[cols[i]] = Q[i, m0:]
+    return True, x, Z

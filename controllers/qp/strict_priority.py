@@ -290,9 +290,10 @@ def compiled_cascade(
     start = eliminate() if eliminate is not None and levels else None
     x, Z, first = (np.zeros(n), np.eye(n), 0) if start is None else (start.x, start.Z, 1)
     stacked = [level.stacked for level in levels]
-    for rows in stacked:
-        check_bounds(rows[4], rows[5])
     cat = [np.concatenate(part, dtype=float) for part in zip(*stacked, strict=True)]
+    if np.count_nonzero(cat[4] > cat[5]):  # a QP that cannot be posed: say which row
+        for rows in stacked:
+            check_bounds(rows[4], rows[5])
     row_counts = np.array([(rows[0].shape[0], rows[3].shape[0]) for rows in stacked])
     x, x_after, ranks, iterations, failed, infeasible = cascade_qp(
         *cat[:3], *cat[3:], row_counts,
