@@ -285,6 +285,8 @@ def compiled_cascade(
     levels solved in the same order, the same result (a test), no Python between the levels.
     Every level's bounds are checked before the first is solved; a level's own solve time is
     not measured (nan), the cascade's is."""
+    if not levels:
+        return strict_priority_cascade(levels, n, settings, eliminate)  # x = 0
     t_start = time.perf_counter()
     check_levels(levels, n)
     start = eliminate() if eliminate is not None and levels else None

@@ -192,6 +192,7 @@ def test_the_compiled_loop_is_the_readable_one(seed):
             cascade.solve(these, eliminate),
             strict_priority_cascade(these, n, settings, eliminate),
         )
+    _same_cascade(cascade.solve([]), strict_priority_cascade([], n, settings))
     infeasible = infeasible_first_level()
     _same_cascade(
         StrictPriorityCascade(2, settings).solve(infeasible),
