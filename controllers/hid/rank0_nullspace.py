@@ -12,8 +12,8 @@ One unpivoted QR of K^T (small: 24 x 12 in single support) gives both what the c
 needs: x0 = Q_1 R^-T e, the min-norm solution (the same point the generic level would
 find), and Z = Q_2, an orthonormal basis of the null space (the freedom r left to the tasks:
 the actuated joints' accelerations, less one per passive joint). When a pivot of R falls
-below ``PIVOT_TOL`` (the rows of unit norm: a singular leg in double support) there is no
-shortcut and the cascade solves the level itself, with its rank-revealing QR.
+below ``INDEPENDENT_PIVOT`` (the rows of unit norm: a singular leg in double support) there
+is no shortcut and the cascade solves the level itself, with its rank-revealing QR.
 """
 
 from __future__ import annotations
@@ -21,10 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from dcm_stepping.controllers.qp.jit import compiled
-from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
-
-PIVOT_TOL = 1e-4
-"""Smallest |R_ii| (rows of unit norm) with which the rows count as independent."""
+from dcm_stepping.controllers.qp.nullspace import INDEPENDENT_PIVOT, NullSpaceStart
 
 
 class EquationPattern:
@@ -43,12 +40,13 @@ class EquationPattern:
         self.n = n
         # compile (or load from numba's cache) now, not on the first tick
         first = np.zeros(1, dtype=np.intp)
-        eliminate_equations(np.ones((1, 1)), np.ones(1), first, first, 1, PIVOT_TOL)
+        eliminate_equations(np.ones((1, 1)), np.ones(1), first, first, 1, INDEPENDENT_PIVOT)
 
     def eliminate(self, A: np.ndarray, b: np.ndarray) -> NullSpaceStart | None:
         """x0 and Z of A x = b (A: the level's C-contiguous rows, n columns), or None when
         the active rows are (nearly) dependent."""
-        independent, x, Z = eliminate_equations(A, b, self.rows, self.cols, self.n, PIVOT_TOL)
+        rows, cols, n = self.rows, self.cols, self.n
+        independent, x, Z = eliminate_equations(A, b, rows, cols, n, INDEPENDENT_PIVOT)
         return NullSpaceStart(x=x, Z=Z) if independent else None
 
 

@@ -24,6 +24,11 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg.lapack as lapack
 
+INDEPENDENT_PIVOT = 1e-4
+"""Unit-norm rows whose unpivoted QR has every |R_ii| above this are independent (row i that
+far from the span of the rows before it): rank 0's elimination and the readable cascade's
+null space take the QR then; otherwise the cascade's rank-revealing factorisation decides."""
+
 EXACT_PIVOT_TOL = 1e-4
 """The unconstrained optimum of a level whose unit-norm equality rows are independent with
 every pivot of their QR above this is solved from that QR directly (min-norm exact solution);

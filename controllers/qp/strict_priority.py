@@ -25,7 +25,7 @@ import numpy as np
 from dcm_stepping.controllers.qp.active_set import primal_active_set
 from dcm_stepping.controllers.qp.backends.registry import check_bounds
 from dcm_stepping.controllers.qp.jit import compiled
-from dcm_stepping.controllers.qp.nullspace import NullSpaceStart
+from dcm_stepping.controllers.qp.nullspace import INDEPENDENT_PIVOT, NullSpaceStart
 from dcm_stepping.controllers.qp.problem import EqualityTask, InequalityTask, Level, check_levels
 from dcm_stepping.controllers.qp.results import (
     CascadeResult,
@@ -72,11 +72,6 @@ class LevelStep:
     rank_consumed: int
     solved: bool
     iterations: int
-
-
-INDEPENDENT_PIVOT = 1e-4
-"""Unit-norm rows whose unpivoted QR has every |R_ii| above this are independent (row i that
-far from the span of the rows before it); otherwise an SVD decides their rank."""
 
 
 @compiled
